@@ -154,8 +154,8 @@ class Problem:
 
     radius_m: R > 0 [m]; cylinder, base: `Elastic`; layer: `Layer` or None (bare
     half-plane); friction_coefficient: mu >= 0 [-]; normal_load_N_per_m: w > 0
-    [N/m]; velocity_m_per_s: V > 0 [m/s] (the steady rolling speed; transient runs
-    pass their own V(t) to `groups`).
+    [N/m] and velocity_m_per_s: V > 0 [m/s], the steady load and rolling speed
+    (optional: transient runs carry their own w(t), V(t) and pass them to `groups`).
     """
 
     radius_m: float
@@ -163,20 +163,22 @@ class Problem:
     base: Elastic
     layer: Layer | None
     friction_coefficient: float
-    normal_load_N_per_m: float
-    velocity_m_per_s: float
+    normal_load_N_per_m: float | None = None
+    velocity_m_per_s: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "radius_m", check_number(
             "cylinder.radius_m", self.radius_m, "m", low=0.0, low_open=True))
         object.__setattr__(self, "friction_coefficient", check_number(
             "friction.coefficient", self.friction_coefficient, "", low=0.0))
-        object.__setattr__(self, "normal_load_N_per_m", check_number(
-            "normal_load_N_per_m", self.normal_load_N_per_m, "N/m",
-            low=0.0, low_open=True))
-        object.__setattr__(self, "velocity_m_per_s", check_number(
-            "velocity_m_per_s", self.velocity_m_per_s, "m/s",
-            low=0.0, low_open=True))
+        if self.normal_load_N_per_m is not None:
+            object.__setattr__(self, "normal_load_N_per_m", check_number(
+                "normal_load_N_per_m", self.normal_load_N_per_m, "N/m",
+                low=0.0, low_open=True))
+        if self.velocity_m_per_s is not None:
+            object.__setattr__(self, "velocity_m_per_s", check_number(
+                "velocity_m_per_s", self.velocity_m_per_s, "m/s",
+                low=0.0, low_open=True))
 
     @property
     def E_star(self) -> float:
@@ -213,10 +215,10 @@ class Problem:
     def groups(self, velocity_m_per_s: float | None = None,
                normal_load_N_per_m: float | None = None) -> "Groups":
         """The paper's dimensionless groups at speed V and load w (defaults: own)."""
-        V = self.velocity_m_per_s if velocity_m_per_s is None else check_number(
-            "velocity_m_per_s", velocity_m_per_s, "m/s", low=0.0, low_open=True)
-        w = self.normal_load_N_per_m if normal_load_N_per_m is None else check_number(
-            "normal_load_N_per_m", normal_load_N_per_m, "N/m", low=0.0, low_open=True)
+        V = self.velocity_m_per_s if velocity_m_per_s is None else velocity_m_per_s
+        w = self.normal_load_N_per_m if normal_load_N_per_m is None else normal_load_N_per_m
+        V = check_number("velocity_m_per_s", V, "m/s", low=0.0, low_open=True)
+        w = check_number("normal_load_N_per_m", w, "N/m", low=0.0, low_open=True)
         r = self.rates()
         R = self.radius_m
         return Groups(
