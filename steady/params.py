@@ -51,9 +51,9 @@ def check_number(
     NaN is never allowed, and +-inf only where ``allow_inf`` (then +inf passes the
     range check when ``high`` is inf).
     """
-    rng = (
-        f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
-    )
+    lo_b = "(" if (low_open or math.isinf(low)) else "["
+    hi_b = ")" if (high_open or (math.isinf(high) and not allow_inf)) else "]"
+    rng = f"{lo_b}{low:g}, {high:g}{hi_b}"
     unit_s = f" {unit}" if unit else ""
     if isinstance(value, bool):
         raise ValueError(f"{name} = {value!r}{unit_s}: must be a number in {rng}")
