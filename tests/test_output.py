@@ -1,0 +1,261 @@
+"""The HDF5 run file (transient/output.py; issue 4.3, 6.3, 6.5)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from transient.output import FIELDS, SERIES, RunExistsError, RunWriter, read_run
+
+ROOT = Path(__file__).resolve().parents[1]
+N_GRID = 257
+ROWS = 40  # series rows per chunk
+GROUPS = dict(K=1.5, C=0.1, K1=2.0, C1=0.3, beta=0.0, W=1e-3, mu=0.3)
+TOML = "[cylinder]\nradius_m = 0.05\n"
+
+
+def chunk(c: int, rows: int = ROWS, n_grid: int = N_GRID):
+    """Deterministic data of chunk c: every series and one field snapshot."""
+    t = (c * rows + np.arange(rows)) * 1e-3
+    ser = {n: np.sin(t * (j + 1)) for j, n in enumerate(SERIES) if SERIES[n][1] == "f8"}
+    ser["time_s"] = t
+    ser["iterations_normal"] = (np.arange(rows) + c) % 7
+    ser["iterations_tangential"] = np.full(rows, c)
+    x = np.linspace(-1, 1, n_grid)
+    fields = {n: np.cos(x * (j + 1) + c)[None, :] for j, n in enumerate(FIELDS)
+              if FIELDS[n][1] == "f8"}
+    fields["stick_mask"] = (np.cos(x + c) > 0)[None, :]
+    state = dict(z_n=np.cos(x + c), tau=np.sin(x * c), step=np.int64(c))
+    return t, ser, t[:1], fields, state
+
+
+def write(path, n_chunks: int, *, checkpoint=True, start=0, writer=None):
+    w = writer or RunWriter(path, scenario_text=TOML, version="0.1.0", groups=GROUPS,
+                            x_m=np.linspace(-1, 1, N_GRID), attrs=dict(grid="uniform"))
+    for c in range(start, start + n_chunks):
+        t, ser, ft, fields, state = chunk(c)
+        w.append_series(ser)
+        w.append_fields(ft, fields)
+        if checkpoint:
+            w.write_checkpoint(c, float(t[-1]), state)
+        else:
+            w.flush()
+    return w
+
+
+def expected(n_chunks: int):
+    parts = [chunk(c) for c in range(n_chunks)]
+    ser = {n: np.concatenate([p[1][n] for p in parts]) for n in parts[0][1]}
+    fld = {n: np.concatenate([p[3][n] for p in parts]) for n in parts[0][3]}
+    return ser, np.concatenate([p[2] for p in parts]), fld
+
+
+def assert_run_equals(run, n_chunks: int):
+    ser, ft, fld = expected(n_chunks)
+    np.testing.assert_array_equal(run.time_s, ser.pop("time_s"))
+    assert set(run.series) == set(ser)
+    for n in ser:
+        np.testing.assert_array_equal(run.series[n], ser[n], err_msg=n)
+        assert run.series[n].dtype == np.dtype(SERIES[n][1])
+    np.testing.assert_array_equal(run.field_time_s, ft)
+    for n in fld:
+        np.testing.assert_array_equal(run.fields[n], fld[n].astype(FIELDS[n][1]), err_msg=n)
+
+
+def test_round_trip(tmp_path):
+    p = tmp_path / "run.h5"
+    write(p, 3).close(complete=True)
+    run = read_run(p)
+    assert_run_equals(run, 3)
+    np.testing.assert_array_equal(run.x_m, np.linspace(-1, 1, N_GRID))
+    assert run.complete and run.scenario_text == TOML and run.version == "0.1.0"
+    assert run.groups == GROUPS and run.attrs["grid"] == "uniform"
+    assert run.checkpoint_step == 2
+    with h5py.File(p) as f:  # every dataset describes itself
+        for n, d in f.items():
+            if isinstance(d, h5py.Dataset):
+                assert d.attrs["units"] and d.attrs["description"], n
+
+
+def test_opens_with_xarray(tmp_path):
+    xr = pytest.importorskip("xarray")
+    p = tmp_path / "run.h5"
+    write(p, 2).close(complete=True)
+    for kw in ({}, {"phony_dims": "sort"}):
+        with xr.open_dataset(p, engine="h5netcdf", **kw) as ds:
+            assert ds["pressure_Pa"].dims == ("field_time_s", "x_m")
+            assert ds["position_m"].dims == ("time_s",)
+            assert ds.sizes["time_s"] == 2 * ROWS and ds.sizes["x_m"] == N_GRID
+            assert ds["moment_N"].attrs["units"] == "N m/m"
+            np.testing.assert_array_equal(ds["x_m"].values, np.linspace(-1, 1, N_GRID))
+            np.testing.assert_array_equal(ds["velocity_m_per_s"].values,
+                                          expected(2)[0]["velocity_m_per_s"])
+            assert bool(ds.attrs["complete"]) and ds.attrs["groups_K"] == 1.5
+
+
+def test_nan_and_bad_appends_refused(tmp_path):
+    p = tmp_path / "run.h5"
+    w = write(p, 1)
+    t, ser, ft, fields, state = chunk(1)
+    bad = dict(ser, approach_m=ser["approach_m"].copy())
+    bad["approach_m"][7] = np.nan
+    with pytest.raises(ValueError, match=r"series 'approach_m': non-finite value at row 47"):
+        w.append_series(bad)
+    bad_f = dict(fields, shear_Pa=fields["shear_Pa"].copy())
+    bad_f["shear_Pa"][0, 3] = np.inf
+    with pytest.raises(ValueError, match=r"fields 'shear_Pa': non-finite value at row 1"):
+        w.append_fields(ft, bad_f)
+    with pytest.raises(ValueError, match=r"checkpoint 'z_n': non-finite"):
+        w.write_checkpoint(1, 0.1, dict(state, z_n=np.full(3, np.nan)))
+    with pytest.raises(ValueError, match=r"unknown name\(s\) \['speed'\]"):
+        w.append_series(dict(ser, speed=ser["time_s"]))
+    with pytest.raises(ValueError, match=r"missing \['moment_N'\]"):
+        w.append_series({k: v for k, v in ser.items() if k != "moment_N"})
+    with pytest.raises(ValueError, match="strictly increasing"):
+        w.append_series(chunk(0)[1])
+    with pytest.raises(ValueError, match=r"shape \(1, 3\), expected \(1, 257\)"):
+        w.append_fields(ft, {n: a[:, :3] for n, a in fields.items()})
+    w.close(complete=False)
+    run = read_run(p)  # nothing of the refused appends was written
+    assert_run_equals(run, 1)
+    assert not run.complete
+
+
+def test_overwrite_refused_unless_asked(tmp_path):
+    p = tmp_path / "run.h5"
+    write(p, 1).close(complete=True)
+    with pytest.raises(RunExistsError, match="--overwrite .* --resume"):
+        write(p, 1)
+    assert isinstance(RunExistsError("x"), ValueError)  # the CLI turns it into exit 2
+    assert_run_equals(read_run(p), 1)
+    RunWriter(p, scenario_text=TOML, version="0", groups={}, x_m=[0.0, 1.0],
+              overwrite=True).close(complete=False)
+    assert len(read_run(p).time_s) == 0
+
+
+def test_resume_truncates_to_checkpoint_and_continues_identically(tmp_path):
+    ref = tmp_path / "ref.h5"
+    write(ref, 5).close(complete=True)
+    p = tmp_path / "run.h5"
+    w = write(p, 3)  # checkpoint after chunk 2
+    t, ser, ft, fields, _ = chunk(3)  # chunk 3 appended and flushed, no checkpoint
+    w.append_series(ser)
+    w.append_fields(ft, fields)
+    w.close(complete=False)
+    assert len(read_run(p).time_s) == 4 * ROWS
+    with pytest.raises(ValueError, match="different scenario"):
+        RunWriter.resume(p, scenario_text="other")
+    w, state, step, t_ck = RunWriter.resume(p, scenario_text=TOML)
+    assert step == 2 and t_ck == chunk(2)[0][-1]
+    for n, v in chunk(2)[4].items():
+        np.testing.assert_array_equal(state[n], v)
+    assert (w.series_rows, w.field_rows) == (3 * ROWS, 3)
+    write(p, 2, start=3, writer=w).close(complete=True)
+    a, b = read_run(ref), read_run(p)
+    assert_run_equals(b, 5)
+    with pytest.raises(ValueError, match="run is complete"):
+        RunWriter.resume(p)
+
+
+def test_resume_without_checkpoint_refused(tmp_path):
+    p = tmp_path / "run.h5"
+    write(p, 2, checkpoint=False).close(complete=False)
+    with pytest.raises(ValueError, match="no checkpoint"):
+        RunWriter.resume(p)
+
+
+def test_deterministic_contents(tmp_path):
+    paths = [tmp_path / "a.h5", tmp_path / "b.h5"]
+    for p in paths:
+        write(p, 2).close(complete=True)
+        time.sleep(0.01)
+    with h5py.File(paths[0]) as f, h5py.File(paths[1]) as g:
+        assert sorted(f) == sorted(g)
+        a = {k: v for k, v in f.attrs.items() if k != "created_utc"}
+        b = {k: v for k, v in g.attrs.items() if k != "created_utc"}
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                other = g[name]
+                assert obj.dtype == other.dtype and obj[()].tobytes() == other[()].tobytes(), name
+                assert dict(obj.attrs).keys() == dict(other.attrs).keys()
+        f.visititems(visit)
+
+
+_KILL_WRITER = r"""
+import sys
+sys.path.insert(0, {root!r}); sys.path.insert(0, {tests!r})
+import test_output as T
+w = T.write({path!r}, 0)
+c = 0
+while True:
+    t, ser, ft, fields, state = T.chunk(c)
+    w.append_series(ser)
+    w.append_fields(ft, fields)
+    w.write_checkpoint(c, float(t[-1]), state)
+    print(c, flush=True)
+    c += 1
+"""
+
+
+def kill_mid_run(path: Path, min_chunks: int, delay_s: float) -> int:
+    """Start a writer, let it flush >= min_chunks chunks, SIGKILL it delay_s later.
+
+    Returns the number of chunks it reported flushed before the kill.
+    """
+    code = _KILL_WRITER.format(root=str(ROOT), tests=str(ROOT / "tests"), path=str(path))
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    done = -1
+    try:
+        while done + 1 < min_chunks:
+            line = proc.stdout.readline()
+            assert line, "writer died"
+            done = int(line)
+        time.sleep(delay_s)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    for line in proc.stdout.read().split():  # reported after the delay, before the kill
+        done = int(line)
+    proc.stdout.close()
+    return done + 1
+
+
+def check_killed_file(path: Path, flushed: int):
+    run = read_run(path)
+    n = len(run.time_s) // ROWS
+    # every flushed chunk is there; at most the one being written beyond
+    assert flushed <= n <= flushed + 1, (flushed, n)
+    assert len(run.time_s) == n * ROWS and len(run.field_time_s) == n
+    assert_run_equals(run, n)
+    assert not run.complete
+    w, state, step, _ = RunWriter.resume(path)
+    assert step >= flushed - 1
+    np.testing.assert_array_equal(state["z_n"], chunk(step)[4]["z_n"])
+    write(path, 2, start=step + 1, writer=w).close(complete=True)
+    assert_run_equals(read_run(path), step + 3)
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.013])
+def test_sigkill_leaves_a_readable_resumable_file(tmp_path, delay_s):
+    p = tmp_path / "killed.h5"
+    flushed = kill_mid_run(p, 3, delay_s)
+    check_killed_file(p, flushed)
+
+
+@pytest.mark.slow
+def test_sigkill_at_many_moments(tmp_path):
+    rng = np.random.default_rng(0)
+    for i in range(60):
+        p = tmp_path / f"killed{i}.h5"
+        flushed = kill_mid_run(p, 2, float(rng.uniform(0, 0.05)))
+        check_killed_file(p, flushed)

@@ -1,0 +1,477 @@
+"""The run file: a transient run's time history in HDF5 (writer, reader, resume).
+
+Layout (docs/formats.md is the reference; SI units, names that other tools rely on):
+
+    /                     root attributes: scenario_toml, viscoroll_version,
+                          groups_<name> (K, C, K1, C1, beta, W, mu, ...), complete,
+                          series_rows, field_rows, format, format_version,
+                          created_utc (the only non-deterministic attribute), extras
+    /time_s               (n_steps,)   dimension scale [s]
+    /<series>             (n_steps,)   on time_s: position_m, velocity_m_per_s, ...
+    /x_m                  (n_grid,)    dimension scale: base material points [m], fixed frame
+    /field_time_s         (n_snap,)    dimension scale [s]
+    /<field>              (n_snap, n_grid) on (field_time_s, x_m): pressure_Pa, ...
+    /checkpoint           group: the simulator's state at the last checkpoint
+
+Every dataset carries ``units`` and ``description`` attributes, taken from the
+tables `SERIES` and `FIELDS` below (a name missing from them is an error: the file
+stays self-describing). The dimension scales are netCDF-4 style, so the file opens
+with ``xarray.open_dataset(path, engine="h5netcdf")``.
+
+Robustness (issue 6.3): datasets are chunked and resizable; `RunWriter.flush`
+(after every chunk of steps) first flushes the data, then records the row counts in
+the root attributes ``series_rows``/``field_rows`` and flushes again. A reader of an
+incomplete file trusts only those committed rows. The file is written with HDF5's
+default (earliest) file format, whose superblock has no "open for writing" flag, so
+a file left by a killed writer opens without h5clear. NaN or inf is never written:
+appends are checked before anything is written. This module is numpy/h5py only.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+from dataclasses import dataclass
+from typing import Mapping
+
+import h5py
+import numpy as np
+
+__all__ = [
+    "SERIES",
+    "FIELDS",
+    "RunWriter",
+    "Run",
+    "RunExistsError",
+    "read_run",
+]
+
+FORMAT = "viscoroll-run"
+FORMAT_VERSION = 1
+
+# name: (units, dtype, description). Frames: "fixed" = base frame X; edges and
+# zones are given relative to the cylinder centre (moving frame x = X - X_c).
+SERIES: dict[str, tuple[str, str, str]] = {
+    "time_s": ("s", "f8", "time since the start of the run"),
+    "position_m": ("m", "f8", "cylinder centre X_c in the fixed (base) frame; X_c(0) = 0"),
+    "velocity_m_per_s": ("m/s", "f8", "cylinder velocity V = dX_c/dt"),
+    "omega_R_m_per_s": ("m/s", "f8", "cylinder surface speed omega R"),
+    "slip_velocity_m_per_s": ("m/s", "f8", "rigid slip velocity V - omega R (MODEL.md section 2)"),
+    "normal_load_N_per_m": ("N/m", "f8", "normal load w per unit length"),
+    "tangential_force_N_per_m": ("N/m", "f8",
+                                 "tangential force Q = integral of tau dX, the shear the "
+                                 "cylinder exerts on the base, positive in +X"),
+    "moment_N": ("N m/m", "f8", "moment per unit length about the cylinder axis (eq. 4.1)"),
+    "rolling_friction_coefficient": ("1", "f8", "mu_R = m/(w R) = M/W (MODEL.md section 3)"),
+    "contact_left_m": ("m", "f8", "trailing (-x) contact edge relative to the centre"),
+    "contact_right_m": ("m", "f8", "leading (+x) contact edge relative to the centre"),
+    "stick_left_m": ("m", "f8", "left edge of the largest stick zone relative to the "
+                     "centre (equal to stick_right_m when there is none)"),
+    "stick_right_m": ("m", "f8", "right edge of the largest stick zone relative to the centre"),
+    "stick_fraction": ("1", "f8", "stick length over contact length"),
+    "approach_m": ("m", "f8", "approach gamma (depends on the log kernel's reference "
+                   "length, MODEL.md section 4)"),
+    "layer_penetration_max_m": ("m", "f8", "maximum layer penetration v3 over the "
+                                "contact (Delta_max R)"),
+    "external_work_J_per_m": ("J/m", "f8", "work done on the system since t = 0 "
+                              "(MODEL.md section 5.7)"),
+    "stored_energy_J_per_m": ("J/m", "f8", "elastic energy stored in the bodies and "
+                              "the layer springs"),
+    "dashpot_dissipation_normal_J_per_m": ("J/m", "f8", "energy dissipated in the normal "
+                                           "dashpots since t = 0: int (h/eta_n) p^2"),
+    "dashpot_dissipation_shear_J_per_m": ("J/m", "f8", "energy dissipated in the shear "
+                                          "dashpots since t = 0: int (h/eta_tau) tau^2"),
+    "friction_dissipation_J_per_m": ("J/m", "f8", "energy dissipated by slip since "
+                                     "t = 0: int tau s_dot"),
+    "energy_residual_J_per_m": ("J/m", "f8", "external work minus stored energy minus "
+                                "dissipation (zero up to discretisation error)"),
+    "iterations_normal": ("1", "i8", "iterations of the normal contact solve in the step"),
+    "iterations_tangential": ("1", "i8", "iterations of the stick/slip solve in the step"),
+}
+
+FIELDS: dict[str, tuple[str, str, str]] = {
+    "pressure_Pa": ("Pa", "f8", "contact pressure p >= 0 at the base material points"),
+    "shear_Pa": ("Pa", "f8", "shear traction tau the cylinder exerts on the base, +X"),
+    "dashpot_normal_m": ("m", "f8", "normal dashpot displacement z_n of the layer (eq. 1.7)"),
+    "dashpot_shear_m": ("m", "f8", "shear dashpot displacement z_tau of the layer (eq. 1.7)"),
+    "stick_mask": ("1", "i1", "1 where the point sticks, 0 where it slips or is out of contact"),
+}
+
+_SCALES = {
+    "time_s": ("s", "time since the start of the run (axis of the series)"),
+    "field_time_s": ("s", "time of the field snapshots (axis of the fields)"),
+    "x_m": ("m", "base material points, fixed frame (axis of the fields)"),
+}
+_RESERVED = {"scenario_toml", "viscoroll_version", "complete", "series_rows",
+             "field_rows", "format", "format_version", "created_utc"}
+_SERIES_CHUNK = 4096
+_CKPT, _CKPT_NEW = "checkpoint", "checkpoint_new"
+
+
+class RunExistsError(FileExistsError, ValueError):
+    """The run file exists and neither overwrite nor resume was asked for."""
+
+
+def _finite_check(kind: str, name: str, a: np.ndarray, row0: int) -> None:
+    if a.dtype.kind == "f" and a.size and not np.all(np.isfinite(a)):
+        flat = np.argmax(~np.isfinite(a).reshape(a.shape[0] if a.ndim else 1, -1).all(axis=1))
+        raise ValueError(f"{kind} {name!r}: non-finite value at row {row0 + int(flat)} "
+                         f"(row {int(flat)} of this append); nothing was written")
+
+
+def _cast(kind: str, name: str, value, dtype: str) -> np.ndarray:
+    a = np.asarray(value)
+    want = np.dtype(dtype)
+    if want.kind in "iu" and a.dtype.kind not in "iub":
+        raise ValueError(f"{kind} {name!r}: integer data expected, got dtype {a.dtype}")
+    if a.dtype.kind not in "iubf":
+        raise ValueError(f"{kind} {name!r}: numeric data expected, got dtype {a.dtype}")
+    return a.astype(want, copy=False)
+
+
+def _append(d: h5py.Dataset, a: np.ndarray, n0: int, m: int) -> None:
+    """Grow d along axis 0 from n0 to n0 + m rows and write a there.
+
+    write_direct: about half the per-call cost of slice assignment (measured).
+    """
+    if m == 0:
+        return
+    d.resize((n0 + m,) + d.shape[1:])
+    d.write_direct(np.ascontiguousarray(a, dtype=d.dtype), dest_sel=np.s_[n0:n0 + m])
+
+
+class RunWriter:
+    """Writes a run file chunk by chunk (see the module docstring for the layout).
+
+    Arguments:
+        path: the file to create.
+        scenario_text: the scenario's TOML (stored verbatim as ``scenario_toml``).
+        version: the package version (``viscoroll_version``).
+        groups: dimensionless groups, stored as ``groups_<name>`` floats.
+        x_m: (n_grid,) the grid of base material points [m], fixed frame.
+        attrs: extra root attributes (str, numbers, bools, small arrays).
+        overwrite: replace an existing file; otherwise `RunExistsError`.
+    """
+
+    def __init__(self, path, *, scenario_text: str, version: str,
+                 groups: Mapping[str, float], x_m: np.ndarray,
+                 attrs: Mapping | None = None, overwrite: bool = False):
+        path = os.fspath(path)
+        if os.path.exists(path) and not overwrite:
+            raise RunExistsError(f"{path}: run file exists; pass --overwrite to replace "
+                                 "it or --resume to continue it")
+        x = np.asarray(x_m, dtype=np.float64)
+        if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)) or np.any(np.diff(x) <= 0):
+            raise ValueError("x_m: must be a 1-D, finite, strictly increasing grid of "
+                             f">= 2 points [m]; got shape {x.shape}")
+        extra = dict(attrs or {})
+        clash = sorted(k for k in extra if k in _RESERVED or k.startswith("groups_"))
+        if clash:
+            raise ValueError(f"attrs: reserved attribute names {clash}")
+        f = h5py.File(path, "w", track_order=True)
+        try:
+            a = f.attrs
+            a["format"] = FORMAT
+            a["format_version"] = np.int64(FORMAT_VERSION)
+            a["viscoroll_version"] = str(version)
+            a["scenario_toml"] = str(scenario_text)
+            for k, v in groups.items():
+                a[f"groups_{k}"] = np.float64(v)
+            for k, v in extra.items():
+                a[k] = v
+            a["complete"] = np.bool_(False)
+            a["series_rows"] = np.int64(0)
+            a["field_rows"] = np.int64(0)
+            a["created_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            xs = f.create_dataset("x_m", data=x, track_times=False)
+            for name, shape, chunk in (("time_s", (0,), (_SERIES_CHUNK,)),
+                                       ("field_time_s", (0,), (64,))):
+                f.create_dataset(name, shape=shape, maxshape=(None,), chunks=chunk,
+                                 dtype="f8", track_times=False)
+            for name in _SCALES:
+                f[name].make_scale(name)
+                f[name].attrs["units"], f[name].attrs["description"] = _SCALES[name]
+            del xs
+            f.flush()
+        except BaseException:
+            f.close()
+            raise
+        self._init_open(f, path)
+
+    def _init_open(self, f: h5py.File, path: str) -> None:
+        self._f = f
+        self._ds: dict[str, h5py.Dataset] = {}  # handles: a group lookup costs ~0.1 ms
+        self.path = path
+        self._series = sorted(k for k in f if k in SERIES and k != "time_s") or None
+        self._fields = sorted(k for k in f if k in FIELDS) or None
+        if self._series is not None:
+            self._series = ["time_s"] + self._series
+        self.n_grid = int(f["x_m"].shape[0])
+
+    def _d(self, name: str) -> h5py.Dataset:
+        d = self._ds.get(name)
+        if d is None:
+            d = self._ds[name] = self._f[name]
+        return d
+
+    # -- rows ---------------------------------------------------------------------
+    @property
+    def series_rows(self) -> int:
+        """Rows of the series written so far (flushed or not)."""
+        return int(self._d("time_s").shape[0])
+
+    @property
+    def field_rows(self) -> int:
+        """Field snapshots written so far."""
+        return int(self._d("field_time_s").shape[0])
+
+    # -- appends ------------------------------------------------------------------
+    def _names(self, kind: str, given, known: list | None, table: dict) -> list:
+        names = list(given)
+        unknown = sorted(n for n in names if n not in table)
+        if unknown:
+            raise ValueError(f"{kind}: unknown name(s) {unknown}; add them with units and "
+                             f"a description to transient.output.{kind.upper()}")
+        if known is not None and set(names) != set(known):
+            raise ValueError(f"{kind}: names must be the same in every append; missing "
+                             f"{sorted(set(known) - set(names))}, new "
+                             f"{sorted(set(names) - set(known))}")
+        return names
+
+    @staticmethod
+    def _times(kind: str, t: np.ndarray, last) -> None:
+        if t.size and (np.any(np.diff(t) <= 0) or (last is not None and t[0] <= last)):
+            raise ValueError(f"{kind}: times must be strictly increasing across appends "
+                             f"(last written {last}, got {t[:3]}...)")
+
+    def append_series(self, data: Mapping[str, np.ndarray]) -> None:
+        """Append k rows to the scalar series.
+
+        data: name -> (k,) array, names from `SERIES`, ``time_s`` included, the same
+        set in every call (datasets are created on the first call). Everything is
+        checked (lengths, NaN/inf, increasing time) before anything is written.
+        """
+        names = self._names("series", data, self._series, SERIES)
+        if "time_s" not in names:
+            raise ValueError("series: 'time_s' must be among the appended series")
+        n0 = self.series_rows
+        arrays = {n: _cast("series", n, data[n], SERIES[n][1]) for n in names}
+        k = {a.shape for a in arrays.values()}
+        if len(k) != 1 or len(next(iter(k))) != 1:
+            raise ValueError(f"series: all arrays must be 1-D of one length; got "
+                             f"{ {n: a.shape for n, a in arrays.items()} }")
+        for n, a in arrays.items():
+            _finite_check("series", n, a, n0)
+        t = arrays["time_s"]
+        self._times("series time_s", t, self._d("time_s")[n0 - 1] if n0 else None)
+        if self._series is None:
+            self._series = ["time_s"] + sorted(n for n in names if n != "time_s")
+            ts = self._f["time_s"]
+            for n in self._series[1:]:
+                units, dtype, desc = SERIES[n]
+                d = self._f.create_dataset(n, shape=(0,), maxshape=(None,), dtype=dtype,
+                                           chunks=(_SERIES_CHUNK,), track_times=False)
+                d.attrs["units"], d.attrs["description"] = units, desc
+                d.dims[0].attach_scale(ts)
+        m = t.shape[0]
+        for n in self._series:
+            _append(self._d(n), arrays[n], n0, m)
+
+    def append_fields(self, time_s: np.ndarray, fields: Mapping[str, np.ndarray]) -> None:
+        """Append k snapshots: time_s (k,) [s]; fields: name -> (k, n_grid), names from
+        `FIELDS`, the same set in every call. Checked before anything is written."""
+        names = self._names("fields", fields, self._fields, FIELDS)
+        t = _cast("fields", "field_time_s", time_s, "f8")
+        if t.ndim != 1:
+            raise ValueError(f"fields: time_s must be 1-D; got shape {t.shape}")
+        n0 = self.field_rows
+        _finite_check("fields", "field_time_s", t, n0)
+        arrays = {n: _cast("fields", n, fields[n], FIELDS[n][1]) for n in names}
+        for n, a in arrays.items():
+            if a.shape != (t.shape[0], self.n_grid):
+                raise ValueError(f"fields {n!r}: shape {a.shape}, expected "
+                                 f"({t.shape[0]}, {self.n_grid})")
+            _finite_check("fields", n, a, n0)
+        self._times("field_time_s", t, self._d("field_time_s")[n0 - 1] if n0 else None)
+        if self._fields is None:
+            self._fields = sorted(names)
+            rows = max(1, min(64, 65536 // self.n_grid))
+            for n in self._fields:
+                units, dtype, desc = FIELDS[n]
+                d = self._f.create_dataset(n, shape=(0, self.n_grid),
+                                           maxshape=(None, self.n_grid), dtype=dtype,
+                                           chunks=(rows, self.n_grid), track_times=False)
+                d.attrs["units"], d.attrs["description"] = units, desc
+                d.dims[0].attach_scale(self._f["field_time_s"])
+                d.dims[1].attach_scale(self._f["x_m"])
+        m = t.shape[0]
+        _append(self._d("field_time_s"), t, n0, m)
+        for n in self._fields:
+            _append(self._d(n), arrays[n], n0, m)
+
+    # -- checkpoints, flush, close -----------------------------------------------
+    def write_checkpoint(self, step: int, t: float, state: Mapping[str, np.ndarray]) -> None:
+        """Replace the checkpoint with the simulator's ``state`` after ``step`` at time t [s].
+
+        state: name -> array (any shape, numeric; no NaN/inf). Records the series and
+        field rows written so far, to which `resume` truncates. The new group is
+        written and flushed before the old one is removed; `resume` takes whichever
+        complete one has the larger step.
+        """
+        arrays = {}
+        for n, v in state.items():
+            if not isinstance(n, str) or not n or "/" in n or n.startswith("."):
+                raise ValueError(f"checkpoint: bad state name {n!r}")
+            a = _cast("checkpoint", n, v, np.asarray(v).dtype.str)
+            _finite_check("checkpoint", n, a.reshape(1, -1) if a.ndim == 0 else a, 0)
+            arrays[n] = a
+        f = self._f
+        if _CKPT_NEW in f:
+            del f[_CKPT_NEW]
+        g = f.create_group(_CKPT_NEW, track_order=True)
+        for n, a in arrays.items():
+            g.create_dataset(n, data=a, track_times=False)
+        g.attrs["step"] = np.int64(step)
+        g.attrs["t_s"] = np.float64(t)
+        g.attrs["series_rows"] = np.int64(self.series_rows)
+        g.attrs["field_rows"] = np.int64(self.field_rows)
+        self.flush()
+        g.attrs["valid"] = np.bool_(True)
+        f.flush()
+        if _CKPT in f:
+            del f[_CKPT]
+        f.move(_CKPT_NEW, _CKPT)
+        f.flush()
+
+    def flush(self) -> None:
+        """Make everything appended so far durable: data first, then the row counts."""
+        self._f.flush()
+        self._f.attrs["series_rows"] = np.int64(self.series_rows)
+        self._f.attrs["field_rows"] = np.int64(self.field_rows)
+        self._f.flush()
+
+    def close(self, complete: bool) -> None:
+        """Flush and close; ``complete=True`` marks a finished run. Idempotent."""
+        if not self._f.id.valid:
+            return
+        self.flush()
+        if complete:
+            self._f.attrs["complete"] = np.bool_(True)
+        self._f.close()
+
+    def __enter__(self) -> "RunWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close(complete=False)
+
+    # -- resume -------------------------------------------------------------------
+    @classmethod
+    def resume(cls, path, *, scenario_text: str | None = None):
+        """Reopen an incomplete run file at its last checkpoint.
+
+        Truncates the series and fields to the rows recorded at the checkpoint.
+        scenario_text: if given, must equal the file's ``scenario_toml``.
+        Returns (writer, state: dict[str, np.ndarray], step: int, t: float [s]).
+        Raises ValueError for a complete file, a file without a checkpoint, a
+        scenario mismatch or a file that is not a run file.
+        """
+        path = os.fspath(path)
+        try:
+            f = h5py.File(path, "r+")
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot open the run file to resume: {exc}") from None
+        try:
+            if f.attrs.get("format") != FORMAT:
+                raise ValueError(f"{path}: not a viscoroll run file")
+            if bool(f.attrs["complete"]):
+                raise ValueError(f"{path}: run is complete, nothing to resume; pass "
+                                 "--overwrite to run it again")
+            if scenario_text is not None and f.attrs["scenario_toml"] != scenario_text:
+                raise ValueError(f"{path}: the file was written for a different scenario "
+                                 "text; resume needs the same scenario (or --overwrite)")
+            cands = [f[g] for g in (_CKPT, _CKPT_NEW)
+                     if g in f and bool(f[g].attrs.get("valid", False))]
+            if not cands:
+                raise ValueError(f"{path}: no checkpoint to resume from; pass --overwrite "
+                                 "to start again")
+            g = max(cands, key=lambda g: int(g.attrs["step"]))
+            ns, nf = int(g.attrs["series_rows"]), int(g.attrs["field_rows"])
+            state = {n: g[n][()] for n in g}
+            step, t = int(g.attrs["step"]), float(g.attrs["t_s"])
+            if g.name.lstrip("/") == _CKPT_NEW:
+                if _CKPT in f:
+                    del f[_CKPT]
+                f.move(_CKPT_NEW, _CKPT)
+            elif _CKPT_NEW in f:
+                del f[_CKPT_NEW]
+            for n in list(f):
+                if n in SERIES:
+                    f[n].resize((ns,))
+                elif n == "field_time_s":
+                    f[n].resize((nf,))
+                elif n in FIELDS:
+                    f[n].resize((nf, f[n].shape[1]))
+        except BaseException:
+            f.close()
+            raise
+        w = cls.__new__(cls)
+        w._init_open(f, path)
+        w.flush()
+        return w, state, step, t
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """A run file's contents as arrays (`read_run`).
+
+    series: name -> (n_steps,) (time_s excluded: see ``time_s``); fields: name ->
+    (n_snapshots, n_grid); x_m (n_grid,) [m]; time_s (n_steps,) [s]; field_time_s
+    (n_snapshots,) [s]; attrs: every root attribute (python/numpy values);
+    groups: the dimensionless groups; complete: the run finished; scenario_text:
+    the scenario TOML; version: the writing package's version; checkpoint_step:
+    the step of the last checkpoint or None. Only rows committed by a flush.
+    """
+
+    series: dict
+    fields: dict
+    x_m: np.ndarray
+    time_s: np.ndarray
+    field_time_s: np.ndarray
+    attrs: dict
+    groups: dict
+    complete: bool
+    scenario_text: str
+    version: str
+    checkpoint_step: int | None
+
+
+def read_run(path) -> Run:
+    """Read a run file (complete or not) into arrays; only flushed rows are returned."""
+    path = os.fspath(path)
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot open the run file: {exc}") from None
+    with f:
+        if f.attrs.get("format") != FORMAT:
+            raise ValueError(f"{path}: not a viscoroll run file")
+        attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
+        s_names = [n for n in f if n in SERIES]
+        f_names = [n for n in f if n in FIELDS]
+        ns = min([int(attrs["series_rows"])] + [f[n].shape[0] for n in s_names])
+        nf = min([int(attrs["field_rows"]), f["field_time_s"].shape[0]]
+                 + [f[n].shape[0] for n in f_names])
+        series = {n: f[n][:ns] for n in s_names if n != "time_s"}
+        fields = {n: f[n][:nf] for n in f_names}
+        ck = None
+        for g in (_CKPT, _CKPT_NEW):
+            if g in f and bool(f[g].attrs.get("valid", False)):
+                ck = max(ck or 0, int(f[g].attrs["step"]))
+        return Run(
+            series=series, fields=fields, x_m=f["x_m"][:], time_s=f["time_s"][:ns],
+            field_time_s=f["field_time_s"][:nf], attrs=attrs,
+            groups={k[len("groups_"):]: v for k, v in attrs.items() if k.startswith("groups_")},
+            complete=bool(attrs["complete"]), scenario_text=attrs["scenario_toml"],
+            version=attrs["viscoroll_version"], checkpoint_step=ck,
+        )
