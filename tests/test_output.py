@@ -259,3 +259,9 @@ def test_sigkill_at_many_moments(tmp_path):
         p = tmp_path / f"killed{i}.h5"
         flushed = kill_mid_run(p, 2, float(rng.uniform(0, 0.05)))
         check_killed_file(p, flushed)
+
+
+def test_docs_list_every_series_and_field():
+    doc = (ROOT / "docs" / "formats.md").read_text()
+    for n, (units, dtype, _) in {**SERIES, **FIELDS}.items():
+        assert f"| `{n}` | {units} | {dtype} |" in doc, n

@@ -339,3 +339,11 @@ def test_property_loads_or_raises_scenario_error(doc):
     assert np.all(np.diff(s.time_s) > 0) and s.time_s[0] == 0
     assert (s.tangential_force_N_per_m is None) != (s.slip_velocity_m_per_s is None)
     assert math.isfinite(s.travel_m) and s.peak_load > 0
+
+
+def test_docs_list_every_key():
+    from transient.scenario import _SECTIONS
+    doc = (ROOT / "docs" / "formats.md").read_text()
+    for sec, keys in _SECTIONS.items():
+        for k in keys:
+            assert re.search(rf"`\[{sec}\][^`]*\b{k}\b", doc) or f"`{k}`" in doc, (sec, k)

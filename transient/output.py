@@ -61,7 +61,8 @@ SERIES: dict[str, tuple[str, str, str]] = {
     "tangential_force_N_per_m": ("N/m", "f8",
                                  "tangential force Q = integral of tau dX, the shear the "
                                  "cylinder exerts on the base, positive in +X"),
-    "moment_N": ("N m/m", "f8", "moment per unit length about the cylinder axis (eq. 4.1)"),
+    "moment_N": ("N m/m", "f8", "moment m per unit length about the cylinder axis "
+                 "(paper eq. 4.1: M = 2m/(pi E* R^2))"),
     "rolling_friction_coefficient": ("1", "f8", "mu_R = m/(w R) = M/W (MODEL.md section 3)"),
     "contact_left_m": ("m", "f8", "trailing (-x) contact edge relative to the centre"),
     "contact_right_m": ("m", "f8", "leading (+x) contact edge relative to the centre"),
@@ -77,12 +78,14 @@ SERIES: dict[str, tuple[str, str, str]] = {
                               "(MODEL.md section 5.7)"),
     "stored_energy_J_per_m": ("J/m", "f8", "elastic energy stored in the bodies and "
                               "the layer springs"),
-    "dashpot_dissipation_normal_J_per_m": ("J/m", "f8", "energy dissipated in the normal "
-                                           "dashpots since t = 0: int (h/eta_n) p^2"),
-    "dashpot_dissipation_shear_J_per_m": ("J/m", "f8", "energy dissipated in the shear "
-                                          "dashpots since t = 0: int (h/eta_tau) tau^2"),
+    "dashpot_dissipation_normal_J_per_m": (
+        "J/m", "f8", "energy dissipated in the normal dashpots since t = 0: "
+        "time integral of int (h/eta_n) p^2 dX"),
+    "dashpot_dissipation_shear_J_per_m": (
+        "J/m", "f8", "energy dissipated in the shear dashpots since t = 0: "
+        "time integral of int (h/eta_tau) tau^2 dX"),
     "friction_dissipation_J_per_m": ("J/m", "f8", "energy dissipated by slip since "
-                                     "t = 0: int tau s_dot"),
+                                     "t = 0: time integral of int tau s_dot dX"),
     "energy_residual_J_per_m": ("J/m", "f8", "external work minus stored energy minus "
                                 "dissipation (zero up to discretisation error)"),
     "iterations_normal": ("1", "i8", "iterations of the normal contact solve in the step"),
