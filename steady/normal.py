@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,6 +50,8 @@ __all__ = ["NormalSolution", "solve_normal", "DEFAULT_N"]
 
 #: Gauss-Legendre nodes per panel at default settings (see docs/steady.md).
 DEFAULT_N = 8
+#: Above this K, C = 0 (no layer spring) is not resolved to 1e-6 (docs/steady.md).
+_K_MAX_NO_SPRING = 30.0
 
 
 # --- Legendre machinery on the reference panel t in [-1, 1] -----------------------
@@ -101,7 +104,7 @@ def _log_moments(tau, nmax):
     return I
 
 
-def _graded_breaks(levels, ratio=0.25):
+def _graded_breaks(levels, ratio=0.3):
     """Panel ends on [-1, 1]: 4 equal panels on [-1/2, 1/2], and geometric panels
     of widths (1/2) ratio^k towards each edge (smallest (1/2) ratio^levels)."""
     d = 0.5 * ratio ** np.arange(levels + 1)            # distances to the edge
@@ -128,10 +131,11 @@ class _Operators:
 def _operators(n: int) -> _Operators:
     """Build (once per n) the product-integration matrices on the graded mesh.
 
-    The grading depth grows with n (levels = 2n - 4, at most 20, ratio 1/4), so that refining n
-    refines both the polynomial degree and the edge resolution.
+    The grading depth grows with n (levels = 2n - 2, at most 24, ratio 0.3; the
+    smallest panel is 2.4e-8 at n = 8), so that refining n refines both the
+    polynomial degree and the edge resolution.
     """
-    breaks = _graded_breaks(levels=min(max(2 * n - 4, 4), 20))
+    breaks = _graded_breaks(levels=min(2 * n - 2, 24))
     npan = breaks.size - 1
     mid = 0.5 * (breaks[1:] + breaks[:-1])
     half = 0.5 * (breaks[1:] - breaks[:-1])
@@ -347,6 +351,12 @@ def solve_normal(K, C, W=None, *, D=None, elastic: bool = True, n: int = DEFAULT
         raise ValueError("C = 0: the rigid-body mode (elastic=False, eq. 2.5) needs "
                          "C in (0, inf)")
     n = _check_n(n)
+    if elastic and C == 0.0 and K > _K_MAX_NO_SPRING:
+        warnings.warn(
+            f"solve_normal: C = 0 with K = {K:g} > {_K_MAX_NO_SPRING:g}: the leading-edge "
+            f"exponent atan(pi/K)/pi = {math.atan2(math.pi, K) / math.pi:.3f} is below what "
+            "the graded mesh resolves; errors grow to ~1e-2 at K = 100 (docs/steady.md)",
+            RuntimeWarning, stacklevel=2)
     ops = _operators(n)
 
     if D is not None:
