@@ -347,3 +347,27 @@ def test_docs_list_every_key():
     for sec, keys in _SECTIONS.items():
         for k in keys:
             assert re.search(rf"`\[{sec}\][^`]*\b{k}\b", doc) or f"`{k}`" in doc, (sec, k)
+
+
+_FRAGMENTS = st.sampled_from(
+    ["[cylinder]", "[motion]", "[[base]]", "radius_m = ", "time_s = [", "]", ",", "=",
+     "inf", "nan", "-1", "1e999", '"x"', "true", "{", "}", "\n", " ", "[layer]",
+     "a.b = 1", "# c", "0x10", "1979-05-27", "'''", "[" * 3000])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(st.text(max_size=200), st.lists(_FRAGMENTS, max_size=40).map("".join)))
+def test_property_arbitrary_text_raises_only_scenario_error(text):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text)
+    assert info.value.problems and all("\n" not in p for p in info.value.problems)
+
+
+def test_deep_nesting_and_long_values_give_short_messages():
+    with pytest.raises(ScenarioError, match="nested too deeply"):
+        parse_scenario("x = " + "[" * 100000)
+    doc = _doc()
+    doc["cylinder"]["radius_m"] = "r" * 10000
+    doc["motion"]["velocity_m_per_s"] = {"k": 1}
+    problems = _problems(_dump(doc))
+    assert len(problems) == 2 and all(len(p) < 200 for p in problems), problems

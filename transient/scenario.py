@@ -60,7 +60,13 @@ class _NotANumber:
         self.value = value
 
     def __repr__(self):
-        return repr(self.value)
+        return _short(self.value)
+
+
+def _short(value, limit: int = 40) -> str:
+    """repr(value), cut to ``limit`` characters: messages stay one short line."""
+    r = repr(value)
+    return r if len(r) <= limit else r[: limit - 3] + "..."
 
 
 def _as_number(value, *, inf_string_ok: bool = False):
@@ -72,6 +78,8 @@ def _as_number(value, *, inf_string_ok: bool = False):
     if isinstance(value, str):
         if inf_string_ok and value.strip().lower() in ("inf", "+inf"):
             return math.inf
+        return _NotANumber(value)
+    if isinstance(value, (list, dict)):
         return _NotANumber(value)
     if isinstance(value, int) and not isinstance(value, bool):
         try:
@@ -85,7 +93,7 @@ def _int(path: str, value, low: int, high: int, problems: list[str]) -> int | No
     """A TOML integer in [low, high], or None with a problem recorded."""
     rng = f"[{low}, {high}]"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        problems.append(f"{path} = {value!r}: must be an integer in {rng}")
+        problems.append(f"{path} = {_short(value)}: must be an integer in {rng}")
         return None
     if not low <= value <= high:
         problems.append(f"{path} = {value}: outside the allowed range {rng}")
@@ -104,7 +112,8 @@ def _num(path: str, value, unit: str, problems: list[str], **rng) -> float | Non
 
 def _choice(path: str, value, allowed: tuple[str, ...], problems: list[str]) -> str | None:
     if not isinstance(value, str) or value not in allowed:
-        problems.append(f"{path} = {value!r}: must be one of {', '.join(map(repr, allowed))}")
+        problems.append(f"{path} = {_short(value)}: must be one of "
+                        f"{', '.join(map(repr, allowed))}")
         return None
     return value
 
@@ -204,7 +213,7 @@ class Output:
                   low=0.0, low_open=True)
         cs = _int("output.chunk_steps", self.chunk_steps, 1, 10**7, p)
         if not isinstance(self.checkpoint, bool):
-            p.append(f"output.checkpoint = {self.checkpoint!r}: must be true or false")
+            p.append(f"output.checkpoint = {_short(self.checkpoint)}: must be true or false")
         if p:
             raise ScenarioError(p)
         object.__setattr__(self, "field_interval_s", fi)
@@ -280,7 +289,8 @@ def _physical(section: str, table: dict, problems: list[str]) -> dict | None:
 def _table(path: str, value, unit: str, problems: list[str], **rng) -> np.ndarray | None:
     """A motion table: a TOML array of >= 2 numbers, each checked with ``rng``."""
     if not isinstance(value, list):
-        problems.append(f"{path} = {value!r}: must be an array of at least 2 numbers [{unit}]")
+        problems.append(f"{path} = {_short(value)}: must be an array of at least 2 "
+                        f"numbers [{unit}]")
         return None
     if len(value) < 2:
         problems.append(f"{path}: has {len(value)} entries; needs at least 2 "
@@ -511,21 +521,23 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{source}: not valid TOML: {exc}"]) from None
+    except RecursionError:
+        raise ScenarioError([f"{source}: not valid TOML: nested too deeply"]) from None
     problems: list[str] = []
     for name, value in doc.items():
         if name not in _SECTIONS:
             kind = "section" if isinstance(value, dict) else "key"
-            problems.append(f"{name}: unknown {kind}; allowed sections: "
+            problems.append(f"{name[:40]}: unknown {kind}; allowed sections: "
                             f"{', '.join(_SECTIONS)}")
         elif not isinstance(value, dict):
-            problems.append(f"{name} = {value!r}: must be a table (a [{name}] section)")
+            problems.append(f"{name} = {_short(value)}: must be a table (a [{name}] section)")
     tables = {n: v for n, v in doc.items() if n in _SECTIONS and isinstance(v, dict)}
     for name, keys in _SECTIONS.items():
         if name not in doc and name not in _OPTIONAL_SECTIONS:
             problems.append(f"[{name}]: missing section (required)")
         for key in tables.get(name, {}):
             if key not in keys:
-                problems.append(f"{name}.{key}: unknown key; allowed in [{name}]: "
+                problems.append(f"{name}.{key[:40]}: unknown key; allowed in [{name}]: "
                                 f"{', '.join(keys)}")
 
     phys = {n: _physical(n, tables[n], problems) for n in _PHYSICAL if n in tables}
