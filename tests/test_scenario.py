@@ -368,6 +368,6 @@ def test_deep_nesting_and_long_values_give_short_messages():
         parse_scenario("x = " + "[" * 100000)
     doc = _doc()
     doc["cylinder"]["radius_m"] = "r" * 10000
-    doc["motion"]["velocity_m_per_s"] = {"k": 1}
+    doc["motion"]["velocity_m_per_s"] = "v" * 10000
     problems = _problems(_dump(doc))
     assert len(problems) == 2 and all(len(p) < 200 for p in problems), problems
