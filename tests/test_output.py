@@ -72,7 +72,13 @@ def assert_run_equals(run, n_chunks: int):
 
 def test_round_trip(tmp_path):
     p = tmp_path / "run.h5"
-    write(p, 3).close(complete=True)
+    w = write(p, 2)
+    t, ser, ft, fields, state = chunk(2)
+    # integral floats are accepted for integer series (cast exactly)
+    w.append_series(dict(ser, iterations_tangential=ser["iterations_tangential"] * 1.0))
+    w.append_fields(ft, fields)
+    w.write_checkpoint(2, float(t[-1]), state)
+    w.close(complete=True)
     run = read_run(p)
     assert_run_equals(run, 3)
     np.testing.assert_array_equal(run.x_m, np.linspace(-1, 1, N_GRID))
@@ -119,6 +125,8 @@ def test_nan_and_bad_appends_refused(tmp_path):
         w.append_series(dict(ser, speed=ser["time_s"]))
     with pytest.raises(ValueError, match=r"missing \['moment_N'\]"):
         w.append_series({k: v for k, v in ser.items() if k != "moment_N"})
+    with pytest.raises(ValueError, match=r"'iterations_normal': integer data expected; row 2"):
+        w.append_series(dict(ser, iterations_normal=np.array([1.0, 2.0, 2.5] + [0.0] * 37)))
     with pytest.raises(ValueError, match="strictly increasing"):
         w.append_series(chunk(0)[1])
     with pytest.raises(ValueError, match=r"shape \(1, 3\), expected \(1, 257\)"):

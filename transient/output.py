@@ -125,7 +125,14 @@ def _finite_check(kind: str, name: str, a: np.ndarray, row0: int) -> None:
 def _cast(kind: str, name: str, value, dtype: str) -> np.ndarray:
     a = np.asarray(value)
     want = np.dtype(dtype)
-    if want.kind in "iu" and a.dtype.kind not in "iub":
+    if want.kind in "iu" and a.dtype.kind == "f":
+        # integral floats (a counter carried in a float diagnostics array) are cast
+        bad = ~(np.isfinite(a) & (a == np.round(a)))
+        if np.any(bad):
+            i = int(np.argmax(bad.reshape(a.shape[0] if a.ndim else 1, -1).any(axis=1)))
+            raise ValueError(f"{kind} {name!r}: integer data expected; row {i} of this "
+                             "append is not an integer; nothing was written")
+    elif want.kind in "iu" and a.dtype.kind not in "iub":
         raise ValueError(f"{kind} {name!r}: integer data expected, got dtype {a.dtype}")
     if a.dtype.kind not in "iubf":
         raise ValueError(f"{kind} {name!r}: numeric data expected, got dtype {a.dtype}")
