@@ -214,7 +214,7 @@ def _force_or_creepage(pressure, mu, T, delta):
         T = check_number("T", T, "", low=-lim * (1 + 1e-12), high=lim * (1 + 1e-12))
         T = min(max(T, -lim), lim)
     else:
-        delta = check_number("delta", delta, "", low=-1.0, high=1.0)
+        delta = check_number("delta", delta, "")
     return mu, T, delta
 
 
@@ -252,6 +252,25 @@ def _merge(zones):
 
 
 # --- the general solver (eqs. 3.2-3.5) ------------------------------------------------
+
+GRADING = (2, 4, 8, 16)  # end bands: 8 cells of h/2, 8 of h/4, 8 of h/8, 16 of h/16
+
+
+def shear_nodes(n: int) -> np.ndarray:
+    """Nodes of the general solver: n uniform cells of h = 2/n on [-1, 1], the last 8
+    cells at each end refined geometrically (h/2, h/4, h/8, then h/16 over the last h)
+    so that thin zones at the contact edges (leading-edge slip) are resolved."""
+    h = 2.0 / n
+    inner = np.linspace(-1.0 + 8 * h, 1.0 - 8 * h, n - 15)
+    band, x = [], 8 * h
+    for f in GRADING:
+        cells = 16 if f == GRADING[-1] else 8
+        band.append(x - (h / f) * np.arange(1, cells + 1))
+        x = band[-1][-1]
+    tail = np.concatenate(band)  # distances from the end, 7.5 h down to 0
+    tail[-1] = 0.0
+    return np.concatenate([-1.0 + tail[::-1], inner, 1.0 - tail])
+
 
 def _cauchy_matrix(xn: np.ndarray, xm: np.ndarray) -> np.ndarray:
     """H[i, j] with (H q)(xm_i) = CPV int q(t)/(xm_i - t) dt for q piecewise linear on xn.
@@ -300,9 +319,13 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 8:
         raise ValueError(f"n = {n!r}: must be an integer >= 8 (cells across the contact)")
     D = pressure.D
-    xn = np.linspace(-1.0, 1.0, n + 1)
+    xn = shear_nodes(n)
     xm = 0.5 * (xn[:-1] + xn[1:])
-    h = 2.0 / n
+    h = np.diff(xn)
+    w = np.zeros(xn.size)  # trapezoid weights: int f dxi = w.f for piecewise-linear f
+    w[:-1] += 0.5 * h
+    w[1:] += 0.5 * h
+    n = h.size
     Pn = np.clip(np.asarray(pressure.pressure(xn), dtype=float), 0.0, None)
     Pn[0] = Pn[-1] = 0.0
     Pm = np.clip(np.asarray(pressure.pressure(xm), dtype=float), 0.0, None)
@@ -314,7 +337,7 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     if elastic:
         G -= _cauchy_matrix(xn, xm)
     c0 = beta * Pm
-    intP = h * Pn.sum()  # the discrete load; T is measured relative to it
+    intP = float(w @ Pn)  # the discrete load; T is measured relative to it
 
     if mu == 0.0:
         q = np.zeros(n + 1)
@@ -346,15 +369,15 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
         if force:
             # unknowns (q_stick, delta); T constraint h sum q = T_ratio mu h sum P
             m = stick.size
-            A = np.block([[A, np.ones((m, 1))], [h * np.ones((1, m)), np.zeros((1, 1))]])
-            rhs = np.append(rhs, T_ratio * mu * intP - h * q.sum())
+            A = np.block([[A, np.ones((m, 1))], [w[stick][None, :], np.zeros((1, 1))]])
+            rhs = np.append(rhs, T_ratio * mu * intP - w @ q)
             sol = np.linalg.solve(A, rhs) if A.size else np.zeros(1)
             q[stick] = sol[:-1]
             d = float(sol[-1])
         else:
             d = delta
             if stick.size:
-                q[stick] = np.linalg.solve(A, rhs)
+                q[stick] = np.linalg.solve(A, rhs - d)
         rho = d + c0 + G @ q
         new = status.copy()
         over = (status == 0) & (np.abs(q) > mu * Pn)
@@ -381,7 +404,7 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     else:
         raise RuntimeError(f"solve_shear: active set did not settle in {max_iter} iterations")
 
-    T_ratio = float(q.sum() / (mu * Pn.sum()))
+    T_ratio = float((w @ q) / (mu * intP))
     zones = _zones_from_status(xn, xm, status, q, Pn, rho, mu)
     return _finish(pressure, xn, q, Pn, zones, T_ratio, d, mu, C1, K1,
                    xi_mid=xm, rho=rho, iterations=it)
@@ -392,7 +415,6 @@ def _zones_from_status(xn, xm, status, q, Pn, rho, mu):
     n = xn.size - 1
     kind = np.where(status == 0, 0, 1)
     kind[0], kind[-1] = kind[1], kind[-2]
-    h = xn[1] - xn[0]
     edges = []
     for j in range(n):
         if kind[j] == kind[j + 1]:
@@ -402,13 +424,13 @@ def _zones_from_status(xn, xm, status, q, Pn, rho, mu):
             s = status[j + 1]
             r1 = s * rho[j + 1]
             r2 = s * rho[j + 2] if j + 2 < n else r1
-            e = xm[j + 1] - r1 * h / (r2 - r1) if r2 > r1 > 0 else xm[j + 1]
+            e = xm[j + 1] - r1 * (xm[j + 2] - xm[j + 1]) / (r2 - r1) if r2 > r1 > 0 else xm[j + 1]
             e = min(max(e, xm[j]), xm[j + 1])
         else:  # slip node j, stick node j+1: downstream edge; extrapolate the margin
             s = status[j]
             m1 = mu * Pn[j + 1] - s * q[j + 1]
             m2 = mu * Pn[j + 2] - s * q[j + 2] if j + 2 < n else m1
-            e = xn[j + 1] - m1 * h / (m2 - m1) if m2 > m1 else xn[j + 1]
+            e = xn[j + 1] - m1 * (xn[j + 2] - xn[j + 1]) / (m2 - m1) if m2 > m1 else xn[j + 1]
             e = min(max(e, xn[j]), xn[j + 1])
         edges.append((e, "stick" if kind[j + 1] == 0 else "slip"))
     zones = []
