@@ -42,7 +42,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.optimize as sopt
 
 from .params import check_number
 
@@ -413,18 +412,31 @@ def _package(ops, K, C, W, D, F, L, elastic):
 
 
 def _delta_max(sol, intP):
-    """max over [-1, 1] of v3/R = D K int_xi^1 P + C P; stationary where C P' = K D P."""
+    """max over [-1, 1] of v3/R = D K int_xi^1 P + C P; stationary where C P' = K D P.
+
+    The node values locate the maximum; on the panels next to it the stationary
+    points are the roots of the local Legendre series C F - K D P.
+    """
     grid = np.concatenate([[-1.0], sol.xi, [1.0]])
     g = sol.penetration(grid)
     i = int(np.argmax(g))
-    best_x, best = grid[i], g[i]
+    best_x, best = float(grid[i]), float(g[i])
     if sol.C > 0:
-        def dg(x):
-            return sol.C * sol.dpressure(x) - sol.K * sol.D * sol.pressure(x)
-        for lo, hi in ((grid[max(i - 1, 0)], grid[i]), (grid[i], grid[min(i + 1, grid.size - 1)])):
-            if hi > lo and dg(lo) > 0 > dg(hi):
-                x = sopt.brentq(dg, lo, hi, xtol=1e-15, rtol=1e-15)
-                v = float(sol.penetration(x))
-                if v > best:
-                    best_x, best = x, v
-    return float(best), float(best_x)
+        Fp, Pp = sol._F, sol._P
+        npan = Fp.coeffs.shape[0]
+        p0 = int(np.clip(np.searchsorted(Fp.breaks, grid[i], side="right") - 1, 0, npan - 1))
+        cand = []
+        for p in range(max(p0 - 1, 0), min(p0 + 2, npan)):
+            c = -sol.K * sol.D * Pp.coeffs[p].copy()
+            c[: Fp.coeffs.shape[1]] += sol.C * Fp.coeffs[p]
+            r = np.polynomial.legendre.legroots(c) if np.any(c[1:]) else np.array([])
+            r = r[np.isreal(r)].real
+            r = r[(r >= -1.0) & (r <= 1.0)]
+            cand.append(Fp.mid[p] + Fp.half[p] * r)
+        cand = np.concatenate(cand) if cand else np.array([])
+        if cand.size:
+            gc = sol.penetration(cand)
+            j = int(np.argmax(gc))
+            if gc[j] > best:
+                best_x, best = float(cand[j]), float(gc[j])
+    return best, best_x

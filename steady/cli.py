@@ -1,0 +1,132 @@
+"""`viscoroll steady` and `viscoroll figures`: the steady solution from the command line.
+
+`register(subparsers)` is called by `transient.cli.build_parser`. Handlers raise
+`ValueError` for bad input; `transient.cli.main` turns it into exit status 2 and a
+one-line message.
+
+    viscoroll steady --K 1 --C 0.1 --W 0.001 [--json] [--elastic off] [--n 8]
+    viscoroll steady --K 1 --C 0.1 --D 0.05          # contact size instead of load
+    viscoroll figures --out DIR [--only fig2_pressure ...]
+
+`--elastic off` drops the bodies' elasticity (paper eq. 2.5: rigid cylinder and
+base on the Maxwell layer; needs C > 0). All numbers are the paper's dimensionless
+groups (MODEL.md section 3).
+
+Layout for the tangential problem: the normal part of `steady` is
+`_add_normal_arguments` / `normal_results`; a shear part adds its own
+`_add_shear_arguments(p)` and `shear_results(args, sol) -> dict` and merges its
+dict into `results` in `_run_steady`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+__all__ = ["register", "normal_results"]
+
+# (key, meaning) in output order: the keys of the JSON object and the table rows.
+NORMAL_KEYS = (
+    ("K", "h pi E*/(2 V eta_n), layer viscosity group"),
+    ("C", "h pi E*/(2 R lambda_n), layer compliance group"),
+    ("W", "2 w/(pi R E*), normal load"),
+    ("D", "(a+b)/(2R), contact half-length"),
+    ("D0", "sqrt(2W), Hertz half-length"),
+    ("D_over_D0", "D/D0"),
+    ("L", "(b-a)/(a+b), shift of the contact towards the leading edge"),
+    ("x_trailing", "-a/R, trailing edge"),
+    ("x_leading", "b/R, leading edge"),
+    ("delta_max", "max v3/R, layer penetration"),
+    ("xi_delta_max", "xi where it is reached"),
+    ("M", "2 m/(pi E* R^2), rolling moment (free rolling)"),
+    ("mu_R", "M/W, rolling friction coefficient"),
+)
+
+
+def _on_off(text: str) -> bool:
+    t = text.strip().lower()
+    if t in ("on", "true", "yes", "1"):
+        return True
+    if t in ("off", "false", "no", "0"):
+        return False
+    raise argparse.ArgumentTypeError(f"must be on or off, not {text!r}")
+
+
+def _add_normal_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--K", type=float, required=True, metavar="K",
+                   help="layer viscosity group h pi E*/(2 V eta_n), in [0, inf)")
+    p.add_argument("--C", type=float, required=True, metavar="C",
+                   help="layer compliance group h pi E*/(2 R lambda_n), in [0, inf)")
+    size = p.add_mutually_exclusive_group(required=True)
+    size.add_argument("--W", type=float, metavar="W",
+                      help="normal load 2w/(pi R E*), in (0, inf)")
+    size.add_argument("--D", type=float, metavar="D",
+                      help="contact half-length (a+b)/(2R) instead of the load, in (0, inf)")
+    p.add_argument("--elastic", type=_on_off, default=True, metavar="on|off",
+                   help="off: rigid cylinder and base (paper eq. 2.5), needs C > 0 "
+                        "(default on)")
+    p.add_argument("--n", type=int, default=None, metavar="N",
+                   help="Gauss nodes per panel, 4..40 (default: steady.normal.DEFAULT_N)")
+
+
+def normal_results(sol) -> dict:
+    """The scalar results of a `NormalSolution`, keyed as in NORMAL_KEYS."""
+    out = {k: float(getattr(sol, k)) for k, _ in NORMAL_KEYS}
+    out["elastic"] = bool(sol.elastic)
+    out["n"] = int(sol.n)
+    return out
+
+
+def _emit(results: dict, meanings: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(results))
+        return
+    width = max(len(k) for k in results)
+    for k, v in results.items():
+        val = f"{v:.10g}" if isinstance(v, float) else str(v)
+        print(f"{k:<{width}}  {val:>18}  {meanings.get(k, '')}")
+
+
+def _run_steady(args) -> int:
+    from .normal import DEFAULT_N, solve_normal
+
+    n = DEFAULT_N if args.n is None else args.n
+    if args.W is not None:
+        sol = solve_normal(args.K, args.C, W=args.W, elastic=args.elastic, n=n)
+    else:
+        sol = solve_normal(args.K, args.C, D=args.D, elastic=args.elastic, n=n)
+    results = normal_results(sol)
+    meanings = dict(NORMAL_KEYS)
+    meanings.update(elastic="bodies' elasticity (eq. 2.1) or rigid (eq. 2.5)",
+                    n="Gauss nodes per panel")
+    _emit(results, meanings, args.json)
+    return 0
+
+
+def _run_figures(args) -> int:
+    from .figures import FIGURES, write_all
+
+    names = args.only or list(FIGURES)
+    for path in write_all(args.out, names):
+        print(path)
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add the `steady` and `figures` subcommands to a `viscoroll` parser."""
+    p = subparsers.add_parser(
+        "steady", help="steady moving-frame solution (paper eqs. 2.1-2.4, 4.1-4.2)",
+        description="Steady rolling in the moving frame: contact size, shift, layer "
+        "penetration and rolling friction (free rolling, T = 0), in the paper's "
+        "dimensionless groups.")
+    _add_normal_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run_steady)
+
+    f = subparsers.add_parser(
+        "figures", help="the paper's Figs. 2-4 as PNG with CSV data",
+        description="Write the paper's figures (PNG) and their data (CSV) into DIR.")
+    f.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    f.add_argument("--only", nargs="+", metavar="NAME", default=None,
+                   help="draw only these figures (names as in steady.figures.FIGURES)")
+    f.set_defaults(func=_run_figures)
