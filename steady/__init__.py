@@ -7,6 +7,9 @@ nondimensionalisation (`steady.params`).
 
 from .params import Elastic, Groups, Layer, Problem, check_number, effective_modulus
 from . import reference
+from .shear import (PressureProfile, ShearSolution, hertz_profile, rigid_profile,
+                    solve_shear, solve_shear_simplified)
+from .normal import DEFAULT_N, NormalSolution, solve_normal
 
 __all__ = [
     "Elastic",
@@ -16,4 +19,13 @@ __all__ = [
     "check_number",
     "effective_modulus",
     "reference",
+    "NormalSolution",
+    "solve_normal",
+    "DEFAULT_N",
+    "PressureProfile",
+    "ShearSolution",
+    "hertz_profile",
+    "rigid_profile",
+    "solve_shear",
+    "solve_shear_simplified",
 ]
