@@ -1,0 +1,195 @@
+"""Per-step contact solvers: fixed-shape projected conjugate gradients in JAX.
+
+Both per-step problems of MODEL.md section 4 / 5b are convex quadratic programs on
+the active window (n cells of width dx, scaled units of `transient.kernels`):
+
+Normal (load control)::
+
+    minimise  P.A P/2 + h.P   over P >= 0,  dx sum P = W,
+    gap = A P + h - gamma >= 0,  P gap = 0    (gamma: the load multiplier = approach)
+
+with A = G + d_n I (G: log kernel, d_n: the layer's instantaneous compliance plus the
+dashpot's implicit share) and h = profile + frozen dashpot dent + explicit share.
+Solved by the Polonsky-Keer (1999) constrained conjugate gradient iteration
+(Wear 231, 206-219): CG on the contact set with the gap's mean removed, clipping,
+re-admission of penetrating cells, and rescaling to the load.
+
+Tangential (Coulomb box)::
+
+    minimise  q.A q/2 - (c + r).q   over |q_j| <= mu P_j  [and dx sum q = T]
+
+whose optimality conditions are exactly stick (slip increment S = c + r - A q = 0,
+|q| < mu P) and slip (q = mu P sgn S) (MODEL.md 5b). Under force control c (the
+rigid slip over the step) is the multiplier of the force constraint. Solved by the
+same projected CG iteration generalised to a box: CG on the free (stick) set, with
+the mean removed when the force is prescribed, clipping to the box, release of
+bound cells whose gradient points inwards, and a shift of the free cells to restore
+the force.
+
+All loops are `lax.while_loop`s with fixed shapes; iteration counts are returned so
+that callers can report them and detect non-convergence.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+__all__ = ["NormalResult", "TangentialResult", "solve_normal_lcp", "solve_tangential_box"]
+
+
+class NormalResult(NamedTuple):
+    """P (n,): scaled pressure; gamma: approach multiplier (scaled by R);
+    iterations: int; error: last relative change dx sum|dP|/W; converged: bool."""
+
+    P: jax.Array
+    gamma: jax.Array
+    iterations: jax.Array
+    error: jax.Array
+    converged: jax.Array
+
+
+class TangentialResult(NamedTuple):
+    """q (n,): scaled shear; c: rigid slip over the step (given, or the multiplier
+    under force control), scaled by R; iterations; error; converged."""
+
+    q: jax.Array
+    c: jax.Array
+    iterations: jax.Array
+    error: jax.Array
+    converged: jax.Array
+
+
+def _masked_mean(x, mask):
+    m = jnp.sum(mask)
+    return jnp.where(m > 0, jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(m, 1), 0.0)
+
+
+def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
+    """Polonsky-Keer CG for the normal problem above.
+
+    matvec: P (n,) -> A P (n,); diag: A's (constant) diagonal; h (n,); W: load (scaled, = dx sum P); dx: cell width;
+    P0 (n,): warm start (any; made feasible here). Returns `NormalResult`.
+    W <= 0 returns P = 0.
+    """
+    n = h.shape[0]
+    Wpos = jnp.maximum(W, 0.0)
+    # Feasible start: the warm start rescaled to the load; from nothing, the load on
+    # the deepest point.
+    P0 = jnp.maximum(P0, 0.0)
+    s0 = dx * jnp.sum(P0)
+    deepest = jnp.zeros(n).at[jnp.argmin(h)].set(1.0 / dx)
+    P0 = jnp.where(s0 > 0, P0 * (Wpos / jnp.where(s0 > 0, s0, 1.0)), deepest * Wpos)
+
+    def gap_of(P, S):
+        g = matvec(P) + h
+        gbar = _masked_mean(g, S)
+        return g - gbar, gbar
+
+    def body(state):
+        P, t, G_old, delta, it, _ = state
+        S = P > 0
+        g, _ = gap_of(P, S)
+        Gn = jnp.sum(jnp.where(S, g * g, 0.0))
+        t = jnp.where(S, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
+        rt = matvec(t)
+        rt = rt - _masked_mean(rt, S)
+        den = jnp.sum(jnp.where(S, rt * t, 0.0))
+        alpha = jnp.where(den > 0, jnp.sum(jnp.where(S, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
+        Pn = jnp.where(S, P - alpha * t, 0.0)
+        Pn = jnp.maximum(Pn, 0.0)
+        overlap = (Pn == 0.0) & (g < 0.0)
+        any_ol = jnp.any(overlap)
+        step = jnp.where(alpha > 0, alpha, 1.0 / diag)
+        Pn = jnp.where(overlap, Pn - step * g, Pn)
+        s = dx * jnp.sum(Pn)
+        Pn = Pn * (Wpos / jnp.where(s > 0, s, 1.0))
+        err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
+        return Pn, t, Gn, jnp.where(any_ol, 0.0, 1.0), it + 1, err
+
+    def cond(state):
+        *_, it, err = state
+        return (err > tol) & (it < max_iter)
+
+    init = (P0, jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0), jnp.array(jnp.inf))
+    init = jax.lax.cond(Wpos > 0, lambda s: s, lambda s: s[:5] + (jnp.array(0.0),), init)
+    P, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
+    P = jnp.where(Wpos > 0, P, 0.0)
+    S = P > 0
+    _, gamma = gap_of(P, S)
+    return NormalResult(P, gamma, it, err, err <= tol)
+
+
+def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0.0,
+                         tol=1e-10, max_iter=500):
+    """Projected CG for the Coulomb box problem above.
+
+    matvec: q -> A q; diag: A's (constant) diagonal; r (n,): the explicit part of the slip increment; bound (n,) >= 0:
+    mu P (the traction bound; 0 outside contact); dx: cell width; q0 (n,): warm start.
+    Exactly one of c (creepage control: the rigid slip over the step) or T (force
+    control: dx sum q = T, c becomes the multiplier; c0 its warm start).
+    Returns `TangentialResult`; slip increment S = c + r - A q.
+    """
+    if (c is None) == (T is None):
+        raise ValueError("solve_tangential_box: give exactly one of c (creepage) or T (force)")
+    force = T is not None
+    n = r.shape[0]
+    lo, hi = -bound, bound
+    scale = jnp.maximum(dx * jnp.sum(bound), 1e-300)
+
+    def restore_force(q, free):
+        # shift the free cells uniformly so that dx sum q = T (then clip)
+        nf = jnp.sum(free)
+        e = (T / dx - jnp.sum(q)) / jnp.maximum(nf, 1)
+        return jnp.clip(jnp.where(free, q + e, q), lo, hi)
+
+    q = jnp.clip(q0, lo, hi)
+    if force:
+        q = restore_force(q, bound > 0)
+
+    def grad(q, free, c_prev):
+        g = matvec(q) - r
+        if force:
+            cc = jnp.where(jnp.any(free), _masked_mean(g, free), c_prev)
+        else:
+            cc = c
+        return g - cc, cc
+
+    def body(state):
+        q, t, G_old, delta, it, _, cc = state
+        free = (q > lo) & (q < hi)
+        g, cc = grad(q, free, cc)
+        Gn = jnp.sum(jnp.where(free, g * g, 0.0))
+        t = jnp.where(free, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
+        if force:
+            t = jnp.where(free, t - _masked_mean(t, free), 0.0)
+        rt = matvec(t)
+        if force:
+            rt = rt - _masked_mean(rt, free)
+        den = jnp.sum(jnp.where(free, rt * t, 0.0))
+        alpha = jnp.where(den > 0, jnp.sum(jnp.where(free, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
+        qn = jnp.where(free, q - alpha * t, q)
+        qn = jnp.clip(qn, lo, hi)
+        # bound cells whose descent direction (-g) points into the box are released
+        release = ((q >= hi) & (g > 0) | (q <= lo) & (g < 0)) & (bound > 0)
+        any_rel = jnp.any(release)
+        # PK's step for re-admitted cells; a Jacobi step when CG had nothing to do
+        step = jnp.where(alpha > 0, alpha, 1.0 / diag)
+        qn = jnp.where(release, jnp.clip(q - step * g, lo, hi), qn)
+        if force:
+            qn = restore_force(qn, (qn > lo) & (qn < hi))
+        err = dx * jnp.sum(jnp.abs(qn - q)) / scale
+        return qn, t, Gn, jnp.where(any_rel, 0.0, 1.0), it + 1, err, cc
+
+    def cond(state):
+        it, err = state[4], state[5]
+        return (err > tol) & (it < max_iter)
+
+    c_init = jnp.asarray(c0 if force else c, dtype=r.dtype)
+    init = (q, jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0), jnp.array(jnp.inf), c_init)
+    q, _, _, _, it, err, cc = jax.lax.while_loop(cond, body, init)
+    free = (q > lo) & (q < hi)
+    _, cc = grad(q, free, cc)
+    return TangentialResult(q, cc, it, err, err <= tol)

@@ -1,0 +1,167 @@
+"""The discrete model of a transient run: grid, active window, operators, controls.
+
+Everything here is in the scaled units of `transient.kernels` (lengths over R,
+stresses over pi E*/2, loads and forces per length over pi R E*/2), time in seconds.
+Built once per run from a `steady.Problem` and the control tables; the time step
+(`transient.stepper`) only reads it.
+
+Grid (fixed frame, MODEL.md section 4): n_grid cells of width dx centred at
+x_j = x0 + j dx. The active window is n_win consecutive cells around the cylinder;
+its operators are the same Toeplitz matrices at every position.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from steady.params import Problem
+from steady import reference as ref
+
+from .kernels import cumulative_matrix, default_reference_length, log_kernel_matrix
+from .scenario import Scenario
+
+jax.config.update("jax_enable_x64", True)
+
+__all__ = ["Model", "Discretisation", "build_model", "estimate_half_width"]
+
+
+def _rest_time_s(time_s: np.ndarray, velocity_m_per_s: np.ndarray) -> float:
+    """Total time spent at rest (table segments with V = 0 at both ends) [s]."""
+    V = np.asarray(velocity_m_per_s, float)
+    still = (V[1:] == 0) & (V[:-1] == 0)
+    return float(np.sum(np.diff(np.asarray(time_s, float))[still]))
+
+
+def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.0) -> float:
+    """A cheap upper-ish estimate of the contact half-width a/R at scaled load W:
+    the larger of Hertz (MODEL.md 5.1) and Winkler (5.3) with the layer's compliance
+    C + extra_compliance (dashpot creep); used only to size the grid and window."""
+    aH = ref.hertz_half_width(W)
+    Ceff = problem.rates()["C"] + extra_compliance
+    aW = ref.winkler_half_width(Ceff, W) if Ceff > 0 else 0.0
+    return 1.1 * max(aH, aW)
+
+
+class Model(eqx.Module):
+    """Everything the time step needs (scaled units; see module docstring).
+
+    Arrays: G (n_win, n_win) log kernel; Bc (n_win, n_win) cumulative integral;
+    tables t_tab (k,) [s], W_tab (k,) scaled load, V_tab (k,) V/R [1/s],
+    Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
+    Scalars: dx, x0 (grid origin), C, C1, k_n, k_tau [1/s], beta, mu, theta
+    (dashpot rule weight: 1/2 trapezoidal, 1 backward Euler).
+    Static: n_grid, n_win, force_control, tol, max_iter.
+    """
+
+    G: jax.Array
+    Bc: jax.Array
+    t_tab: jax.Array
+    W_tab: jax.Array
+    V_tab: jax.Array
+    Tc_tab: jax.Array
+    dx: float
+    x0: float
+    C: float
+    C1: float
+    k_n: float
+    k_tau: float
+    beta: float
+    mu: float
+    xc0: float
+    theta: float = eqx.field(static=True)
+    n_grid: int = eqx.field(static=True)
+    n_win: int = eqx.field(static=True)
+    force_control: bool = eqx.field(static=True)
+    tol: float = eqx.field(static=True)
+    max_iter: int = eqx.field(static=True)
+
+    @property
+    def x_grid(self) -> np.ndarray:
+        """Cell centres of the grid, scaled by R (n_grid,)."""
+        return float(self.x0) + float(self.dx) * np.arange(self.n_grid)
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """What `build_model` chose, in SI, for reports and warnings."""
+
+    dx_m: float
+    dt_s: float
+    n_steps: int
+    n_grid: int
+    n_win: int
+    a_est_m: float
+    a_max_m: float
+    reference_length_m: float
+
+
+def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Discretisation]:
+    """Discretise a scenario for the transient simulator.
+
+    The cell width follows from `numerics.cells_per_contact` over the estimated
+    contact width at the peak load (the creep of one passage at the peak speed
+    included); the window from the largest estimated contact (creep over the time
+    at rest included); the time step from `cells_per_step` at the peak speed, or
+    `dt_s`. ``elastic=False`` switches off the bodies' elasticity (G = 0: rigid
+    bodies on the layer, the setting of paper eq. 2.5; a reference mode, not a
+    scenario key). Returns the model and a `Discretisation` summary.
+    """
+    problem, numerics = scenario.problem, scenario.numerics
+    R = problem.radius_m
+    Fs = problem.force_scale_N_per_m
+    t = np.asarray(scenario.time_s, dtype=np.float64)
+    Wt = np.asarray(scenario.normal_load_N_per_m, dtype=np.float64) / Fs
+    Vt = np.asarray(scenario.velocity_m_per_s, dtype=np.float64)
+    W_peak = float(Wt.max())
+    V_peak = float(np.abs(Vt).max())
+    rates = problem.rates()
+    a0 = estimate_half_width(problem, W_peak)
+    # one passage of the contact at the peak speed adds ~ k_n (2a/V) of creep compliance
+    a_est = a0 if V_peak == 0 else estimate_half_width(problem, W_peak, rates["k_n"] * 2 * a0 * R / V_peak)
+    rest = _rest_time_s(t, Vt)
+    a_max = max(a_est, estimate_half_width(problem, W_peak, rates["k_n"] * rest)) if rest > 0 else a_est
+    dx = 2 * a_est / numerics.cells_per_contact
+    n_win = int(math.ceil(numerics.window_contact_widths * 2 * a_max / dx))
+    n_win += n_win % 2
+    if numerics.dt_s is not None:
+        dt = float(numerics.dt_s)
+    elif V_peak > 0:
+        dt = numerics.cells_per_step * dx * R / V_peak
+    else:
+        raise ValueError("numerics.dt_s: required when velocity_m_per_s is zero throughout")
+    t_end = float(t[-1] - t[0])
+    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    dt = t_end / n_steps
+    lo, hi = scenario.position_range_m
+    margin = numerics.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
+    x0 = lo / R - margin
+    n_grid = int(math.ceil((hi / R + margin - x0) / dx)) + 1
+    ell = (numerics.reference_length_m / R if numerics.reference_length_m is not None
+           else default_reference_length(n_win * dx))
+    G = log_kernel_matrix(n_win, dx, ell) if elastic else np.zeros((n_win, n_win))
+    force_control = scenario.tangential_force_N_per_m is not None
+    if force_control:
+        Tc = np.asarray(scenario.tangential_force_N_per_m, float) / Fs
+    else:
+        Tc = np.asarray(scenario.slip_velocity_m_per_s, float) / R
+    theta = 0.5 if numerics.dashpot_rule == "trapezoidal" else 1.0
+    model = Model(
+        G=jnp.asarray(G), Bc=jnp.asarray(cumulative_matrix(n_win, dx)),
+        t_tab=jnp.asarray(t - t[0]), W_tab=jnp.asarray(Wt), V_tab=jnp.asarray(Vt / R),
+        Tc_tab=jnp.asarray(Tc), theta=theta,
+        # scalars as arrays: one compiled step serves every parameter set of a shape
+        **{k: jnp.asarray(v, dtype=jnp.float64) for k, v in dict(
+            dx=dx, x0=x0, C=rates["C"], C1=rates["C1"], k_n=rates["k_n"], k_tau=rates["k_tau"],
+            beta=problem.beta, mu=problem.friction_coefficient, xc0=0.0).items()},
+        n_grid=n_grid, n_win=n_win, force_control=force_control,
+        tol=float(numerics.tolerance), max_iter=int(numerics.max_iterations),
+    )
+    disc = Discretisation(dx_m=dx * R, dt_s=dt, n_steps=n_steps, n_grid=n_grid, n_win=n_win,
+                          a_est_m=a_est * R, a_max_m=a_max * R, reference_length_m=ell * R)
+    return model, disc

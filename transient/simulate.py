@@ -1,0 +1,218 @@
+"""Running a scenario: a Python loop over jitted diffrax chunks (output, progress,
+checkpoints happen between chunks), with the results converted to SI.
+
+SI conversions (MODEL.md section 3): lengths x R; stresses x pi E*/2; loads and
+forces per length x pi R E*/2; moments and energies per length x pi E* R^2/2.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .model import Discretisation, Model, build_model
+from .scenario import Scenario
+from .stepper import DIAG_NAMES, ENERGY_NAMES, FAIL_MESSAGES, State, initial_state, run_chunk
+
+__all__ = ["RunResult", "SimulationError", "simulate", "series_si", "fields_si", "STATE_KEYS"]
+
+STATE_KEYS = State._fields
+
+
+class SimulationError(RuntimeError):
+    """A step failed (no convergence, NaN, the contact left the window or the grid).
+    The data up to the last good chunk is kept (in memory and in the file)."""
+
+
+@dataclass
+class RunResult:
+    """What a run produced, in SI.
+
+    series: dict name -> (n_steps,) arrays (names as in the HDF5 file);
+    field_time_s (k,), fields: dict name -> (k, n_grid); x_m (n_grid,);
+    final: the last `State` (scaled); model, disc: the discretisation;
+    wall_s, compile_s: timings.
+    """
+
+    series: dict
+    field_time_s: np.ndarray
+    fields: dict
+    x_m: np.ndarray
+    final: State
+    model: Model
+    disc: Discretisation
+    wall_s: float = 0.0
+    compile_s: float = 0.0
+    messages: list = field(default_factory=list)
+
+
+def series_si(scenario: Scenario, raw: dict) -> dict:
+    """Per-step raw chunk output (scaled) -> the SI series of the HDF5 layout."""
+    p = scenario.problem
+    R, Fs, Ms = p.radius_m, p.force_scale_N_per_m, p.moment_scale_N
+    d = {k: raw["diag"][:, i] for i, k in enumerate(DIAG_NAMES)}
+    e = {k: raw["energy"][:, i] for i, k in enumerate(ENERGY_NAMES)}
+    stored = d["stored"] * Ms
+    ext = e["external"] * Ms
+    dn, dt_, fr = e["dashpot_normal"] * Ms, e["dashpot_shear"] * Ms, e["friction"] * Ms
+    return {
+        "time_s": raw["t"],
+        "position_m": raw["xc"] * R,
+        "velocity_m_per_s": d["V"] * R,
+        "slip_velocity_m_per_s": d["c"] * R,
+        "normal_load_N_per_m": d["W"] * Fs,
+        "tangential_force_N_per_m": d["T"] * Fs,
+        "moment_N": d["moment"] * Ms,
+        "contact_left_m": d["contact_left"] * R,
+        "contact_right_m": d["contact_right"] * R,
+        "stick_left_m": d["stick_left"] * R,
+        "stick_right_m": d["stick_right"] * R,
+        "stick_fraction": d["stick_fraction"],
+        "approach_m": d["gamma"] * R,
+        "external_work_J_per_m": ext,
+        "stored_energy_J_per_m": stored,
+        "dashpot_dissipation_normal_J_per_m": dn,
+        "dashpot_dissipation_shear_J_per_m": dt_,
+        "friction_dissipation_J_per_m": fr,
+        "energy_residual_J_per_m": ext - stored - dn - dt_ - fr,
+        "iterations_normal": d["iterations_normal"],
+        "iterations_tangential": d["iterations_tangential"],
+    }
+
+
+def fields_si(scenario: Scenario, y: State) -> dict:
+    """Field snapshot of a state on the whole grid, SI (n_grid,) each."""
+    p = scenario.problem
+    S = p.stress_scale_Pa
+    P, q = np.asarray(y.P), np.asarray(y.q)
+    mu = p.friction_coefficient
+    stick = (P > 0) & (np.abs(q) < mu * P * (1 - 1e-9))
+    return {
+        "pressure_Pa": P * S,
+        "shear_Pa": q * S,
+        "dashpot_normal_m": np.asarray(y.zn) * p.radius_m,
+        "dashpot_shear_m": np.asarray(y.zt) * p.radius_m,
+        "stick_mask": stick.astype(np.int8),
+    }
+
+
+def _state_to_numpy(y: State) -> dict:
+    return {k: np.asarray(v) for k, v in zip(STATE_KEYS, y)}
+
+
+def _state_from_numpy(d: dict) -> State:
+    return State(*(jnp.asarray(d[k]) for k in STATE_KEYS))
+
+
+class _Progress:
+    """A one-line progress bar on stderr (no dependency)."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled, self.t0 = total, enabled, _time.perf_counter()
+
+    def update(self, done: int, t: float):
+        if not self.enabled:
+            return
+        frac = done / max(self.total, 1)
+        bar = "#" * int(30 * frac)
+        el = _time.perf_counter() - self.t0
+        eta = el / frac - el if frac > 0 else 0.0
+        sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  step {done}/{self.total}  "
+                         f"t = {t:.4g} s  elapsed {el:.1f} s  eta {eta:.1f} s ")
+        sys.stderr.flush()
+
+    def close(self):
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic: bool = True,
+             resume: tuple | None = None, stop_after_steps: int | None = None) -> RunResult:
+    """Run a scenario from a virgin, unloaded layer to its end time.
+
+    writer: an `transient.output.RunWriter` (or None): series appended and flushed
+    after every chunk, fields at the output cadence, a checkpoint per chunk.
+    resume: (state dict, step) from a checkpoint, to continue a run.
+    elastic: False switches off the bodies' elasticity (reference mode, eq. 2.5).
+    stop_after_steps: stop (cleanly) after this many steps (tests, benchmarks).
+    Raises `SimulationError` when a step fails (after writing what came before).
+    """
+    model, disc = build_model(scenario, elastic=elastic)
+    dt, n_total = disc.dt_s, disc.n_steps
+    out = scenario.output
+    field_every = max(1, int(round(out.field_interval_s / dt)))
+    chunk = min(out.chunk_steps, field_every)
+    field_every = chunk * max(1, round(field_every / chunk))
+    if resume is not None:
+        y = _state_from_numpy(resume[0])
+        done = int(resume[1])
+    else:
+        y, done = initial_state(model), 0
+    if stop_after_steps is not None:
+        n_total = min(n_total, stop_after_steps)
+    x_m = model.x_grid * scenario.problem.radius_m
+    series: dict[str, list] = {}
+    ftimes, fields = [], {}
+    bar = _Progress(n_total, progress)
+    wall0 = _time.perf_counter()
+    compile_s = 0.0
+    if done == 0:
+        snap = fields_si(scenario, y)
+        _append_fields(writer, ftimes, fields, 0.0, snap)
+    while done < n_total:
+        k = min(chunk, n_total - done)
+        t0, t1 = done * dt, (done + k) * dt
+        tc = _time.perf_counter()
+        y_new, raw, nd = run_chunk(model, y, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(dt), chunk + 1)
+        nd = int(nd)
+        if compile_s == 0.0:
+            compile_s = _time.perf_counter() - tc
+        raw = {kk: np.asarray(v)[:nd] for kk, v in raw.items()}
+        fail = int(raw["diag"][-1, DIAG_NAMES.index("failed")]) if nd else 4
+        good = nd if fail == 0 else nd - 1
+        si = series_si(scenario, {kk: v[:good] for kk, v in raw.items()})
+        for name, v in si.items():
+            series.setdefault(name, []).append(v)
+        if writer is not None and good > 0:
+            writer.append_series(si)
+        if fail:
+            t_fail = float(raw["t"][-1]) if nd else t0
+            d = raw["diag"][-1] if nd else np.zeros(len(DIAG_NAMES))
+            res = (d[DIAG_NAMES.index("error_normal")], d[DIAG_NAMES.index("error_tangential")])
+            if writer is not None:
+                writer.flush()
+            bar.close()
+            raise SimulationError(
+                f"step {done + nd} at t = {t_fail:.6g} s: {FAIL_MESSAGES.get(fail, 'unknown failure')} "
+                f"(normal residual {res[0]:.3g}, tangential residual {res[1]:.3g}; "
+                f"iterations {int(d[DIAG_NAMES.index('iterations_normal')])}/"
+                f"{int(d[DIAG_NAMES.index('iterations_tangential')])})")
+        y = y_new
+        done += k
+        if done % field_every == 0 or done == n_total:
+            _append_fields(writer, ftimes, fields, t1, fields_si(scenario, y))
+        if writer is not None:
+            if out.checkpoint:
+                writer.write_checkpoint(done, t1, _state_to_numpy(y))
+            writer.flush()
+        bar.update(done, t1)
+    bar.close()
+    wall = _time.perf_counter() - wall0
+    cat = {k: np.concatenate(v) for k, v in series.items()}
+    return RunResult(series=cat, field_time_s=np.asarray(ftimes),
+                     fields={k: np.stack(v) for k, v in fields.items()}, x_m=x_m, final=y,
+                     model=model, disc=disc, wall_s=wall, compile_s=compile_s)
+
+
+def _append_fields(writer, ftimes, fields, t, snap):
+    ftimes.append(t)
+    for k, v in snap.items():
+        fields.setdefault(k, []).append(v)
+    if writer is not None:
+        writer.append_fields(np.array([t]), {k: v[None, :] for k, v in snap.items()})

@@ -1,0 +1,296 @@
+"""One time step of the fixed-frame simulator, and diffrax driving it.
+
+Frame and units: fixed (base) frame, scaled units of `transient.kernels` (lengths
+over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. Layer (paper eq. 1.7,
+MODEL.md section 1) at every base material point x_j:
+
+    v3 = C P + z_n,   dz_n/dt = k_n P,     u3 = C1 q + z_t,   dz_t/dt = k_tau q
+
+with C = h pi E*/(2 R lambda_n), k_n = h pi E*/(2 R eta_n) (so K = k_n R/V), and
+C1, k_tau likewise. The dashpots are integrated with the theta rule
+(theta = 1/2 trapezoidal, 2nd order; 1 backward Euler, MODEL.md 5b):
+
+    z^{n+1} = z^n + k dt [(1 - theta) P^n + theta P^{n+1}]
+
+Normal problem at t_{n+1} (MODEL.md section 4), on the active window:
+
+    gap = f + G P + C P + z_n - gamma >= 0, P >= 0, P gap = 0, dx sum P = W(t)
+    f_j = (x_j - X_c)^2/2,  A_n = G + (C + theta k_n dt) I,
+    h = f + z_n^n + (1 - theta) k_n dt P^n.
+
+Tangential problem (decoupled: the pressure is known). Slip increment of the
+cylinder particle over the base particle at x_j over the step (MODEL.md 2, 5b):
+
+    S = c dt + Delta(u1 - u2 - u3),   (u1 - u2) = -G q - beta B P
+      = c dt - A_t q^{n+1} + r,
+    A_t = G + (C1 + theta k_tau dt) I,
+    r   = (G + C1 - (1 - theta) k_tau dt) q^n - beta B (P^{n+1} - P^n),
+
+c = (V - omega R)/R [1/s]. Stick: S = 0, |q| <= mu P; slip: q = mu P sgn(S).
+Under force control dx sum q = T(t) and c is the unknown.
+
+Energy (MODEL.md 5.7), per step, in units of pi E* R^2/2 per unit length:
+external work = W_bar dgamma - dx sum P_bar df + c dt dx sum q_bar
+               - beta dx sum q_bar B dP;
+stored = dx [P.G P + C P.P + q.G q + C1 q.q]/2;
+dashpot dissipation = dx sum P_bar dz_n (+ the same for shear);
+friction dissipation = dx sum q^{n+1} S >= 0.
+The balance closes up to contact-edge and O(dt) terms (tested).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .contact import solve_normal_lcp, solve_tangential_box
+from .model import Model
+
+jax.config.update("jax_enable_x64", True)
+
+__all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "DIAG_NAMES", "FAIL_MESSAGES"]
+
+# Per-step diagnostics carried in the state (scaled units; converted in `simulate`).
+DIAG_NAMES = (
+    "W", "V", "c", "T", "moment", "gamma",
+    "contact_left", "contact_right", "stick_left", "stick_right", "stick_fraction",
+    "iterations_normal", "iterations_tangential", "error_normal", "error_tangential",
+    "stored", "failed",
+)
+_D = {name: i for i, name in enumerate(DIAG_NAMES)}
+ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction")
+_E = {name: i for i, name in enumerate(ENERGY_NAMES)}
+
+FAIL_MESSAGES = {
+    1: "the normal contact iteration did not converge",
+    2: "the stick/slip iteration did not converge",
+    3: "the contact reached the edge of the active window (increase numerics.window_contact_widths)",
+    4: "a NaN appeared in the solution",
+    5: "the active window reached the end of the grid (the travel leaves the grid)",
+}
+
+
+class State(NamedTuple):
+    """The simulator's state (all float64, scaled units).
+
+    zn, zt (n_grid,): normal and shear dashpot displacements over R at base points;
+    P, q (n_grid,): last pressure and shear (scaled); xc: centre position over R;
+    gamma: approach over R; diag (len(DIAG_NAMES),): last step's diagnostics;
+    energy (len(ENERGY_NAMES),): cumulative work and dissipations;
+    """
+
+    zn: jax.Array
+    zt: jax.Array
+    P: jax.Array
+    q: jax.Array
+    xc: jax.Array
+    gamma: jax.Array
+    diag: jax.Array
+    energy: jax.Array
+
+
+def initial_state(model: Model) -> State:
+    """A virgin layer, unloaded, the cylinder at x = 0."""
+    z = jnp.zeros(model.n_grid)
+    return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(model.xc0), gamma=jnp.asarray(jnp.nan),
+                 diag=jnp.zeros(len(DIAG_NAMES)), energy=jnp.zeros(len(ENERGY_NAMES)))
+
+
+def _edge(v, idx, direction, dx):
+    """Sub-cell position (in cells, relative to cell idx) where v vanishes: the
+    three-point quadratic through idx, idx - direction, idx - 2 direction
+    (MODEL.md 5b), its smallest root in [0, 1] cells beyond idx. Callers pass
+    v = value for a linear zero (with a layer) and v = value^2 for a square-root
+    zero (bare half-plane: Hertz, Carter), so that v has a simple root."""
+    n = v.shape[0]
+    v0 = v[idx]
+    v1 = v[jnp.clip(idx - direction, 0, n - 1)]
+    v2 = v[jnp.clip(idx - 2 * direction, 0, n - 1)]
+    c = 0.5 * (v0 - 2 * v1 + v2)
+    b = v0 - v1 + c
+    # v(u) = v0 + b u + c u^2, u in cells beyond idx; smallest root in [0, 1]
+    disc = jnp.maximum(b * b - 4 * c * v0, 0.0)
+    sq = jnp.sqrt(disc)
+    safe_c = jnp.where(jnp.abs(c) > 1e-300, c, 1.0)
+    r1 = (-b - sq) / (2 * safe_c)
+    r2 = (-b + sq) / (2 * safe_c)
+    lin = jnp.where(v1 > v0, v0 / jnp.where(v1 > v0, v1 - v0, 1.0), 0.5)
+    big = 1e9
+    r1 = jnp.where((r1 >= 0) & (jnp.abs(c) > 1e-300), r1, big)
+    r2 = jnp.where((r2 >= 0) & (jnp.abs(c) > 1e-300), r2, big)
+    u = jnp.minimum(r1, r2)
+    u = jnp.where(u <= 1.0, u, lin)
+    return jnp.clip(u, 0.0, 1.0)
+
+
+def _interval(mask, value, xw, dx, sqrt_type):
+    """Left and right sub-cell edges (scaled x) of the longest run of `mask`,
+    from the quantity `value` (> 0 inside) that vanishes at the edges linearly
+    or, where `sqrt_type` (a traced bool), like a square root; (0, 0) when empty."""
+    n = mask.shape[0]
+    m = mask.astype(jnp.int32)
+    start = m * (1 - jnp.concatenate([jnp.zeros(1, jnp.int32), m[:-1]]))
+    run = jnp.cumsum(start) * m
+    lengths = jax.ops.segment_sum(m, run, num_segments=n + 1).at[0].set(0)
+    k = jnp.argmax(lengths)
+    inrun = (run == k) & (k > 0)
+    il = jnp.argmax(inrun)
+    ir = n - 1 - jnp.argmax(inrun[::-1])
+    v = jnp.where(mask, value, 0.0)
+    v = jnp.where(sqrt_type, v * v, v)
+    ul = _edge(v, il, -1, dx)
+    ur = _edge(v, ir, 1, dx)
+    left = xw[il] - dx * ul
+    right = xw[ir] + dx * ur
+    has = k > 0
+    return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), jnp.sum(inrun)
+
+
+def step(model: Model, t0, t1, y: State) -> State:
+    """Advance the state from t0 to t1 [s] (module docstring)."""
+    dt = t1 - t0
+    th = model.theta
+    n = model.n_win
+    dx = model.dx
+    interp = lambda tab, t: jnp.interp(t, model.t_tab, tab)
+    V0, V1 = interp(model.V_tab, t0), interp(model.V_tab, t1)
+    W0, W1 = interp(model.W_tab, t0), interp(model.W_tab, t1)
+    xc1 = y.xc + 0.5 * dt * (V0 + V1)
+    # the active window: n cells centred on the cylinder
+    i0 = jnp.round((xc1 - model.x0) / dx).astype(jnp.int32) - n // 2
+    i0c = jnp.clip(i0, 0, model.n_grid - n)
+    xw = model.x0 + dx * (i0c + jnp.arange(n))
+    win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
+    P0, q0, zn0, zt0 = win(y.P), win(y.q), win(y.zn), win(y.zt)
+    shift = lambda a: jnp.interp(xw - (xc1 - y.xc), xw, a, left=0.0, right=0.0)
+
+    # --- normal problem ----------------------------------------------------------
+    f1 = 0.5 * (xw - xc1) ** 2
+    f0 = 0.5 * (xw - y.xc) ** 2
+    diag_n = model.G[0, 0] + model.C + th * model.k_n * dt
+    An = lambda p: model.G @ p + (model.C + th * model.k_n * dt) * p
+    h = f1 + zn0 + (1 - th) * model.k_n * dt * P0
+    nres = solve_normal_lcp(An, diag_n, h, W1, dx, shift(P0), tol=model.tol, max_iter=model.max_iter)
+    P1 = nres.P
+    zn1 = zn0 + model.k_n * dt * ((1 - th) * P0 + th * P1)
+
+    # --- tangential problem ------------------------------------------------------
+    diag_t = model.G[0, 0] + model.C1 + th * model.k_tau * dt
+    At = lambda v: model.G @ v + (model.C1 + th * model.k_tau * dt) * v
+    dB = model.Bc @ (P1 - P0)
+    r = model.G @ q0 + (model.C1 - (1 - th) * model.k_tau * dt) * q0 - model.beta * dB
+    bound = model.mu * P1
+    c_prev = y.diag[_D["c"]]
+    if model.force_control:
+        T1 = interp(model.Tc_tab, t1)
+        # full sliding when |T| >= mu W: q = mu P sgn T, and c the least slip that
+        # makes every contact cell slip that way
+        tres = solve_tangential_box(At, diag_t, r, bound, dx, shift(q0), T=jnp.clip(T1, -model.mu * W1, model.mu * W1),
+                                    c0=c_prev * dt, tol=model.tol, max_iter=model.max_iter)
+    else:
+        c_dt = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
+        tres = solve_tangential_box(At, diag_t, r, bound, dx, shift(q0), c=c_dt,
+                                    tol=model.tol, max_iter=model.max_iter)
+    q1 = tres.q
+    c_dt = tres.c
+    zt1 = zt0 + model.k_tau * dt * ((1 - th) * q0 + th * q1)
+    S = c_dt + r - At(q1)
+
+    # --- energy (module docstring) -------------------------------------------------
+    Pb, qb = 0.5 * (P0 + P1), 0.5 * (q0 + q1)
+    gamma0 = jnp.where(jnp.isnan(y.gamma), jnp.min(f0 + zn0), y.gamma)
+    gamma1 = jnp.where(W1 > 0, nres.gamma, jnp.min(f1 + zn1))
+    ext = (0.5 * (W0 + W1) * (gamma1 - gamma0) - dx * jnp.sum(Pb * (f1 - f0))
+           + c_dt * dx * jnp.sum(qb) - model.beta * dx * jnp.sum(qb * dB))
+    d_n = dx * jnp.sum(Pb * (zn1 - zn0))
+    d_t = dx * jnp.sum(qb * (zt1 - zt0))
+    d_f = dx * jnp.sum(q1 * S)
+    stored = 0.5 * dx * (P1 @ An(P1) - th * model.k_n * dt * P1 @ P1
+                         + q1 @ At(q1) - th * model.k_tau * dt * q1 @ q1)
+    energy = y.energy + jnp.stack([ext, d_n, d_t, d_f])
+
+    # --- diagnostics ---------------------------------------------------------------
+    contact = P1 > 0
+    cl, cr, _ = _interval(contact, P1, xw, dx, model.C == 0)
+    margin = bound - jnp.abs(q1)
+    stick = contact & (margin > 1e-9 * jnp.max(bound))
+    sl, sr, ns = _interval(stick, margin, xw, dx, model.C1 == 0)
+    T_act = dx * jnp.sum(q1)
+    moment = dx * jnp.sum((xw - xc1) * P1) - T_act          # paper eq. 4.1, scaled
+    failed = jnp.where(~nres.converged, 1, 0)
+    failed = jnp.where((failed == 0) & ~tres.converged & (model.mu > 0), 2, failed)
+    failed = jnp.where((failed == 0) & ((P1[0] > 0) | (P1[-1] > 0)), 3, failed)
+    bad = ~(jnp.all(jnp.isfinite(P1)) & jnp.all(jnp.isfinite(q1)) & jnp.isfinite(c_dt))
+    failed = jnp.where(bad, 4, failed)
+    failed = jnp.where((failed == 0) & (i0 != i0c), 5, failed)
+    ncont = jnp.maximum(jnp.sum(contact), 1)
+    diag = jnp.stack([
+        W1, V1, c_dt / dt, T_act, moment, gamma1,
+        jnp.where(jnp.any(contact), cl - xc1, 0.0), jnp.where(jnp.any(contact), cr - xc1, 0.0),
+        jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick) / ncont,
+        nres.iterations.astype(float), tres.iterations.astype(float), nres.error, tres.error,
+        stored, failed.astype(float),
+    ])
+    put = lambda full, w: jax.lax.dynamic_update_slice(full, w, (i0c,))
+    return State(zn=put(y.zn, zn1), zt=put(y.zt, zt1), P=put(jnp.zeros_like(y.P), P1),
+                 q=put(jnp.zeros_like(y.q), q1), xc=xc1, gamma=gamma1, diag=diag, energy=energy)
+
+
+class ContactStep(diffrax.AbstractSolver):
+    """A diffrax solver whose step is the contact-constrained implicit step above
+    (diffrax's supported extension point for custom solvers). The ODE term is unused:
+    the layer's equations are integrated inside `step`."""
+
+    model: Model
+    term_structure = diffrax.AbstractTerm
+    interpolation_cls = diffrax.LocalLinearInterpolation
+
+    def order(self, terms):
+        return 2 if self.model.theta == 0.5 else 1
+
+    def init(self, terms, t0, t1, y0, args):
+        return None
+
+    def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
+        y1 = step(self.model, t0, t1, y0)
+        return y1, None, dict(y0=y0, y1=y1), None, diffrax.RESULTS.successful
+
+    def func(self, terms, t0, y0, args):
+        return jax.tree_util.tree_map(jnp.zeros_like, y0)
+
+
+def _series(t, y, args):
+    return dict(t=t, xc=y.xc, diag=y.diag, energy=y.energy)
+
+
+def _failed(t, y, args, **kwargs):
+    return y.diag[_D["failed"]] > 0
+
+
+@eqx.filter_jit
+def run_chunk(model: Model, y0: State, t0, t1, dt, max_steps: int):
+    """Advance from t0 to t1 [s] in constant steps of dt with diffrax
+    (t0, t1, dt: float64 scalars, traced; max_steps: static bound on the steps).
+
+    Returns (y_end, series, n_done): series is a dict of per-step arrays
+    (t, xc, diag, energy; first n_done rows valid); the chunk stops early, with
+    a failure code in diag, when a step fails (a diffrax Event).
+    """
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, args: y),
+        ContactStep(model),
+        t0=t0, t1=t1, dt0=dt, y0=y0,
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(steps=True, fn=_series),
+                                    diffrax.SubSaveAt(t1=True)]),
+        stepsize_controller=diffrax.ConstantStepSize(),
+        event=diffrax.Event(_failed),
+        max_steps=max_steps,
+        throw=False,
+    )
+    series, final = sol.ys
+    y_end = jax.tree_util.tree_map(lambda a: a[-1], final)
+    return y_end, series, sol.stats["num_accepted_steps"]
