@@ -24,7 +24,98 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     steady_cli.register(sub)
+
+    r = sub.add_parser("run", help="run a transient scenario (TOML) and write its HDF5 history",
+                       description="Run a transient scenario and write the time history to HDF5; "
+                       "at the end, compare the last steady stretch with `steady`.")
+    r.add_argument("scenario", help="scenario file (TOML; see docs/formats.md)")
+    r.add_argument("--out", required=True, help="output HDF5 file")
+    g = r.add_mutually_exclusive_group()
+    g.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    g.add_argument("--resume", action="store_true", help="continue an interrupted run from its last checkpoint")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
+
+    c = sub.add_parser("check", help="compare a run's steady end state with the steady solution")
+    c.add_argument("run", help="HDF5 run file")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.set_defaults(func=_cmd_check)
     return parser
+
+
+def _reference_groups(scn):
+    """Groups at the run's reference state: the final speed (or the peak speed when
+    it ends at rest) and the final load (or the peak load)."""
+    m = scn.motion_at(scn.t_end)
+    V = abs(float(m["velocity_m_per_s"])) or scn.peak_speed
+    w = float(m["normal_load_N_per_m"]) or scn.peak_load
+    if V == 0:
+        V = 1.0  # a static run: K, K1 are then per (m/s); documented in docs/formats.md
+    g = scn.problem.groups(velocity_m_per_s=V, normal_load_N_per_m=w)
+    return dict(K=g.K, C=g.C, W=g.W, K1=g.K1, C1=g.C1, beta=g.beta, mu=g.mu,
+                V_ref_m_per_s=V, w_ref_N_per_m=w)
+
+
+def _cmd_run(args) -> int:
+    from . import __version__
+    from .check import check_result
+    from .model import build_model
+    from .output import RunWriter
+    from .scenario import load_scenario
+    from .simulate import SimulationError, simulate
+
+    scn = load_scenario(args.scenario)
+    for w in scn.warnings:
+        print(f"viscoroll run: warning: {w}", file=sys.stderr)
+    resume = None
+    if args.resume:
+        writer, state, step, _t = RunWriter.resume(args.out, scenario_text=scn.text)
+        resume = (state, step)
+    else:
+        model, disc = build_model(scn)
+        writer = RunWriter(args.out, scenario_text=scn.text, version=__version__,
+                           groups=_reference_groups(scn), x_m=model.x_grid * scn.problem.radius_m,
+                           attrs=dict(dx_m=disc.dx_m, dt_s=disc.dt_s, n_steps=disc.n_steps,
+                                      n_window=disc.n_win, reference_length_m=disc.reference_length_m),
+                           overwrite=args.overwrite)
+    try:
+        result = simulate(scn, writer=writer, progress=not args.quiet, resume=resume)
+    except SimulationError as exc:
+        writer.close(complete=False)
+        print(f"viscoroll run: error: {exc}; the history up to the last good chunk is in {args.out}",
+              file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        writer.close(complete=False)
+        print(f"viscoroll run: interrupted; resume with --resume (data in {args.out})", file=sys.stderr)
+        return 130
+    writer.close(complete=True)
+    print(f"wrote {args.out}: {result.disc.n_steps} steps of {result.disc.dt_s:.4g} s, "
+          f"{result.disc.n_grid} cells of {result.disc.dx_m * 1e6:.4g} um "
+          f"(window {result.disc.n_win}), {result.wall_s:.1f} s wall "
+          f"({result.compile_s:.1f} s first chunk incl. compilation)")
+    if resume is None:
+        try:
+            rep = check_result(scn, result)
+        except ValueError as exc:
+            print(f"no steady comparison: {exc}")
+        else:
+            print("steady state vs `steady` (end of the last constant stretch):")
+            print(rep.table())
+    return 0
+
+
+def _cmd_check(args) -> int:
+    import json
+
+    from .check import check_run
+
+    rep = check_run(args.run)
+    if args.json:
+        print(json.dumps({**rep.values, "notes": list(rep.notes)}))
+    else:
+        print(rep.table())
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,9 +124,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except ValueError as exc:
-        msg = str(exc).replace("\n", "; ")
-        print(f"viscoroll {args.command}: error: {msg}", file=sys.stderr)
+    except (ValueError, FileNotFoundError, IsADirectoryError) as exc:
+        lines = getattr(exc, "problems", None) or str(exc).splitlines() or [type(exc).__name__]
+        for line in lines:
+            print(f"viscoroll {args.command}: error: {line}", file=sys.stderr)
         return 2
 
 

@@ -115,10 +115,13 @@ class _Progress:
 
     def __init__(self, total: int, enabled: bool):
         self.total, self.enabled, self.t0 = total, enabled, _time.perf_counter()
+        self.last = -1.0
 
     def update(self, done: int, t: float):
-        if not self.enabled:
+        now = _time.perf_counter()
+        if not self.enabled or (now - self.last < 0.25 and done < self.total):
             return
+        self.last = now
         frac = done / max(self.total, 1)
         bar = "#" * int(30 * frac)
         el = _time.perf_counter() - self.t0
@@ -169,7 +172,8 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
         tc = _time.perf_counter()
-        y_new, raw, nd = run_chunk(model, y, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(dt), chunk + 1)
+        f8 = jnp.float64
+        y_new, raw, nd = run_chunk(model, y, jnp.asarray(t0, f8), jnp.asarray(t1, f8), jnp.asarray(dt, f8), chunk + 1)
         nd = int(nd)
         if compile_s == 0.0:
             compile_s = _time.perf_counter() - tc

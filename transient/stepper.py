@@ -95,9 +95,10 @@ class State(NamedTuple):
 
 def initial_state(model: Model) -> State:
     """A virgin layer, unloaded, the cylinder at x = 0."""
-    z = jnp.zeros(model.n_grid)
-    return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(model.xc0), gamma=jnp.asarray(jnp.nan),
-                 diag=jnp.zeros(len(DIAG_NAMES)), energy=jnp.zeros(len(ENERGY_NAMES)))
+    f8 = jnp.float64  # strong types: the chunk's output state must match its input
+    z = jnp.zeros(model.n_grid, f8)
+    return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(model.xc0, f8), gamma=jnp.asarray(jnp.nan, f8),
+                 diag=jnp.zeros(len(DIAG_NAMES), f8), energy=jnp.zeros(len(ENERGY_NAMES), f8))
 
 
 def _edge(v, idx, direction, dx):

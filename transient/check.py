@@ -1,0 +1,141 @@
+"""Checking a transient run against the steady (moving-frame) solution of `steady`.
+
+The comparison state is the end of the run's last stretch of constant speed, load and
+tangential control (the last table segment where all are constant). Quantities
+(MODEL.md section 3): D = (b + a)/(2R) and L = (b - a)/(a + b) from the contact
+edges; Delta_max = max v3/R with v3 = C R P + z_n (the layer's penetration, MODEL.md
+section 3); mu_R = M/W from the moment (paper eqs. 4.1-4.2); the pressure profile
+in the moving frame (relative L2 difference on the grid); and, with a shear layer or
+friction, T (creepage control) or delta (force control) from `steady.solve_shear`.
+Numpy only: no JAX needed to check a file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from steady import solve_normal, solve_shear
+
+__all__ = ["check_run", "check_result", "CheckReport", "last_steady_stretch"]
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Relative differences transient vs steady at the end of the last steady stretch.
+
+    values: dict of the compared quantities, both sides (``<name>_transient``,
+    ``<name>_steady``) and differences (``D_rel``, ``L_abs``, ``delta_max_rel``,
+    ``mu_R_rel``, ``pressure_L2_rel``, and ``T_rel`` or ``delta_abs`` when the
+    shear is compared). ``notes``: what was skipped and why.
+    """
+
+    values: dict
+    notes: tuple
+
+    def table(self) -> str:
+        """Readable text table."""
+        rows = [f"{k:>24s}  {v: .6g}" for k, v in self.values.items()]
+        return "\n".join(rows + [f"  note: {n}" for n in self.notes])
+
+
+def last_steady_stretch(scenario) -> tuple[float, float]:
+    """(t_start, t_end) [s] of the last table segment over which speed, load and the
+    tangential control are all constant; raises ValueError when there is none."""
+    t = scenario.time_s
+    tang = (scenario.tangential_force_N_per_m if scenario.tangential_force_N_per_m is not None
+            else scenario.slip_velocity_m_per_s)
+    const = lambda a: a[1:] == a[:-1]
+    ok = const(scenario.velocity_m_per_s) & const(scenario.normal_load_N_per_m) & const(tang)
+    ok &= scenario.velocity_m_per_s[1:] != 0
+    idx = np.nonzero(ok)[0]
+    if idx.size == 0:
+        raise ValueError("check: the scenario has no stretch of constant, non-zero speed, "
+                         "constant load and constant tangential control to compare with steady")
+    i = idx[-1]
+    j = i
+    while j - 1 >= 0 and ok[j - 1]:
+        j -= 1
+    return float(t[j]), float(t[i + 1])
+
+
+def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 8) -> CheckReport:
+    p = scenario.problem
+    R, Fs, Ms, Ss = p.radius_m, p.force_scale_N_per_m, p.moment_scale_N, p.stress_scale_Pa
+    t0, t1 = last_steady_stretch(scenario)
+    tt = series["time_s"]
+    if tt.size == 0 or tt[-1] < t1 * (1 - 1e-9):
+        raise ValueError(f"check: the run ends at t = {tt[-1] if tt.size else 0:.6g} s, before the end "
+                         f"of its last steady stretch ({t1:.6g} s): incomplete run?")
+    m = scenario.motion_at(t1)
+    V, w = float(m["velocity_m_per_s"]), float(m["normal_load_N_per_m"])
+    sgn = 1.0 if V > 0 else -1.0
+    g = p.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
+    sol = solve_normal(g.K, g.C, g.W)
+    sel = slice(-n_avg, None)
+    avg = lambda name: float(np.mean(series[name][sel]))
+    # edges relative to the centre, mirrored for motion in -x (moving frame of the paper)
+    cl, cr = avg("contact_left_m") / R, avg("contact_right_m") / R
+    if sgn < 0:
+        cl, cr = -cr, -cl
+    D = 0.5 * (cr - cl)
+    L = (cr + cl) / (cr - cl)
+    M = sgn * avg("moment_N") / Ms
+    mu_R = M / g.W
+    notes = []
+    vals = dict(D_transient=D, D_steady=sol.D, D_rel=D / sol.D - 1.0,
+                L_transient=L, L_steady=sol.L, L_abs=L - sol.L,
+                mu_R_transient=mu_R, mu_R_steady=sol.mu_R, mu_R_rel=mu_R / sol.mu_R - 1.0
+                if sol.mu_R != 0 else math.nan)
+    # profile and layer penetration from the last field snapshot (end of the run)
+    P = fields["pressure_Pa"][-1] / Ss
+    xc = float(series["position_m"][-1]) / R
+    x = x_m / R
+    xi = sgn * (x - xc) / sol.D - sol.L
+    Ps = sol.pressure(xi)
+    vals["pressure_L2_rel"] = float(np.linalg.norm(P - Ps) / np.linalg.norm(Ps))
+    rates = p.rates()
+    v3 = rates["C"] * P + fields["dashpot_normal_m"][-1] / R
+    dmax = float(np.max(np.where(P > 0, v3, -np.inf)))
+    vals.update(delta_max_transient=dmax, delta_max_steady=sol.delta_max,
+                delta_max_rel=dmax / sol.delta_max - 1.0 if sol.delta_max > 0 else math.nan)
+    # shear
+    if p.friction_coefficient > 0:
+        try:
+            if scenario.tangential_force_N_per_m is not None:
+                T = float(m["tangential_force_N_per_m"]) / Fs * sgn
+                if abs(T) < p.friction_coefficient * g.W:
+                    sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, T=T)
+                    delta_t = sgn * avg("slip_velocity_m_per_s") / V
+                    vals.update(delta_transient=delta_t, delta_steady=sh.delta,
+                                delta_abs=delta_t - sh.delta)
+                else:
+                    notes.append("full sliding (|T| >= mu W): creepage not compared")
+            else:
+                delta = float(m["slip_velocity_m_per_s"]) / V
+                sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, delta=delta)
+                T_t = sgn * avg("tangential_force_N_per_m") / Fs
+                vals.update(T_transient=T_t, T_steady=sh.T,
+                            T_rel=T_t / sh.T - 1.0 if sh.T != 0 else T_t - sh.T)
+        except ValueError as exc:
+            notes.append(f"shear not compared: {exc}")
+    return CheckReport(values=vals, notes=tuple(notes))
+
+
+def check_result(scenario, result) -> CheckReport:
+    """Compare an in-memory `transient.simulate.RunResult` with `steady`."""
+    return _compare(scenario, result.series, result.x_m, result.field_time_s, result.fields)
+
+
+def check_run(path) -> CheckReport:
+    """Compare a run file (`viscoroll run` output) with `steady`."""
+    from .output import read_run
+    from .scenario import parse_scenario
+
+    run = read_run(path)
+    scenario = parse_scenario(run.scenario_text, source=str(path))
+    series = dict(run.series)
+    series["time_s"] = run.time_s
+    return _compare(scenario, series, run.x_m, run.field_time_s, run.fields)
