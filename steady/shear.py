@@ -309,8 +309,9 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     (rho = 0 at the midpoint of cell (j, j+1), upstream of it) or slip
     (q_j = s_j mu P_j, and s_j rho >= 0 checked on the same cell). The sets are found
     by an active-set iteration; zone edges are located inside their cell by linear
-    extrapolation of the stick margin mu P - |q| (downstream edges of stick zones)
-    or of the slip velocity (upstream edges).
+    extrapolation of the stick margin mu P - |q| (downstream edges of stick zones;
+    when C1 = 0, of rho^2 on the slip side, as rho ~ sqrt(d) there in Carter) or of
+    the slip velocity (upstream edges).
     """
     _check_pressure(pressure)
     C1, K1 = _layer_groups(pressure, C1, K1, theta)
@@ -405,12 +406,15 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
         raise RuntimeError(f"solve_shear: active set did not settle in {max_iter} iterations")
 
     T_ratio = float((w @ q) / (mu * intP))
-    zones = _zones_from_status(xn, xm, status, q, Pn, rho, mu)
+    # at a stick zone's downstream end the margin vanishes like d when there is a
+    # layer spring (q' jumps there); without one (Carter) like d^(3/2), and the slip
+    # velocity on the slip side like sqrt(d)
+    zones = _zones_from_status(xn, xm, status, q, Pn, rho, mu, 1.0 if C1 > 0 else 1.5)
     return _finish(pressure, xn, q, Pn, zones, T_ratio, d, mu, C1, K1,
                    xi_mid=xm, rho=rho, iterations=it)
 
 
-def _zones_from_status(xn, xm, status, q, Pn, rho, mu):
+def _zones_from_status(xn, xm, status, q, Pn, rho, mu, p_margin):
     """Zones with sub-cell edges (see `solve_shear`)."""
     n = xn.size - 1
     kind = np.where(status == 0, 0, 1)
@@ -428,9 +432,14 @@ def _zones_from_status(xn, xm, status, q, Pn, rho, mu):
             e = min(max(e, xm[j]), xm[j + 1])
         else:  # slip node j, stick node j+1: downstream edge; extrapolate the margin
             s = status[j]
-            m1 = mu * Pn[j + 1] - s * q[j + 1]
-            m2 = mu * Pn[j + 2] - s * q[j + 2] if j + 2 < n else m1
-            e = xn[j + 1] - m1 * (xn[j + 2] - xn[j + 1]) / (m2 - m1) if m2 > m1 else xn[j + 1]
+            if p_margin == 1.0:
+                m1 = mu * Pn[j + 1] - s * q[j + 1]
+                m2 = mu * Pn[j + 2] - s * q[j + 2] if j + 2 < n else m1
+                e = xn[j + 1] - m1 * (xn[j + 2] - xn[j + 1]) / (m2 - m1) if m2 > m1 else xn[j + 1]
+            else:  # no layer spring: s rho ~ sqrt(d) on the slip side (Carter); extrapolate rho^2
+                r1 = (s * rho[j]) ** 2 if s * rho[j] > 0 else 0.0
+                r2 = (s * rho[j - 1]) ** 2 if j >= 1 and s * rho[j - 1] > 0 else r1
+                e = xm[j] + r1 * (xm[j] - xm[j - 1]) / (r2 - r1) if r2 > r1 else xm[j]
             e = min(max(e, xn[j]), xn[j + 1])
         edges.append((e, "stick" if kind[j + 1] == 0 else "slip"))
     zones = []

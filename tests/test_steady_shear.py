@@ -77,7 +77,7 @@ def test_carter_limit(ratio):
     a = pr.D
     ap = reference.carter_stick_half_width(W, MU, T)
     assert sol.kinds == ["slip", "stick"], sol.zones  # stick at the leading edge
-    assert abs(sol.zones[0][1] - (1.0 - 2.0 * ap / a)) < 1e-3, "stick zone size vs Carter"
+    assert abs(sol.zones[0][1] - (1.0 - 2.0 * ap / a)) < 2e-4, "stick zone size vs Carter"
     assert sol.delta == pytest.approx(reference.carter_creepage(W, MU, T), rel=1e-4)
     qc = reference.carter_shear(sol.xi * a, W, MU, T)
     assert np.max(np.abs(sol.q - qc)) < 1e-2 * MU * a / math.pi
@@ -324,3 +324,11 @@ def test_bad_input_simplified(rigid):
         solve_shear_simplified(rigid, C1=0.1, K1=0.0, mu=0.1, T=0.0)
     with pytest.raises(ValueError, match="missing attribute"):
         solve_shear(object(), C1=0.0, mu=0.1, T=0.0)
+
+
+def test_paper_curve1_is_three_zone(fig4):
+    """Curve 1 (T = 0.6 mu W, theta = 0.1, beta = -0.4) keeps a leading slip zone: at
+    beta = -0.4 the two-zone state needs T < ~ -0.01 mu W (docs/shear.md, item 4)."""
+    s = fig4[1]
+    assert s.kinds == ["slip", "stick", "slip"]
+    assert 1.0 - s.zones[-1][0] > 0.1
