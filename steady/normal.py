@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import functools
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,12 +44,14 @@ import scipy.linalg as sla
 
 from .params import check_number
 
-__all__ = ["NormalSolution", "solve_normal", "DEFAULT_N"]
+__all__ = ["NormalSolution", "solve_normal", "DEFAULT_N", "K_CLOSED_FORM"]
 
 #: Gauss-Legendre nodes per panel at default settings (see docs/steady.md).
 DEFAULT_N = 8
-#: Above this K, C = 0 (no layer spring) is not resolved to 1e-6 (docs/steady.md).
-_K_MAX_NO_SPRING = 30.0
+#: For C = 0 (no layer spring) and K above this, the closed form is used: the
+#: leading-edge exponent atan(pi/K)/pi < 0.05 is a near-jump that the graded mesh
+#: does not resolve to 1e-6 beyond K ~ 30 (docs/steady.md, section 3).
+K_CLOSED_FORM = 20.0
 
 
 # --- Legendre machinery on the reference panel t in [-1, 1] -----------------------
@@ -240,9 +241,9 @@ class NormalSolution:
     xi: np.ndarray = field(repr=False)
     P: np.ndarray = field(repr=False)
     F: np.ndarray = field(repr=False)
-    _F: _Piecewise = field(repr=False, compare=False)
-    _P: _Piecewise = field(repr=False, compare=False)
-    _Pcum: _Piecewise = field(repr=False, compare=False)
+    _F: object = field(repr=False, compare=False)      # callables: P', P, int_{-1}^xi P
+    _P: object = field(repr=False, compare=False)
+    _Pcum: object = field(repr=False, compare=False)
 
     @property
     def D0(self) -> float:
@@ -335,7 +336,9 @@ def solve_normal(K, C, W=None, *, D=None, elastic: bool = True, n: int = DEFAULT
         elastic: False drops the bodies' elasticity (the Cauchy term): paper eq. 2.5,
             needs C > 0.
         n: Gauss-Legendre nodes per panel, 4..40 (accuracy; DEFAULT_N meets 1e-6,
-            see docs/steady.md).
+            see docs/steady.md). For C = 0 and K > K_CLOSED_FORM (elastic) the
+            exact closed form is returned instead (`_no_spring`); n then only sets
+            the nodes `xi` on which P and F are sampled.
         rtol: relative tolerance on W when D is found from W.
 
     Returns a `NormalSolution`. Raises ValueError for bad input (naming it).
@@ -350,12 +353,8 @@ def solve_normal(K, C, W=None, *, D=None, elastic: bool = True, n: int = DEFAULT
         raise ValueError("C = 0: the rigid-body mode (elastic=False, eq. 2.5) needs "
                          "C in (0, inf)")
     n = _check_n(n)
-    if elastic and C == 0.0 and K > _K_MAX_NO_SPRING:
-        warnings.warn(
-            f"solve_normal: C = 0 with K = {K:g} > {_K_MAX_NO_SPRING:g}: the leading-edge "
-            f"exponent atan(pi/K)/pi = {math.atan2(math.pi, K) / math.pi:.3f} is below what "
-            "the graded mesh resolves; errors grow to ~1e-2 at K = 100 (docs/steady.md)",
-            RuntimeWarning, stacklevel=2)
+    if elastic and C == 0.0 and K > K_CLOSED_FORM:
+        return _no_spring(K, W, D, n)
     ops = _operators(n)
 
     if D is not None:
@@ -440,3 +439,56 @@ def _delta_max(sol, intP):
             if gc[j] > best:
                 best_x, best = float(cand[j]), float(gc[j])
     return best, best_x
+
+
+# --- C = 0: the exact solution (no layer spring) --------------------------------------
+
+class _Closed:
+    """P, P' and int_{-1}^xi P of P = c (1-xi)^a (1+xi)^(1-a), zero outside [-1, 1]."""
+
+    def __init__(self, c, a, which):
+        self.c, self.a, self.which = c, a, which
+
+    def __call__(self, x):
+        from scipy.special import betainc, beta
+
+        x = np.asarray(x, dtype=float)
+        c, a = self.c, self.a
+        inside = (x >= -1.0) & (x <= 1.0)
+        u = np.clip(x, -1.0, 1.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if self.which == "P":
+                v = c * (1.0 - u) ** a * (1.0 + u) ** (1.0 - a)
+            elif self.which == "F":
+                v = c * (1.0 - u) ** (a - 1.0) * (1.0 + u) ** (-a) * (1.0 - 2.0 * a - u)
+            else:   # int_{-1}^x P = 4 c B(2-a, 1+a) I_{(1+x)/2}(2-a, 1+a)
+                v = 4.0 * c * beta(2.0 - a, 1.0 + a) * betainc(2.0 - a, 1.0 + a, (1.0 + u) / 2.0)
+        if self.which == "Pcum":
+            v = np.where(x > 1.0, v, np.where(inside, v, 0.0))
+        else:
+            v = np.where(inside, v, 0.0)
+        return v if v.ndim else float(v)
+
+
+def _no_spring(K, W, D, n):
+    """Exact solution for C = 0, elastic bodies (MODEL.md 3 equation without the spring).
+
+    K P + CPV int P(s)/(xi-s) ds = D (L + xi), bounded at both ends (Carleman):
+    P = (D sin(pi a)/pi) (1-xi)^a (1+xi)^(1-a), cot(pi a) = K/pi, L = 1 - 2a
+    (Plemelj on (z-1)^a (z+1)^(1-a) = z + 1 - 2a + O(1/z)), W = 2 a (1-a) D^2,
+    M = K D int P^2 = K D c^2 8 Gamma(2a+1) Gamma(3-2a)/Gamma(4), Delta_max = K W at
+    the trailing edge. Derivation in docs/steady.md section 1.
+    """
+    a = math.atan2(math.pi, K) / math.pi
+    if D is None:
+        D = math.sqrt(W / (2.0 * a * (1.0 - a)))
+    else:
+        W = 2.0 * a * (1.0 - a) * D**2
+    c = D * math.sin(math.pi * a) / math.pi
+    M = K * D * c**2 * 8.0 * math.gamma(2 * a + 1) * math.gamma(3 - 2 * a) / math.gamma(4)
+    ops = _operators(n)
+    Fc, Pc = _Closed(c, a, "F"), _Closed(c, a, "P")
+    return NormalSolution(K=K, C=0.0, W=W, D=D, L=1.0 - 2.0 * a, delta_max=K * W,
+                          xi_delta_max=-1.0, M=M, mu_R=M / W, elastic=True, n=n,
+                          xi=ops.xi, P=Pc(ops.xi), F=Fc(ops.xi),
+                          _F=Fc, _P=Pc, _Pcum=_Closed(c, a, "Pcum"))

@@ -11,10 +11,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import quad
 from scipy.special import gamma
 
 from steady import reference as ref
-from steady.normal import DEFAULT_N, solve_normal
+from steady.normal import DEFAULT_N, K_CLOSED_FORM, solve_normal
 
 
 def _graded_rule(levels=30, ratio=0.3, q=24):
@@ -72,9 +73,10 @@ def test_hertz_limit(W):
     assert abs(s.mu_R) < 1e-12 and s.delta_max == 0.0
 
 
-@pytest.mark.parametrize("K", [0.3, 1.0, 3.0, 10.0, 30.0])
+@pytest.mark.parametrize("K", [0.3, 1.0, 3.0, 10.0, K_CLOSED_FORM])
 def test_no_spring_closed_form(K):
-    """C = 0, K > 0: the Carleman closed form (non-1/2 edge exponents)."""
+    """C = 0, K > 0: the Nystrom path against the Carleman closed form (edge
+    exponents a and 1 - a, a = atan(pi/K)/pi < 1/2)."""
     W = 1e-3
     D, L, P, mu_R = carleman(K, W)
     s = solve_normal(K, 0.0, W=W)
@@ -85,6 +87,33 @@ def test_no_spring_closed_form(K):
     if K <= 10:     # pointwise: 2e-6 of the peak up to K = 10; ~1e-3 at K = 30
         x = np.linspace(-0.99, 0.99, 41)
         np.testing.assert_allclose(s.pressure(x), P(x), atol=2e-6 * P(x).max(), rtol=0)
+
+
+@pytest.mark.parametrize("K", [K_CLOSED_FORM * 1.0001, 100.0])
+def test_no_spring_branch_is_the_limit_of_small_C(K):
+    """For C = 0 and K > K_CLOSED_FORM the solver returns the closed form. Check
+    it against the Nystrom path at small C > 0, which tends to it linearly in C
+    (measured: D differs by ~3C at K = 100), and the identities."""
+    W = 1e-3
+    s = solve_normal(K, 0.0, W=W)
+    for C in (1e-5, 1e-6):
+        t = solve_normal(K, C, W=W)
+        assert abs(t.D / s.D - 1) < 10 * C and abs(t.L / s.L - 1) < 10 * C, (C, t.D, s.D)
+        assert abs(t.mu_R / s.mu_R - 1) < 10 * C
+        assert abs(t.delta_max / s.delta_max - 1) < 10 * C
+    P = s.pressure(XQ)
+    assert s.D * (WQ @ P) == pytest.approx(W, rel=1e-6)
+    assert s.M == pytest.approx(K * s.D * (WQ @ P**2), rel=1e-6)
+    np.testing.assert_allclose(s.pressure(s.xi), s.P, rtol=1e-14)
+    x = np.linspace(-0.9, 0.9, 7)
+    fd = (s.pressure(x + 1e-6) - s.pressure(x - 1e-6)) / 2e-6
+    np.testing.assert_allclose(s.dpressure(x), fd, rtol=1e-6)
+    # the penetration (uses int_xi^1 P) against adaptive quadrature of P
+    for v in (-0.5, 0.0, 0.7):
+        tail = quad(s.pressure, v, 1.0, epsabs=1e-14, epsrel=1e-12, limit=200)[0]
+        assert float(s.penetration(v)) == pytest.approx(K * s.D * tail, rel=1e-9)
+    # the same D given instead of W
+    assert solve_normal(K, 0.0, D=s.D).W == pytest.approx(W, rel=1e-13)
 
 
 @pytest.mark.parametrize("K,C,D", [(1.0, 0.1, 0.1), (10.0, 0.1, 0.1), (0.1, 0.1, 0.1),
@@ -174,15 +203,8 @@ def test_parameter_sweep(W):
     identity hold (both from quadrature independent of the solver)."""
     for K in (0.0, 0.1, 1.0, 10.0, 100.0):
         for C in (0.0, 0.01, 0.1, 1.0, 10.0):
-            # C = 0 with K > 30 has edge exponent a = atan(pi/K)/pi < 0.033: the
-            # near-jump at the leading edge is not resolved (documented, warned)
-            hard = C == 0 and K > 30
-            tol = 5e-2 if hard else 1e-6
-            if hard:
-                with pytest.warns(RuntimeWarning, match="C = 0 with K"):
-                    s = solve_normal(K, C, W=W)
-            else:
-                s = solve_normal(K, C, W=W)
+            tol = 1e-6
+            s = solve_normal(K, C, W=W)
             P = s.pressure(XQ)
             assert P.min() >= -tol * P.max(), (K, C, W, P.min())
             assert s.P.min() >= -tol * s.P.max(), (K, C, W)
