@@ -140,7 +140,8 @@ class ShearSolution:
     T = 2Q/(pi R E*), T_over_muW, delta = (V - omega R)/V (at full sliding under
     force control: the smallest creepage that slides the whole contact),
     M = 2m/(pi E* R^2), mu_R = M/W; B = delta/K1, De_tau = C1/(K1 D) (the simplified
-    model's groups, nan without a shear dashpot); rho: (n,) slip velocity over V at
+    model's groups, nan without a shear dashpot); mu, C1, K1, beta: the inputs used
+    (K1 = 1 for the simplified model given De_tau alone); rho: (n,) slip velocity over V at
     the cell midpoints xi_mid (general solver; None for the closed forms);
     iterations: active-set iterations (0 for the closed forms).
     """
@@ -157,6 +158,9 @@ class ShearSolution:
     B: float
     De_tau: float
     mu: float
+    C1: float = 0.0
+    K1: float = 0.0
+    beta: float = 0.0
     xi_mid: np.ndarray | None = None
     rho: np.ndarray | None = None
     iterations: int = 0
@@ -228,14 +232,16 @@ def _moment_pressure_part(pressure) -> float:
     return pressure.D**2 * 0.5 * math.pi * float(np.dot(w, f))
 
 
-def _finish(pressure, xi, q, P, zones, T_ratio, delta, mu, C1, K1, **extra) -> ShearSolution:
+def _finish(pressure, xi, q, P, zones, T_ratio, delta, mu, C1, K1, beta=0.0,
+            **extra) -> ShearSolution:
     W = pressure.W
     T = T_ratio * mu * W
     M = _moment_pressure_part(pressure) - T
     De = C1 / (K1 * pressure.D) if K1 > 0 else math.nan
     B = delta / K1 if K1 > 0 else math.nan
     return ShearSolution(xi=xi, q=q, P=P, zones=zones, T=T, T_over_muW=T_ratio, delta=delta,
-                         M=M, mu_R=M / W, B=B, De_tau=De, mu=mu, **extra)
+                         M=M, mu_R=M / W, B=B, De_tau=De, mu=mu, C1=C1, K1=K1, beta=beta,
+                         **extra)
 
 
 def _merge(zones):
@@ -343,7 +349,7 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     if mu == 0.0:
         q = np.zeros(n + 1)
         d = math.nan if delta is None else delta
-        return _finish(pressure, xn, q, Pn, [(-1.0, 1.0, "slip")], 0.0, d, mu, C1, K1,
+        return _finish(pressure, xn, q, Pn, [(-1.0, 1.0, "slip")], 0.0, d, mu, C1, K1, beta,
                        xi_mid=xm, rho=None)
 
     force = T is not None
@@ -354,7 +360,7 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
         q = s * mu * Pn
         r0 = c0 + G @ q
         d = s * float(np.max(-s * r0[1:]))  # smallest creepage with s rho >= 0 on every cell
-        return _finish(pressure, xn, q, Pn, [(-1.0, 1.0, "slip")], T_ratio, d, mu, C1, K1,
+        return _finish(pressure, xn, q, Pn, [(-1.0, 1.0, "slip")], T_ratio, d, mu, C1, K1, beta,
                        xi_mid=xm, rho=d + r0)
 
     # status of interior nodes: 0 stick, +-1 slip; start from all stick
@@ -410,7 +416,7 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     # layer spring (q' jumps there); without one (Carter) like d^(3/2), and the slip
     # velocity on the slip side like sqrt(d)
     zones = _zones_from_status(xn, xm, status, q, Pn, rho, mu, 1.0 if C1 > 0 else 1.5)
-    return _finish(pressure, xn, q, Pn, zones, T_ratio, d, mu, C1, K1,
+    return _finish(pressure, xn, q, Pn, zones, T_ratio, d, mu, C1, K1, beta,
                    xi_mid=xm, rho=rho, iterations=it)
 
 
