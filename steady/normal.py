@@ -24,9 +24,11 @@ geometrically graded towards both edges, Gauss-Legendre nodes on each panel, F t
 panel-wise interpolant; the log kernel and the Volterra term are integrated exactly
 for that interpolant (product integration through Legendre moments). The matrices
 depend on the mesh only, so they are built once and cached; one solve for given D is
-one dense LU. For given W, D is found by a safeguarded secant iteration on
-ln W(ln D). The grading resolves the edge layers of width ~ C/(D (1+K)) and the
-C = 0 edge singularities (Hertz: sqrt; K > 0: Carleman exponents).
+one dense LU. For given W, D is found by Newton's method on ln W(ln D). The
+grading resolves the edge layers of width ~ C/(D (1+K)) and the C = 0 edge
+singularities (Hertz: sqrt; K > 0: exponents a, 1 - a with cot(pi a) = K/pi) up
+to K = K_CLOSED_FORM; for C = 0 beyond it (a near-jump at the leading edge) the
+exact closed form is returned (`_no_spring`, docs/steady.md sections 1 and 3).
 
 Special cases in the same code path: Hertz is K = C = 0; ``elastic=False`` drops
 the log (Cauchy) term, which gives the rigid-body solution of paper eq. 2.5 (and for
@@ -353,16 +355,18 @@ def solve_normal(K, C, W=None, *, D=None, elastic: bool = True, n: int = DEFAULT
         raise ValueError("C = 0: the rigid-body mode (elastic=False, eq. 2.5) needs "
                          "C in (0, inf)")
     n = _check_n(n)
-    if elastic and C == 0.0 and K > K_CLOSED_FORM:
-        return _no_spring(K, W, D, n)
-    ops = _operators(n)
-
     if D is not None:
         D = check_number("D", D, "", low=0.0, low_open=True)
+    else:
+        W = check_number("W", W, "", low=0.0, low_open=True)
+    if elastic and C == 0.0 and K > K_CLOSED_FORM:
+        return _no_spring(K, W, D, n)
+
+    ops = _operators(n)
+    if D is not None:
         F, L = _solve_fixed_D(ops, K, C, D, elastic)
         W = _load(ops, F, D)
     else:
-        W = check_number("W", W, "", low=0.0, low_open=True)
         D, F, L = _find_D(ops, K, C, W, elastic, rtol)
     return _package(ops, K, C, W, D, F, L, elastic)
 
@@ -399,18 +403,17 @@ def _package(ops, K, C, W, D, F, L, elastic):
     Pp = Fp.antiderivative()
     Pcum = Pp.antiderivative()
     Pn = ops.volt @ F
-    intP = float(Pcum(1.0))
     M = D**2 * float(ops.wq @ ((ops.xi + L) * Pn))      # eq. 4.1, T = 0, by parts
     sol = NormalSolution(K=K, C=C, W=W, D=D, L=L, delta_max=0.0, xi_delta_max=-1.0,
                          M=M, mu_R=M / W, elastic=bool(elastic), n=n,
                          xi=ops.xi, P=Pn, F=F, _F=Fp, _P=Pp, _Pcum=Pcum)
-    dmax, xmax = _delta_max(sol, intP)
+    dmax, xmax = _delta_max(sol)
     object.__setattr__(sol, "delta_max", dmax)
     object.__setattr__(sol, "xi_delta_max", xmax)
     return sol
 
 
-def _delta_max(sol, intP):
+def _delta_max(sol):
     """max over [-1, 1] of v3/R = D K int_xi^1 P + C P; stationary where C P' = K D P.
 
     The node values locate the maximum; on the panels next to it the stationary

@@ -239,6 +239,7 @@ def test_callables_and_edges():
     (dict(K=1.0, C=float("nan"), W=1e-3), "C = nan"),
     (dict(K=float("inf"), C=0.1, W=1e-3), "K = inf"),
     (dict(K=1.0, C=0.1, W=0.0), "W = 0"),
+    (dict(K=50.0, C=0.0, W=0.0), "W = 0"),          # the closed-form branch too
     (dict(K=1.0, C=0.1, D=-0.1), "D = -0.1"),
     (dict(K=1.0, C=0.1), "exactly one of W"),
     (dict(K=1.0, C=0.1, W=1e-3, D=0.1), "exactly one of W"),
