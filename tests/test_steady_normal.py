@@ -171,6 +171,21 @@ def test_energy_and_moment_identities(K, C, W):
     assert s.delta_max >= K * W * (1 - 1e-12)
 
 
+@pytest.mark.parametrize("K,C,W", [(1.0, 0.1, 1e-3), (10.0, 1.0, 1e-2), (100.0, 0.01, 1e-5),
+                                   (0.1, 10.0, 1e-1)])
+def test_equation_2_1_residual_off_nodes(K, C, W):
+    """The returned P satisfies eq. 2.1 itself (not the solver's F form): the
+    Cauchy integral by adaptive CPV quadrature (QAWC) at points between nodes.
+    Residuals measured at n = 8: 1e-11 to 4e-7 D, 2.4e-6 D inside the thin
+    leading-edge layer of K = 100, C = 0.01."""
+    s = solve_normal(K, C, W=W)
+    for x in (-0.7, 0.3, 0.8, 0.95):
+        cpv = quad(s.pressure, -1, 1, weight="cauchy", wvar=x, limit=400,
+                   epsabs=1e-15, epsrel=1e-12)[0]          # int P(s)/(s - x) ds
+        res = -cpv + K * s.pressure(x) - (C / s.D) * s.dpressure(x) - s.D * (s.L + x)
+        assert abs(res) < 5e-6 * s.D, (x, res / s.D)
+
+
 # --- convergence -------------------------------------------------------------------
 
 def _errors(K, C, W, ns, n_ref=16):
