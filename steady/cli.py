@@ -6,6 +6,8 @@ one-line message.
 
     viscoroll steady --K 1 --C 0.1 --W 0.001 [--json] [--elastic off] [--n 8]
     viscoroll steady --K 1 --C 0.1 --D 0.05          # contact size instead of load
+    viscoroll steady --K 1 --C 0.1 --W 0.01 --mu 0.1 --C1 0.1 --theta 0.1 \
+        --beta -0.4 --T-ratio 0.8 --json             # shear (docs/shear.md)
     viscoroll figures --out DIR [--only fig2_pressure ...]
 
 `--elastic off` drops the bodies' elasticity (paper eq. 2.5: rigid cylinder and
@@ -23,7 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 
-__all__ = ["register", "normal_results"]
+__all__ = ["register", "normal_results", "shear_results"]
 
 # (key, meaning) in output order: the keys of the JSON object and the table rows.
 NORMAL_KEYS = (
@@ -99,8 +101,100 @@ def _run_steady(args) -> int:
     meanings = dict(NORMAL_KEYS)
     meanings.update(elastic="bodies' elasticity (eq. 2.1) or rigid (eq. 2.5)",
                     n="Gauss nodes per panel")
+    shear = shear_results(args, sol)  # {} without --mu; M, mu_R then include T
+    results.update(shear)
+    meanings.update(SHEAR_KEYS)
+    if shear and not args.json:
+        results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"
+                                     for z in shear["zones"])
     _emit(results, meanings, args.json)
     return 0
+
+
+# --- the shear part of `viscoroll steady` (steady.shear; docs/shear.md) -------------
+
+SHEAR_KEYS = (
+    ("mu", "friction coefficient"),
+    ("C1", "h pi E*/(2 R lambda_tau), layer shear compliance group"),
+    ("K1", "h pi E*/(2 V eta_tau), layer shear viscosity group"),
+    ("beta", "pi E* (k1 - k2)/2, normal-tangential coupling (eq. 3.1)"),
+    ("shear", "general (eqs. 3.2-3.5) or simplified (closed forms 3.8-3.13)"),
+    ("T", "2Q/(pi R E*), tangential force (cylinder on base, +x)"),
+    ("T_over_muW", "T/(mu W)"),
+    ("delta", "(V - omega R)/V, creepage"),
+    ("M", "2 m/(pi E* R^2), driving moment: D^2 int (xi+L) P - T (eq. 4.1)"),
+    ("mu_R", "M/W, rolling friction coefficient (eq. 4.2)"),
+    ("zones", "stick and slip zones in xi, trailing (-1) to leading (+1)"),
+    ("B", "delta/K1 (simplified model, eq. 3.7)"),
+    ("De_tau", "C1/(K1 D), shear Deborah number (eq. 3.7)"),
+)
+
+
+def _add_shear_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("shear (paper sections 3-4; given --mu)")
+    g.add_argument("--mu", type=float, default=None, metavar="MU",
+                   help="friction coefficient, in [0, inf); turns the shear problem on")
+    g.add_argument("--C1", type=float, default=0.0, metavar="C1",
+                   help="layer shear compliance group h pi E*/(2 R lambda_tau), in [0, inf) "
+                        "(default 0: no layer in shear)")
+    lay = g.add_mutually_exclusive_group()
+    lay.add_argument("--K1", type=float, default=None, metavar="K1",
+                     help="layer shear viscosity group h pi E*/(2 V eta_tau), in [0, inf)")
+    lay.add_argument("--theta", type=float, default=None, metavar="THETA",
+                     help="C1 K/(C K1), ratio of relaxation times, in (0, inf); needs K, C > 0")
+    g.add_argument("--beta", type=float, default=0.0, metavar="BETA",
+                   help="pi E* (k1 - k2)/2 (eq. 3.1), default 0")
+    load = g.add_mutually_exclusive_group()
+    load.add_argument("--T-ratio", dest="T_ratio", type=float, default=None, metavar="R",
+                      help="tangential force T/(mu W), in [-1, 1] (default 0: free rolling)")
+    load.add_argument("--delta", type=float, default=None, metavar="DELTA",
+                      help="creepage (V - omega R)/V instead of the force")
+    g.add_argument("--shear", choices=("general", "simplified"), default="general",
+                   help="general solver, or the simplified model's closed forms "
+                        "(beta = 0, bodies' shear compliance neglected)")
+    g.add_argument("--shear-n", dest="shear_n", type=int, default=None, metavar="N",
+                   help="cells across the contact for the shear solver (default "
+                        "steady.shear.N_DEFAULT)")
+
+
+def shear_results(args, sol) -> dict:
+    """The shear results for the normal solution `sol`, keyed as in SHEAR_KEYS; {} when
+    --mu is not given (then no shear option may be given either)."""
+    from .params import check_number
+    from .shear import N_DEFAULT, solve_shear, solve_shear_simplified
+
+    if args.mu is None:
+        extra = [o for o, v in (("--C1", args.C1 != 0.0), ("--K1", args.K1 is not None),
+                                ("--theta", args.theta is not None), ("--beta", args.beta != 0.0),
+                                ("--T-ratio", args.T_ratio is not None),
+                                ("--delta", args.delta is not None),
+                                ("--shear", args.shear != "general"),
+                                ("--shear-n", args.shear_n is not None)) if v]
+        if extra:
+            raise ValueError(f"{extra[0]} needs --mu (the friction coefficient) for the "
+                             "shear problem")
+        return {}
+    n = N_DEFAULT if args.shear_n is None else args.shear_n
+    kw = dict(mu=args.mu, C1=args.C1, K1=args.K1, theta=args.theta, n=n)
+    if args.delta is not None:
+        kw["delta"] = args.delta
+    else:
+        ratio = 0.0 if args.T_ratio is None else args.T_ratio
+        ratio = check_number("T_ratio", ratio, "", low=-1.0, high=1.0)
+        kw["T"] = ratio * check_number("mu", args.mu, "", low=0.0) * sol.W
+    if args.shear == "simplified":
+        if args.beta != 0.0:
+            raise ValueError(f"beta = {args.beta:g}: the simplified model has beta = 0")
+        s = solve_shear_simplified(sol, **kw)
+    else:
+        s = solve_shear(sol, beta=args.beta, **kw)
+    out = dict(mu=float(s.mu), C1=float(s.C1), K1=float(s.K1), beta=float(s.beta),
+               shear=args.shear, T=float(s.T), T_over_muW=float(s.T_over_muW),
+               delta=float(s.delta), M=float(s.M), mu_R=float(s.mu_R),
+               zones=[{"start": a, "end": b, "kind": k} for a, b, k in s.zones])
+    if args.shear == "simplified":
+        out.update(B=float(s.B), De_tau=float(s.De_tau))
+    return out
 
 
 def _run_figures(args) -> int:
@@ -120,6 +214,7 @@ def register(subparsers) -> None:
         "penetration and rolling friction (free rolling, T = 0), in the paper's "
         "dimensionless groups.")
     _add_normal_arguments(p)
+    _add_shear_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run_steady)
 

@@ -13,6 +13,8 @@ draws them. All quantities are the paper's dimensionless groups (MODEL.md 3).
   have its own scale.)
 - fig3_contact: D/D0, L and Delta_max against C/K in [1e-2, 1e2], W = 0.001,
   C in {0.1, 1} (the paper's curves 2 and 1).
+- fig4a_shear: q/(mu P0) against xi for the five shear curves of Fig. 4 (C = 0.1,
+  K = 1, W = 0.01, mu = 0.1, C1 = 0.1), stick zones as bars (steady.shear).
 - fig4b_rolling_friction: mu_R = M/W against C/K, W = 0.001, T = 0, same C values.
 """
 
@@ -29,7 +31,7 @@ from . import reference as ref
 from .normal import solve_normal
 
 __all__ = ["FIGURES", "write_all", "fig2_pressure", "fig3_contact",
-           "fig4b_rolling_friction", "fig2_elasticity_difference"]
+           "fig4a_shear", "fig4b_rolling_friction", "fig2_elasticity_difference"]
 
 FIG2_C, FIG2_D, FIG2_K = 0.1, 0.1, (0.1, 1.0, 10.0)
 FIG3_W, FIG3_C = 1e-3, (1.0, 0.1)
@@ -154,10 +156,57 @@ def fig4b_rolling_friction(out: Path) -> list[Path]:
     return [png, _write_csv(out / "fig4b_rolling_friction.csv", header, cols)]
 
 
+FIG4_SHEAR = dict(K=1.0, C=0.1, W=0.01, mu=0.1, C1=0.1)
+#: the paper's Fig. 4 curves: (T/(mu W), theta, beta)
+FIG4_CURVES = ((0.6, 0.1, -0.4), (0.8, 1.0, -0.4), (0.8, 0.1, -0.4), (0.8, 0.1, 0.4),
+               (1.0, 0.1, -0.4))
+
+
+def fig4a_shear(out: Path) -> list[Path]:
+    """Paper Fig. 4 (shear): q/(mu P0) against xi for the five curves (C = 0.1, K = 1,
+    W = 0.01, mu = 0.1, C1 = 0.1), P0 = sqrt(2W)/pi the Hertz peak at the same load;
+    the bound mu P dotted, stick zones marked by a bar under each curve
+    (steady.shear.solve_shear; docs/shear.md)."""
+    from .shear import solve_shear
+
+    plt = _pyplot()
+    out = Path(out)
+    f = FIG4_SHEAR
+    ns = solve_normal(f["K"], f["C"], W=f["W"])
+    P0 = math.sqrt(2.0 * f["W"]) / math.pi
+    sols = [solve_shear(ns, C1=f["C1"], theta=th, beta=be, mu=f["mu"], T=tr * f["mu"] * f["W"])
+            for tr, th, be in FIG4_CURVES]
+    xi = sols[0].xi
+    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    ax.plot(xi, f["mu"] * sols[0].P / (f["mu"] * P0), color="0.5", ls=":", label=r"$\mu P$")
+    cols, header = [xi, sols[0].P / P0], ["xi", "mu_P_over_mu_P0"]
+    for i, ((tr, th, be), s) in enumerate(zip(FIG4_CURVES, sols), start=1):
+        line, = ax.plot(s.xi, s.q / (f["mu"] * P0),
+                        label=f"{i}: T = {tr:g} $\\mu W$, $\\theta$ = {th:g}, $\\beta$ = {be:g}")
+        for a, b, k in s.zones:
+            if k == "stick":
+                ax.plot([a, b], [-0.04 * i] * 2, color=line.get_color(), lw=3)
+        cols.append(s.q / (f["mu"] * P0))
+        header.append(f"q_over_mu_P0_curve{i}")
+    ax.set_xlabel(r"$\xi$ (trailing edge $-1$, leading edge $+1$)")
+    ax.set_ylabel(r"$q/(\mu P_0)$ = $\tau/(\mu p_0)$  (bars: stick zones)")
+    ax.set_title("Fig. 4: shear, C = 0.1, K = 1, W = 0.01, $\\mu$ = 0.1, $C_1$ = 0.1")
+    ax.set_xlim(-1, 1)
+    ax.set_ylim(-0.25, None)
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 0.2))
+    fig.tight_layout()
+    png = out / "fig4a_shear.png"
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    return [png, _write_csv(out / "fig4a_shear.csv", header, cols)]
+
+
 #: name -> function(out) -> written paths, in drawing order.
 FIGURES = {
     "fig2_pressure": fig2_pressure,
     "fig3_contact": fig3_contact,
+    "fig4a_shear": fig4a_shear,
     "fig4b_rolling_friction": fig4b_rolling_friction,
 }
 

@@ -332,3 +332,61 @@ def test_paper_curve1_is_three_zone(fig4):
     s = fig4[1]
     assert s.kinds == ["slip", "stick", "slip"]
     assert 1.0 - s.zones[-1][0] > 0.1
+
+
+# --- the command line (viscoroll steady shear options, viscoroll figures fig4a_shear) ----
+
+def _cli_json(capsys, argv):
+    import json
+
+    from transient.cli import main
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_cli_shear_json_matches_library(capsys, fig4):
+    out = _cli_json(capsys, ["steady", "--K", "1", "--C", "0.1", "--W", "0.01", "--mu", "0.1",
+                             "--C1", "0.1", "--theta", "0.1", "--beta", "-0.4",
+                             "--T-ratio", "0.8", "--json"])
+    s = fig4[3]
+    assert out["T_over_muW"] == pytest.approx(0.8, rel=1e-12)
+    assert out["delta"] == pytest.approx(s.delta, rel=1e-6)
+    assert out["M"] == pytest.approx(s.M, rel=1e-6) and out["mu_R"] == pytest.approx(s.mu_R, rel=1e-6)
+    assert [z["kind"] for z in out["zones"]] == ["slip", "stick", "slip"]
+    assert out["zones"][0]["start"] == -1.0 and out["zones"][-1]["end"] == 1.0
+    assert all(a["end"] == b["start"] for a, b in zip(out["zones"], out["zones"][1:]))
+    simp = _cli_json(capsys, ["steady", "--K", "1", "--C", "0.1", "--W", "0.01", "--mu", "0.1",
+                              "--C1", "0.1", "--K1", "10", "--T-ratio", "0.8",
+                              "--shear", "simplified", "--json"])
+    assert simp["B"] * 10 == pytest.approx(simp["delta"], rel=1e-12)
+    assert simp["De_tau"] == pytest.approx(0.1 / (10 * out["D"]), rel=1e-12)
+
+
+@pytest.mark.parametrize("argv, name", [
+    (["--theta", "0.1"], "--theta needs --mu"),
+    (["--mu", "0.1", "--T-ratio", "1.5"], "T_ratio = 1.5"),
+    (["--mu", "-1"], "mu = -1"),
+    (["--mu", "0.1", "--C1", "0.1"], "C1 = 0.1: give K1"),
+    (["--mu", "0.1", "--C1", "0.1", "--K1", "1", "--beta", "0.4", "--shear", "simplified"],
+     "beta = 0.4"),
+])
+def test_cli_shear_bad_input_exit_2(capsys, argv, name):
+    from transient.cli import main
+    assert main(["steady", "--K", "1", "--C", "0.1", "--W", "0.01"] + argv) == 2
+    err = capsys.readouterr().err
+    assert name in err and err.count("\n") == 1
+
+
+def test_fig4a_shear_png_and_csv(tmp_path):
+    import csv
+
+    from steady.figures import FIGURES, fig4a_shear
+    assert "fig4a_shear" in FIGURES
+    png, csvf = fig4a_shear(tmp_path)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    with open(csvf) as f:
+        rows = list(csv.reader(f))
+    head, data = rows[0], np.array(rows[1:], float)
+    assert head[:2] == ["xi", "mu_P_over_mu_P0"] and len(head) == 7
+    np.testing.assert_allclose(data[:, 6], data[:, 1], atol=1e-12)  # curve 5: full sliding
+    assert np.all(data[:, 2:6] <= data[:, 1:2] + 1e-12)  # |q| <= mu P for every curve
