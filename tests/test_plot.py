@@ -248,3 +248,20 @@ def test_moving_frame_centres_the_moving_hertz_pressure(tmp_path):
     for k in range(1, run.field_time_s.size):  # loaded snapshots
         peak = run.x_m[np.argmax(run.fields["pressure_Pa"][k])] - xc[k]
         assert abs(peak) <= dx
+
+
+def test_derived_series_match_the_definitions(run_file):
+    """Without omega_R and mu_R in the file (the simulator may omit them), the
+    derived omega R = V - (V - omega R) and mu_R = m/(w R) reproduce the series that
+    this synthetic file does carry (R = 0.05 m from the scenario text)."""
+    import dataclasses
+    from transient.plot import _with_derived
+    run = read_run(run_file)
+    drop = {"omega_R_m_per_s", "rolling_friction_coefficient"}
+    bare = dataclasses.replace(run, series={k: v for k, v in run.series.items() if k not in drop})
+    d = _with_derived(bare)
+    assert sorted(d["_derived"]) == sorted(drop)
+    np.testing.assert_allclose(d["omega_R_m_per_s"], run.series["omega_R_m_per_s"], rtol=1e-14)
+    np.testing.assert_allclose(d["rolling_friction_coefficient"],
+                               run.series["rolling_friction_coefficient"], rtol=1e-12)
+    assert _with_derived(run)["_derived"] == []

@@ -231,6 +231,15 @@ def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
                 axes[1].plot([], [], "k--", label=f"steady: {ov.note}")
     else:
         axes[0].plot([], [], "k--", label="no steady overlay (V = 0 or w = 0 at the end)")
+    if has_tau:
+        # zoom on the shear itself (the bounds +-mu p may run off the panel)
+        tmax = max(np.abs(run.fields["shear_Pa"][rows]).max(),
+                   np.abs(ov.shear_Pa).max() if ov is not None and ov.shear_Pa is not None
+                   else 0.0)
+        if tmax > 0.0:
+            axes[1].set_ylim(-1.15e-6 * tmax, 1.15e-6 * tmax)
+        else:
+            axes[1].set_title(r"$\tau$ = 0 at every snapshot drawn", fontsize=9)
     axes[0].set_ylabel("pressure p [MPa]")
     axes[0].set_title("Pressure" + (" and shear" if has_tau else "")
                       + " snapshots in the moving frame")
@@ -317,8 +326,32 @@ def _plot_contact_map(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Pat
     return _save(fig, out / "contact_map.png")
 
 
+def _with_derived(run: Run) -> dict:
+    """The run's series plus those derivable from others when the file lacks them:
+    omega R = V - (V - omega R) (MODEL.md section 2) and mu_R = m/(w R) where w > 0
+    (MODEL.md section 3, eq. 4.2; R from the scenario). Names as in `SERIES`;
+    derived ones are listed under the key "_derived"."""
+    s = dict(run.series)
+    derived = []
+    if ("omega_R_m_per_s" not in s and "velocity_m_per_s" in s
+            and "slip_velocity_m_per_s" in s):
+        s["omega_R_m_per_s"] = s["velocity_m_per_s"] - s["slip_velocity_m_per_s"]
+        derived.append("omega_R_m_per_s")
+    if ("rolling_friction_coefficient" not in s and "moment_N" in s
+            and "normal_load_N_per_m" in s):
+        from .scenario import parse_scenario
+        R = parse_scenario(run.scenario_text).problem.radius_m
+        w = s["normal_load_N_per_m"]
+        ok = w > 0.0
+        s["rolling_friction_coefficient"] = np.where(
+            ok, s["moment_N"] / (np.where(ok, w, 1.0) * R), np.nan)
+        derived.append("rolling_friction_coefficient")
+    s["_derived"] = derived
+    return s
+
+
 def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
-    s = run.series
+    s = _with_derived(run)
     ts, tl = _time_axis(run)
     t = ts * run.time_s
     mu = _mu(run)
@@ -350,7 +383,8 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
         elif kind == "speed":
             ax.plot(t, s["velocity_m_per_s"], label="V")
             if "omega_R_m_per_s" in s:
-                ax.plot(t, s["omega_R_m_per_s"], "--", label=r"$\omega$R")
+                d = " = V - (V - $\\omega$R)" if "omega_R_m_per_s" in s["_derived"] else ""
+                ax.plot(t, s["omega_R_m_per_s"], "--", label=r"$\omega$R" + d)
         elif kind == "force":
             Q = s["tangential_force_N_per_m"]
             if mu and w is not None and np.any(w > 0):
@@ -384,7 +418,9 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
             if ov is not None:
                 ax.axhline(ov.moment_N, color="k", ls="--", lw=1, label="steady")
         elif kind == "muR":
-            ax.plot(t, s["rolling_friction_coefficient"], color="tab:olive", label=r"$\mu_R$")
+            d = " = m/(w R)" if "rolling_friction_coefficient" in s["_derived"] else ""
+            ax.plot(t, s["rolling_friction_coefficient"], color="tab:olive",
+                    label=r"$\mu_R$" + d)
             if ov is not None:
                 ax.axhline(ov.mu_R, color="k", ls="--", lw=1, label="steady")
         ax.set_ylabel(ylabel, fontsize=8)
