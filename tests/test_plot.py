@@ -35,9 +35,20 @@ def _hertz(x, w):
     return np.where(np.abs(x) < a, 2 * w / (math.pi * a**2) * np.sqrt(np.clip(a**2 - x**2, 0, None)), 0.0), a
 
 
+def _integral(y, x) -> float:
+    """int y dx over x in increasing order (trapezoid; x may be given decreasing)."""
+    o = np.argsort(x)
+    return float(np.trapezoid(np.asarray(y)[o], np.asarray(x)[o]))
+
+
 def _write_run(path: Path, *, velocity_sign: float = 1.0, n_steps: int = 120, n_snap: int = 13,
-               complete: bool = True) -> dict:
-    """A small synthetic run: load ramp at rest, then rolling at V_END; returns its arrays."""
+               complete: bool = True, force_ratio: float | None = None,
+               locked: bool = False) -> dict:
+    """A small synthetic run: load ramp at rest, then rolling at V_END; returns its arrays.
+
+    force_ratio: Q = force_ratio mu w throughout (else a small oscillating Q).
+    locked: the scenario controls the slip velocity and the cylinder does not turn
+    (V - omega R = V, delta = 1: the paper's total sliding)."""
     t_end = 0.06
     t = np.linspace(t_end / n_steps, t_end, n_steps)
     w = W_LOAD * np.clip(t / 0.005, 0, 1)
@@ -45,14 +56,15 @@ def _write_run(path: Path, *, velocity_sign: float = 1.0, n_steps: int = 120, n_
     X = np.concatenate([[0.0], np.cumsum(0.5 * (V + np.concatenate([[0.0], V[:-1]])) * np.diff(np.concatenate([[0.0], t])))])[1:]
     x = np.linspace(-3e-3, 8e-3, 1100) if velocity_sign >= 0 else np.linspace(-8e-3, 3e-3, 1100)
     a_all = np.array([_hertz(np.zeros(1), wi)[1] for wi in w])
-    slip = 1e-3 * V
+    slip = V.copy() if locked else 1e-3 * V
     ext = np.cumsum(w * 1e-9 + 1e-3 * np.abs(V))
     stored = 0.5 * w * 1e-9 * np.ones_like(t)
     dn, ds, fr = 0.3 * (ext - stored), 0.1 * (ext - stored), 0.6 * (ext - stored)
     series = {
         "time_s": t, "position_m": X, "velocity_m_per_s": V, "omega_R_m_per_s": V - slip,
         "slip_velocity_m_per_s": slip, "normal_load_N_per_m": w,
-        "tangential_force_N_per_m": 0.01 * MU * w * np.sin(50 * t) * (velocity_sign or 1.0),
+        "tangential_force_N_per_m": (0.01 * MU * w * np.sin(50 * t) * (velocity_sign or 1.0)
+                                     if force_ratio is None else force_ratio * MU * w),
         "moment_N": 0.0048 * w * R * (np.abs(V) > 0), "rolling_friction_coefficient":
         0.0048 * (np.abs(V) > 0) * np.ones_like(t), "contact_left_m": -a_all,
         "contact_right_m": a_all, "stick_left_m": -0.2 * a_all, "stick_right_m": 0.9 * a_all,
@@ -75,7 +87,12 @@ def _write_run(path: Path, *, velocity_sign: float = 1.0, n_steps: int = 120, n_
     fields = {"pressure_Pa": P, "shear_Pa": S, "stick_mask": M,
               "dashpot_normal_m": 1e-9 * P / P.max(), "dashpot_shear_m": 0 * P}
     groups = dict(K=10.0, C=0.1, W=1e-5, K1=26.0, C1=0.26, beta=0.0, mu=MU)
-    with RunWriter(path, scenario_text=SCENARIO.read_text(), version="test", groups=groups,
+    text = SCENARIO.read_text()
+    if locked:
+        text = text.replace("tangential_force_N_per_m = [0.0, 0.0,     0.0,     0.0]",
+                            "slip_velocity_m_per_s = [0.0, 0.0,     0.1,     0.1]")
+        assert "slip_velocity_m_per_s" in text
+    with RunWriter(path, scenario_text=text, version="test", groups=groups,
                    x_m=x) as wr:
         wr.append_series({k: v[: n_steps // 2] for k, v in series.items()})
         wr.append_series({k: v[n_steps // 2:] for k, v in series.items()})
@@ -151,7 +168,7 @@ def test_steady_overlay_is_the_steady_solution(run_file):
     g = prob.groups(velocity_m_per_s=V_END, normal_load_N_per_m=W_LOAD)
     ns = solve_normal(g.K, g.C, g.W)
     # the load of the overlay: integral of p dx = w (to the quadrature's accuracy)
-    assert np.trapezoid(ov.pressure_Pa, ov.x_m) == pytest.approx(W_LOAD, rel=2e-3)
+    assert _integral(ov.pressure_Pa, ov.x_m) == pytest.approx(W_LOAD, rel=2e-3)
     assert ov.contact_left_m == pytest.approx(R * ns.D * (ns.L - 1), rel=1e-12)
     assert ov.contact_right_m == pytest.approx(R * ns.D * (ns.L + 1), rel=1e-12)
     # the layer shifts the contact forward (L > 0: Fig. 3 of the paper)
@@ -160,7 +177,7 @@ def test_steady_overlay_is_the_steady_solution(run_file):
     assert ov.shear_Pa is not None
     Q_last = run.series["tangential_force_N_per_m"][-1]
     assert abs(Q_last) > 10.0
-    assert np.trapezoid(ov.shear_Pa, ov.shear_x_m) == pytest.approx(Q_last, rel=1e-3)
+    assert _integral(ov.shear_Pa, ov.shear_x_m) == pytest.approx(Q_last, rel=1e-3)
     assert ov.mu_R == pytest.approx(ov.moment_N / (W_LOAD * R), rel=1e-9)
 
 
@@ -265,3 +282,23 @@ def test_derived_series_match_the_definitions(run_file):
     np.testing.assert_allclose(d["rolling_friction_coefficient"],
                                run.series["rolling_friction_coefficient"], rtol=1e-12)
     assert _with_derived(run)["_derived"] == []
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+@pytest.mark.parametrize("case", ["force_above_mu_w", "locked"])
+def test_full_sliding_overlay_has_resultant_mu_w(tmp_path, case, sign):
+    """Total sliding (eq. 3.4: q = mu P sgn): |Q| > mu w under force control, or a
+    locked cylinder (delta = 1) under slip control. The overlay's resultant is
+    mu w with the sign of the slip, for either rolling direction."""
+    p = tmp_path / "s.h5"
+    if case == "locked":
+        _write_run(p, velocity_sign=sign, locked=True)
+        want = sign * MU * W_LOAD          # slip V - omega R = V: tau along the slip
+    else:
+        _write_run(p, velocity_sign=sign, force_ratio=-1.2 * sign)
+        want = -sign * MU * W_LOAD
+    ov = steady_overlay(read_run(p))
+    assert ov.shear_Pa is not None, ov.note
+    assert _integral(ov.shear_Pa, ov.shear_x_m) == pytest.approx(want, rel=3e-3)
+    pos = ov.shear_Pa[np.abs(ov.shear_Pa) > 1e-9 * np.abs(ov.shear_Pa).max()]
+    assert np.all(np.sign(pos) == np.sign(want))

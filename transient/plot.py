@@ -128,9 +128,9 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
             out.update(shear_x_m=x, shear_Pa=np.zeros_like(x), creepage=None,
                        note="mu = 0: no shear")
         elif "T" in kw and abs(kw["T"]) >= mu * g.W * (1.0 - 1e-9):
-            out.update(shear_x_m=x, shear_Pa=math.copysign(mu, sign * kw["T"]) * p * sign,
+            # q' = mu P sgn(T') in the mirrored frame (eq. 3.4); tau = sign * q' = sgn(T) mu p
+            out.update(shear_x_m=x, shear_Pa=sign * math.copysign(mu, kw["T"]) * p,
                        note="full sliding: tau = mu p")
-            # (q' = mu P sgn T' in the mirrored frame; tau = sign * q')
         else:
             sh = solve_shear(ns, C1=g.C1, K1=g.K1, beta=g.beta, mu=mu, **kw)
             out.update(shear_x_m=sign * R * ns.D * (ns.L + sh.xi),
