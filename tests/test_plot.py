@@ -129,7 +129,9 @@ def _png_ok(path: Path) -> None:
     assert path.stat().st_size > 5000, path
     img = mpimg.imread(path)
     assert img.ndim == 3 and img.shape[0] > 200 and img.shape[1] > 200
-    assert len(np.unique(img[..., :3].reshape(-1, 3), axis=0)) > 20
+    rgb = np.round(255 * img[..., :3]).astype(np.uint32)
+    packed = (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
+    assert np.unique(packed).size > 20
 
 
 def test_plot_writes_every_picture(pictures):
