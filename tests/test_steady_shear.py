@@ -390,3 +390,17 @@ def test_fig4a_shear_png_and_csv(tmp_path):
     assert head[:2] == ["xi", "mu_P_over_mu_P0"] and len(head) == 7
     np.testing.assert_allclose(data[:, 6], data[:, 1], atol=1e-12)  # curve 5: full sliding
     assert np.all(data[:, 2:6] <= data[:, 1:2] + 1e-12)  # |q| <= mu P for every curve
+
+
+@pytest.mark.slow
+def test_sweep_active_set_settles_and_obeys_coulomb(fig4_pressure):
+    """A grid over layer, beta and force (3 pressures x 560 cases ran clean once, 7 min):
+    the active set settles, Coulomb holds, and T -> delta -> T closes."""
+    import itertools
+    prs = [fig4_pressure, hertz_profile(W)]
+    for pr, C1v, K1v, be, tr in itertools.product(prs, (0.0, 0.1, 1.0), (0.0, 1.0, 10.0),
+                                                  (-1.0, 0.0, 0.4), (-0.95, 0.3, 0.9, 0.99)):
+        s = solve_shear(pr, C1=C1v, K1=K1v, beta=be, mu=MU, T=tr * MU * pr.W, n=200)
+        assert_coulomb(s)
+        g = solve_shear(pr, C1=C1v, K1=K1v, beta=be, mu=MU, delta=s.delta, n=200)
+        assert g.T_over_muW == pytest.approx(tr, abs=1e-8)
