@@ -304,3 +304,22 @@ def test_full_sliding_overlay_has_resultant_mu_w(tmp_path, case, sign):
     assert _integral(ov.shear_Pa, ov.shear_x_m) == pytest.approx(want, rel=3e-3)
     pos = ov.shear_Pa[np.abs(ov.shear_Pa) > 1e-9 * np.abs(ov.shear_Pa).max()]
     assert np.all(np.sign(pos) == np.sign(want))
+
+
+def test_partial_run_without_fields_or_energy(tmp_path):
+    """An incomplete file with a subset of series and no fields: the histories only
+    (the writer accepts any subset, docs/formats.md); --gif then is a clean error."""
+    p = tmp_path / "partial.h5"
+    t = np.linspace(1e-3, 2e-2, 20)
+    wr = RunWriter(p, scenario_text=SCENARIO.read_text(), version="test", groups={},
+                   x_m=np.linspace(-1e-3, 1e-3, 5))
+    wr.append_series({"time_s": t, "normal_load_N_per_m": W_LOAD * t / t[-1],
+                      "velocity_m_per_s": 0.0 * t, "moment_N": 0.0 * t})
+    wr.flush()
+    wr.close(complete=False)
+    run = read_run(p)
+    assert not run.complete and run.field_time_s.size == 0
+    assert [q.name for q in plot_run(p, tmp_path / "o", steady=False)] == ["histories.png"]
+    with pytest.raises(ValueError, match="pressure_Pa"):
+        plot_run(p, tmp_path / "o2", gif=True)
+    assert not (tmp_path / "o2").exists()     # refused before anything is written

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -108,7 +109,13 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
     g = prob.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
     R, ps = prob.radius_m, prob.stress_scale_Pa
     sign = 1.0 if V > 0 else -1.0        # mirror for rolling in -X
-    ns = solve_normal(g.K, g.C, g.W)
+    try:
+        ns = solve_normal(g.K, g.C, g.W)
+    except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
+        warnings.warn(f"viscoroll plot: no steady overlay: the steady normal solve failed "
+                      f"for K = {g.K:g}, C = {g.C:g}, W = {g.W:g}: {exc}", RuntimeWarning,
+                      stacklevel=2)
+        return None
     xi = np.linspace(-1.0, 1.0, 401)
     x = sign * R * ns.D * (ns.L + xi)     # x/R = D (L + xi), moving frame
     p = ps * np.asarray(ns.pressure(xi), dtype=float)
@@ -269,7 +276,8 @@ def _plot_contact_map(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Pat
     s = run.series
     ts, tl = _time_axis(run)
     t = ts * run.time_s
-    has_mask = "stick_mask" in run.fields and "pressure_Pa" in run.fields
+    has_mask = ("stick_mask" in run.fields and "pressure_Pa" in run.fields
+                and run.field_time_s.size > 0)
     fig, axes = plt.subplots(1, 2 if has_mask else 1, figsize=(11 if has_mask else 6, 5),
                              squeeze=False, sharey=True)
     axes = axes[0]
@@ -542,11 +550,14 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[P
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {os.fspath(out_dir)}: exists and is not a folder")
+    has_p = "pressure_Pa" in run.fields and run.field_time_s.size > 0
+    if gif and not has_p:
+        raise ValueError(f"{os.fspath(path)}: --gif needs field snapshots of pressure_Pa; "
+                         "the run file has none")
     out.mkdir(parents=True, exist_ok=True)
     ov = steady_overlay(run) if steady else None
     plt = _pyplot()
     written = []
-    has_p = "pressure_Pa" in run.fields and run.field_time_s.size > 0
     if has_p:
         written.append(_plot_snapshots(plt, run, ov, out))
     written.append(_plot_contact_map(plt, run, ov, out) if has_p or "contact_left_m" in run.series
@@ -554,8 +565,6 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[P
     written.append(_plot_histories(plt, run, ov, out))
     written.append(_plot_energy(plt, run, out))
     if gif:
-        if not has_p:
-            raise ValueError(f"{os.fspath(path)}: --gif needs the pressure_Pa field")
         written.append(_write_gif(plt, run, ov, out))
     return [p for p in written if p is not None]
 
