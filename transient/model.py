@@ -31,6 +31,21 @@ jax.config.update("jax_enable_x64", True)
 __all__ = ["Model", "Discretisation", "build_model", "estimate_half_width"]
 
 
+def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> float:
+    """Half-width (b + a)/(2R) = D of the steady rolling contact at the peak load and
+    speed, from `steady.solve_normal` (it sizes the grid so that `cells_per_contact`
+    means what it says); the Hertz/Winkler estimate at rest or if the solve fails."""
+    from steady import solve_normal
+
+    r = problem.rates()
+    if V > 0 and (r["C"] > 0 or elastic):
+        try:
+            return solve_normal(r["k_n"] * problem.radius_m / V, r["C"], W, elastic=elastic).D
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+            pass
+    return estimate_half_width(problem, W)
+
+
 def _rest_time_s(time_s: np.ndarray, velocity_m_per_s: np.ndarray) -> float:
     """Total time spent at rest (table segments with V = 0 at both ends) [s]."""
     V = np.asarray(velocity_m_per_s, float)
@@ -121,9 +136,7 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     W_peak = float(Wt.max())
     V_peak = float(np.abs(Vt).max())
     rates = problem.rates()
-    a0 = estimate_half_width(problem, W_peak)
-    # one passage of the contact at the peak speed adds ~ k_n (2a/V) of creep compliance
-    a_est = a0 if V_peak == 0 else estimate_half_width(problem, W_peak, rates["k_n"] * 2 * a0 * R / V_peak)
+    a_est = _steady_half_width(problem, W_peak, V_peak, elastic)
     rest = _rest_time_s(t, Vt)
     a_max = max(a_est, estimate_half_width(problem, W_peak, rates["k_n"] * rest)) if rest > 0 else a_est
     dx = 2 * a_est / numerics.cells_per_contact

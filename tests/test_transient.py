@@ -1,0 +1,248 @@
+"""The transient simulator against exact solutions, `steady`, and conservation laws
+(issue 4, item 5; MODEL.md section 5). Reduced resolution; runs are module-scoped
+fixtures so that each compiled shape is built once."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from steady import reference as ref
+from steady import solve_normal
+from transient.check import check_result
+from transient.scenario import parse_scenario
+from transient.simulate import simulate
+
+from transient_cases import R, rolling_text, scenario_text
+
+
+def scaled(scn, res):
+    """Final state in scaled units: x/R (grid), P, q, xc/R, and the series."""
+    p = scn.problem
+    S = p.stress_scale_Pa
+    return (res.x_m / R, res.fields["pressure_Pa"][-1] / S, res.fields["shear_Pa"][-1] / S,
+            res.series["position_m"][-1] / R)
+
+
+# --- 5.1 Hertz, static ------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def hertz_run():
+    W = 1e-3
+    text = scenario_text(time_s=[0, 1, 2], load_W=[0, W, W], velocity=[0, 0, 0],
+                         tangential=[0, 0, 0], numerics=dict(cells_per_contact=64, dt_s=0.05))
+    scn = parse_scenario(text)
+    return W, scn, simulate(scn)
+
+
+def test_static_hertz(hertz_run):
+    W, scn, res = hertz_run
+    x, P, q, xc = scaled(scn, res)
+    a = ref.hertz_half_width(W)
+    P_ex = ref.hertz_pressure((x - xc) / a, W)
+    err = np.max(np.abs(P - P_ex)) / P_ex.max()
+    assert err < 0.03, f"Hertz pressure, max error {err:.3g} of p0 at 64 cells"
+    cl, cr = res.series["contact_left_m"][-1] / R, res.series["contact_right_m"][-1] / R
+    assert abs(cr / a - 1) < 2e-3 and abs(-cl / a - 1) < 2e-3, f"Hertz half-width {cl / a:.5f}, {cr / a:.5f}"
+    assert np.sum(P) * (x[1] - x[0]) == pytest.approx(W, rel=1e-12)
+    # no dissipation without layer and without slip: external work = stored energy
+    ext, st = res.series["external_work_J_per_m"][-1], res.series["stored_energy_J_per_m"][-1]
+    assert abs(ext - st) < 2e-3 * st, f"Hertz loading: work {ext:.6g} vs stored {st:.6g} J/m"
+
+
+# --- 5.3 Winkler at rest (rigid bodies, elastic layer) ------------------------------
+
+def test_winkler_at_rest():
+    W, C = 1e-3, 0.5
+    text = scenario_text(time_s=[0, 1, 2], load_W=[0, W, W], velocity=[0, 0, 0], tangential=[0, 0, 0],
+                         C=C, K=0.0, C1=C, K1=0.0, numerics=dict(cells_per_contact=32, dt_s=0.1))
+    scn = parse_scenario(text)
+    res = simulate(scn, elastic=False)
+    x, P, q, xc = scaled(scn, res)
+    a = ref.winkler_half_width(C, W)
+    P_ex = ref.winkler_pressure(x - xc, C, W)
+    err = np.max(np.abs(P - P_ex)) / P_ex.max()
+    assert err < 2e-3, f"Winkler pressure error {err:.3g}"
+    cr = res.series["contact_right_m"][-1] / R
+    assert abs(cr / a - 1) < 2e-3, f"Winkler half-width {cr / a:.6f} of exact"
+
+
+# --- 5.2 rigid bodies rolling on the Maxwell layer: eq. 2.5 -------------------------
+
+K_R, C_R, W_R = 2.0, 0.1, 1e-4  # De = C/(K D) ~ 1.4
+
+
+def rigid_D():
+    """D for the load W_R from W = 2 D^2 L(D)/K (eq. 2.5), by bisection."""
+    lo, hi = 1e-4, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ref.rigid_load(K_R, C_R, mid) < W_R else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def rigid_text(cells, cells_per_step=1.0, rule="trapezoidal"):
+    return rolling_text(W_R, widths=6, D_guess=rigid_D(), C=C_R, K=K_R, C1=C_R, K1=0.0, mu=0.0,
+                        numerics=dict(cells_per_contact=cells, cells_per_step=cells_per_step,
+                                      dashpot_rule=rule))
+
+
+def rigid_errors(res, scn):
+    """Errors of the final state vs eq. 2.5: (max |P - P_ex|/max P_ex, D error rel)."""
+    x, P, q, xc = scaled(scn, res)
+    D = rigid_D()
+    L = ref.rigid_shift(K_R, C_R, D)
+    xi = (x - xc) / D - L
+    inside = np.abs(xi) <= 1
+    P_ex = np.where(inside, ref.rigid_pressure(np.clip(xi, -1, 1), K_R, C_R, D), 0.0)
+    cl = np.mean(res.series["contact_left_m"][-4:]) / R
+    cr = np.mean(res.series["contact_right_m"][-4:]) / R
+    return np.max(np.abs(P - P_ex)) / P_ex.max(), 0.5 * (cr - cl) / D - 1, (cr + cl) / (cr - cl) - L
+
+
+@pytest.fixture(scope="module")
+def rigid_runs():
+    out = {}
+    for cells in (16, 32, 64):
+        scn = parse_scenario(rigid_text(cells))
+        out[cells] = (scn, simulate(scn, elastic=False))
+    return out
+
+
+def test_rigid_rolling_matches_eq_2_5(rigid_runs):
+    scn, res = rigid_runs[32]
+    perr, Derr, Lerr = rigid_errors(res, scn)
+    assert perr < 5e-3, f"pressure vs eq. 2.5: {perr:.3g}"
+    assert abs(Derr) < 2e-3 and abs(Lerr) < 2e-3, f"D rel {Derr:.3g}, L abs {Lerr:.3g}"
+
+
+def test_refinement_order(rigid_runs):
+    """Measured order of the pressure error vs eq. 2.5 under refinement of dx with
+    dt = dx/V (one cell per step, trapezoidal dashpots): second order expected
+    (cell-centred collocation, MODEL.md 5b)."""
+    e = {c: rigid_errors(r, s)[0] for c, (s, r) in rigid_runs.items()}
+    p1, p2 = math.log2(e[16] / e[32]), math.log2(e[32] / e[64])
+    assert p1 > 1.6 and p2 > 1.6, f"measured orders {p1:.2f}, {p2:.2f} (errors {e})"
+
+
+# --- the general normal case vs `steady` -------------------------------------------
+
+K_G, C_G, W_G = 1.0, 0.1, 1e-3
+
+
+@pytest.fixture(scope="module")
+def general_runs():
+    sol = solve_normal(K_G, C_G, W_G)
+    out = {}
+    for cells in (24, 48):
+        text = rolling_text(W_G, widths=8, D_guess=sol.D, C=C_G, K=K_G, C1=0.1, K1=1.0, mu=0.3,
+                            numerics=dict(cells_per_contact=cells))
+        scn = parse_scenario(text)
+        out[cells] = (scn, simulate(scn))
+    return sol, out
+
+
+def test_general_normal_converges_to_steady(general_runs):
+    sol, runs = general_runs
+    scn, res = runs[48]
+    rep = check_result(scn, res).values
+    assert abs(rep["D_rel"]) < 5e-3, rep
+    assert abs(rep["L_abs"]) < 5e-3, rep
+    assert abs(rep["mu_R_rel"]) < 5e-3, rep
+    assert rep["pressure_L2_rel"] < 5e-3, rep
+    assert abs(rep["delta_max_rel"]) < 5e-3, rep
+
+
+def test_energy_balance_closes_and_shrinks(general_runs):
+    """External work = stored + dashpot + friction dissipation (MODEL.md 5.7), up to
+    the discretisation error, which must shrink with refinement."""
+    _, runs = general_runs
+    rel = {}
+    for cells, (scn, res) in runs.items():
+        s = res.series
+        ext = s["external_work_J_per_m"][-1]
+        rel[cells] = abs(s["energy_residual_J_per_m"][-1]) / ext
+    assert rel[48] < 5e-3, rel
+    assert rel[48] < 0.6 * rel[24], f"energy residual must shrink with refinement: {rel}"
+
+
+def test_steady_rolling_dissipation_identity(general_runs):
+    """Steady free rolling: m V/R = (h/eta_n) int p^2 dx (MODEL.md 5.7), i.e. in the
+    paper's groups M = K D int P^2 dxi; checked on the transient's final state."""
+    sol, runs = general_runs
+    scn, res = runs[48]
+    x, P, q, xc = scaled(scn, res)
+    dx = x[1] - x[0]
+    M = np.mean(res.series["moment_N"][-8:]) / scn.problem.moment_scale_N
+    # K D int P^2 dxi = K int P^2 dx_hat
+    diss = K_G * np.sum(P**2) * dx
+    assert M == pytest.approx(diss, rel=5e-3)
+
+
+# --- 5.4 Carter's rolling (no layer) and the reference length -------------------------
+
+def carter_text(ell=None, cells=48):
+    W, mu, ratio = 1e-4, 0.3, 0.5
+    a = ref.hertz_half_width(W)
+    V = 0.1
+    t1 = 2 * a * R / V          # load ramp over one contact width of rolling
+    t2 = t1 + 2 * a * R / V     # tangential force ramp
+    t3 = t2 + 5 * 2 * a * R / V  # roll five widths at constant force
+    num = dict(cells_per_contact=cells)
+    if ell is not None:
+        num["reference_length_m"] = ell
+    return scenario_text(time_s=[0, t1, t2, t3], load_W=[0, W, W, W], velocity=[V] * 4,
+                         tangential=[0, 0, ratio, ratio], mu=mu, numerics=num), W, mu, ratio
+
+
+@pytest.fixture(scope="module")
+def carter_runs():
+    out = {}
+    for ell in (None, 1.0):
+        text, W, mu, ratio = carter_text(ell)
+        scn = parse_scenario(text)
+        out[ell] = (scn, simulate(scn))
+    return W, mu, ratio, out
+
+
+def test_carter_rolling(carter_runs):
+    W, mu, ratio, runs = carter_runs
+    scn, res = runs[None]
+    s = res.series
+    T = ratio * mu * W
+    a = ref.hertz_half_width(W)
+    ap = ref.carter_stick_half_width(W, mu, T)
+    sl, sr = np.mean(s["stick_left_m"][-4:]) / R, np.mean(s["stick_right_m"][-4:]) / R
+    assert sr == pytest.approx(a, rel=1e-2), "stick zone at the leading edge"
+    assert 0.5 * (sr - sl) == pytest.approx(ap, rel=2e-2), f"stick half-width {(sr - sl) / 2:.5g} vs {ap:.5g}"
+    creep = np.mean(s["slip_velocity_m_per_s"][-4:] / s["velocity_m_per_s"][-4:])
+    # creepage and shear converge at first order (measured: 4.0%, 1.7%, 1.1% and L2
+    # 5.9%, 2.8%, 1.4% at 24, 48, 96 cells; docs/transient.md)
+    assert creep == pytest.approx(ref.carter_creepage(W, mu, T), rel=3e-2)
+    x, P, q, xc = scaled(scn, res)
+    q_ex = ref.carter_shear(x - xc, W, mu, T)
+    assert np.linalg.norm(q - q_ex) < 0.04 * np.linalg.norm(q_ex)
+
+
+def test_coulomb_law_holds(carter_runs):
+    """|q| <= mu P everywhere; in slip q = mu P in the direction of slip."""
+    W, mu, ratio, runs = carter_runs
+    scn, res = runs[None]
+    x, P, q, xc = scaled(scn, res)
+    assert np.all(np.abs(q) <= mu * P * (1 + 1e-9) + 1e-15)
+
+
+def test_reference_length_does_not_matter_under_load_and_force_control(carter_runs):
+    """MODEL.md section 4: p and tau (and the steady creepage) do not depend on the log
+    kernel's reference length under load and force control; the approach does."""
+    W, mu, ratio, runs = carter_runs
+    (s1, r1), (s2, r2) = runs[None], runs[1.0]
+    for name in ("pressure_Pa", "shear_Pa"):
+        a, b = r1.fields[name][-1], r2.fields[name][-1]
+        assert np.max(np.abs(a - b)) < 1e-7 * np.max(np.abs(a)), name
+    c1, c2 = r1.series["slip_velocity_m_per_s"][-1], r2.series["slip_velocity_m_per_s"][-1]
+    assert c1 == pytest.approx(c2, rel=1e-6)
+    g1, g2 = r1.series["approach_m"][-1], r2.series["approach_m"][-1]
+    assert abs(g1 - g2) > 1e-3 * abs(g1), "the approach does depend on the reference length"

@@ -1,0 +1,78 @@
+"""Scenario texts for the transient tests, written from the paper's groups.
+
+Steel-like bodies (E = 210 GPa, nu = 0.3 both: beta = 0), R = 0.05 m, layer thickness
+h = 1e-4 m; the layer constants follow from the groups at the speed V (MODEL.md 3):
+lambda = h pi E*/(2 R C), eta = h pi E*/(2 V K), and the load from W = 2w/(pi R E*).
+"""
+
+from __future__ import annotations
+
+import math
+
+R = 0.05
+E = 210e9
+NU = 0.3
+H = 1e-4
+E_STAR = E / (2 * (1 - NU**2))
+
+
+def load_of(W: float) -> float:
+    """w [N/m] for the scaled load W."""
+    return W * math.pi * R * E_STAR / 2
+
+
+def _fmt(v):
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return repr(v)
+
+
+def scenario_text(*, time_s, load_W, velocity, tangential=None, slip=None, C=None, K=None,
+                  C1=None, K1=None, V_ref=0.1, mu=0.3, numerics=None, output=None) -> str:
+    """A scenario from groups: load_W is the table of scaled loads; C, K (and C1, K1)
+    the layer's groups at the speed V_ref (K = 0 or None: no dashpot; C None: no layer);
+    tangential: table of T/(mu W_peak) (force control) or slip: table of V - omega R [m/s]."""
+    s = 0.5 * H * math.pi * E_STAR
+    lines = [
+        "[cylinder]", f"radius_m = {R}", f"youngs_modulus_Pa = {E}", f"poisson_ratio = {NU}",
+        "[base]", f"youngs_modulus_Pa = {E}", f"poisson_ratio = {NU}",
+    ]
+    if C is not None:
+        eta = lambda k: math.inf if not k else s / (V_ref * k)
+        C1_ = C if C1 is None else C1
+        lines += ["[layer]", f"thickness_m = {H}",
+                  f"normal_modulus_Pa = {s / (R * C)!r}", f"normal_viscosity_Pa_s = {_fmt(eta(K))}",
+                  f"shear_modulus_Pa = {s / (R * C1_)!r}", f"shear_viscosity_Pa_s = {_fmt(eta(K1))}"]
+    lines += ["[friction]", f"coefficient = {mu}", "[motion]",
+              f"time_s = {_fmt(list(map(float, time_s)))}",
+              f"normal_load_N_per_m = {_fmt([load_of(W) for W in load_W])}",
+              f"velocity_m_per_s = {_fmt(list(map(float, velocity)))}"]
+    if tangential is not None:
+        Wp = max(load_W)
+        lines.append(f"tangential_force_N_per_m = {_fmt([load_of(r * mu * Wp) for r in tangential])}")
+    else:
+        lines.append(f"slip_velocity_m_per_s = {_fmt(list(map(float, slip)))}")
+    output = dict(chunk_steps=64, field_interval_s=float(time_s[-1])) if output is None else output
+    for name, table in (("numerics", numerics), ("output", output)):
+        if table:
+            lines.append(f"[{name}]")
+            lines += [f"{k} = {_fmt(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+def rolling_text(W, *, widths, D_guess, V=0.1, ramp_widths=1.0, **kw) -> str:
+    """Constant speed V from t = 0; the load ramps up over `ramp_widths` contact widths
+    of travel, then the cylinder rolls `widths` contact widths (2a = 2 D_guess R)."""
+    a = D_guess * R
+    t1 = ramp_widths * 2 * a / V
+    t2 = t1 + widths * 2 * a / V
+    kw.setdefault("tangential", [0.0, 0.0, 0.0])
+    kw.setdefault("output", dict(chunk_steps=64, field_interval_s=t2))
+    return scenario_text(time_s=[0.0, t1, t2], load_W=[0.0, W, W], velocity=[V, V, V],
+                         V_ref=V, **kw)
