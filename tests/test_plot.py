@@ -32,7 +32,8 @@ def _hertz(x, w):
     a = math.sqrt(4 * w * R / (math.pi * E_star)) if w > 0 else 0.0
     if a == 0.0:
         return np.zeros_like(x), 0.0
-    return np.where(np.abs(x) < a, 2 * w / (math.pi * a**2) * np.sqrt(np.clip(a**2 - x**2, 0, None)), 0.0), a
+    p = 2 * w / (math.pi * a**2) * np.sqrt(np.clip(a**2 - x**2, 0, None))  # p0 = 2w/(pi a)
+    return np.where(np.abs(x) < a, p, 0.0), a
 
 
 def _integral(y, x) -> float:
@@ -53,7 +54,8 @@ def _write_run(path: Path, *, velocity_sign: float = 1.0, n_steps: int = 120, n_
     t = np.linspace(t_end / n_steps, t_end, n_steps)
     w = W_LOAD * np.clip(t / 0.005, 0, 1)
     V = velocity_sign * V_END * np.clip((t - 0.005) / 0.01, 0, 1)
-    X = np.concatenate([[0.0], np.cumsum(0.5 * (V + np.concatenate([[0.0], V[:-1]])) * np.diff(np.concatenate([[0.0], t])))])[1:]
+    V0 = np.concatenate([[0.0], V])
+    X = np.cumsum(0.5 * (V0[1:] + V0[:-1]) * np.diff(np.concatenate([[0.0], t])))  # trapezoid
     x = np.linspace(-3e-3, 8e-3, 1100) if velocity_sign >= 0 else np.linspace(-8e-3, 3e-3, 1100)
     a_all = np.array([_hertz(np.zeros(1), wi)[1] for wi in w])
     slip = V.copy() if locked else 1e-3 * V

@@ -201,7 +201,8 @@ def _save(fig, path: Path) -> Path:
 
 # --- the pictures ---------------------------------------------------------------------
 
-def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
+def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path,
+                    why_none: str = "") -> Path:
     ft = run.field_time_s
     xc = _centre_at(run, ft)
     ts, tl = _time_axis(run)
@@ -237,7 +238,7 @@ def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
             else:
                 axes[1].plot([], [], "k--", label=f"steady: {ov.note}")
     else:
-        axes[0].plot([], [], "k--", label="no steady overlay (V = 0 or w = 0 at the end)")
+        axes[0].plot([], [], " ", label=f"no steady overlay ({why_none})")
     if has_tau:
         # zoom on the shear itself (the bounds +-mu p may run off the panel)
         tmax = max(np.abs(run.fields["shear_Pa"][rows]).max(),
@@ -411,6 +412,12 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
             # creepage where |V| > 0.1% of the peak speed (it is singular as V -> 0)
             moving = np.abs(V) > _CREEP_V_FRACTION * max(np.max(np.abs(V)), 1e-300)
             cr = np.where(moving, sv / np.where(moving, V, 1.0), np.nan)
+            if not np.any(moving):           # at rest throughout: the slip velocity
+                ax.plot(t, 1e3 * sv, color="tab:brown", label=r"V - $\omega$R (V = 0)")
+                ax.set_ylabel(r"slip velocity V - $\omega$R [mm/s]", fontsize=8)
+                ax.grid(alpha=0.3)
+                ax.legend(fontsize=7, loc="best")
+                continue
             ax.plot(t, cr, color="tab:purple",
                     label=r"(V - $\omega$R)/V where |V| > 0.1% of peak")
             if ov is not None and ov.creepage is not None:
@@ -435,7 +442,7 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel(tl)
-    axes[0].set_title("Histories (steady moving-frame values dashed)")
+    axes[0].set_title("Histories" + (" (steady moving-frame values dashed)" if ov else ""))
     fig.tight_layout()
     return _save(fig, out / "histories.png")
 
@@ -559,7 +566,9 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[P
     plt = _pyplot()
     written = []
     if has_p:
-        written.append(_plot_snapshots(plt, run, ov, out))
+        why = ("--no-steady" if not steady else
+               "V = 0 or w = 0 at the end, or the steady solve failed")
+        written.append(_plot_snapshots(plt, run, ov, out, why))
     written.append(_plot_contact_map(plt, run, ov, out) if has_p or "contact_left_m" in run.series
                    else None)
     written.append(_plot_histories(plt, run, ov, out))
