@@ -325,3 +325,37 @@ def test_partial_run_without_fields_or_energy(tmp_path):
     with pytest.raises(ValueError, match="pressure_Pa"):
         plot_run(p, tmp_path / "o2", gif=True)
     assert not (tmp_path / "o2").exists()     # refused before anything is written
+
+
+@pytest.mark.slow
+def test_real_start_up_run_meets_its_overlay(tmp_path):
+    """The simulator's start-up run (16 cells per contact, about 40 s with the JIT)
+    drawn with its overlay: at the end (about 10 contact widths rolled) the moving
+    frame of the plot puts the transient pressure on the steady one. Measured on
+    this run: contact edges within 1e-6 m of steady (cell 1.2e-4 m), pressure
+    relative L2 difference 0.8%, mu_R 0.4% (0.13% pressure at 32 cells)."""
+    import dataclasses
+    from transient.scenario import load_scenario
+    from transient.simulate import build_model, simulate
+    from transient.plot import _centre_at
+
+    s = load_scenario(SCENARIO).with_overrides(cells_per_contact=16, chunk_steps=200)
+    model, _ = build_model(s)
+    g = s.problem.groups(velocity_m_per_s=V_END, normal_load_N_per_m=W_LOAD)
+    p = tmp_path / "start-up.h5"
+    with RunWriter(p, scenario_text=s.text, version="test", groups=dataclasses.asdict(g),
+                   x_m=model.x_grid * s.problem.radius_m) as wr:
+        simulate(s, writer=wr)
+        wr.close(complete=True)
+    assert len(plot_run(p, tmp_path / "pics", gif=True)) == 5
+    run = read_run(p)
+    ov = steady_overlay(run)
+    dx = float(np.diff(run.x_m).mean())
+    assert abs(run.series["contact_left_m"][-1] - ov.contact_left_m) < 0.1 * dx
+    assert abs(run.series["contact_right_m"][-1] - ov.contact_right_m) < 0.1 * dx
+    xc = _centre_at(run, run.field_time_s)[-1]
+    p_steady = np.interp(run.x_m - xc, ov.x_m, ov.pressure_Pa)
+    diff = run.fields["pressure_Pa"][-1] - p_steady
+    assert np.linalg.norm(diff) < 0.02 * np.linalg.norm(p_steady)
+    mu_R = run.series["moment_N"][-1] / (W_LOAD * R)
+    assert mu_R == pytest.approx(ov.mu_R, rel=0.01)
