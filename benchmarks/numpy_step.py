@@ -1,0 +1,253 @@
+"""A plain-numpy transcription of `transient.stepper.step` (for benchmarks only).
+
+Same algorithm, same operators, same stopping rule (tolerance and iteration cap) as
+`transient.contact.solve_normal_lcp` / `solve_tangential_box` and
+`transient.stepper.step`: fixed (base) frame, scaled units of `transient.kernels`
+(lengths over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. The physics
+and its equation references live in those modules' docstrings (MODEL.md sections 4,
+5b, 5.7); this file repeats the arithmetic line by line, with Python loops in place
+of `lax.while_loop`, so that `benchmarks/bench_transient.py` can time it against the
+JAX step and check that both give the same pressure.
+
+The state is the same `transient.stepper.State` with numpy arrays; `step` returns
+(state, timings) where timings = dict(normal=s, tangential=s, total=s) [s] measured
+with `time.perf_counter`, for the per-part breakdown.
+"""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from transient.stepper import DIAG_NAMES, State
+
+__all__ = ["numpy_model", "to_numpy_state", "solve_normal_lcp", "solve_tangential_box", "step"]
+
+_D = {name: i for i, name in enumerate(DIAG_NAMES)}
+
+
+def numpy_model(model) -> SimpleNamespace:
+    """The fields of a `transient.model.Model` as numpy arrays / Python scalars."""
+    names = ("G", "Bc", "t_tab", "W_tab", "V_tab", "Tc_tab")
+    scal = ("dx", "x0", "C", "C1", "k_n", "k_tau", "beta", "mu", "xc0")
+    static = ("theta", "n_grid", "n_win", "force_control", "tol", "max_iter")
+    d = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in names}
+    d.update({k: float(getattr(model, k)) for k in scal})
+    d.update({k: getattr(model, k) for k in static})
+    return SimpleNamespace(**d)
+
+
+def to_numpy_state(y: State) -> State:
+    """A `State` with every leaf as a float64 numpy array (0-d for scalars)."""
+    return State(*(np.array(v, dtype=np.float64) for v in y))
+
+
+def _masked_mean(x, mask):
+    m = np.count_nonzero(mask)
+    return float(np.sum(x[mask]) / m) if m > 0 else 0.0
+
+
+def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
+    """Polonsky-Keer CG, as `transient.contact.solve_normal_lcp`.
+    Returns (P (n,), gamma, iterations, error)."""
+    n = h.shape[0]
+    Wpos = max(W, 0.0)
+    if Wpos <= 0:
+        return np.zeros(n), 0.0, 0, 0.0
+    P = np.maximum(P0, 0.0)
+    s0 = dx * P.sum()
+    if s0 > 0:
+        P = P * (Wpos / s0)
+    else:
+        P = np.zeros(n)
+        P[np.argmin(h)] = Wpos / dx
+    t = np.zeros(n)
+    G_old, delta, it, err = 1.0, 0.0, 0, np.inf
+    while err > tol and it < max_iter:
+        S = P > 0
+        g = matvec(P) + h
+        g = g - _masked_mean(g, S)
+        Gn = float(np.sum(g[S] ** 2))
+        t = np.where(S, g + delta * (Gn / (G_old if G_old > 0 else 1.0)) * t, 0.0)
+        rt = matvec(t)
+        rt = rt - _masked_mean(rt, S)
+        den = float(np.sum(rt[S] * t[S]))
+        alpha = float(np.sum(g[S] * t[S])) / den if den > 0 else 0.0
+        Pn = np.where(S, P - alpha * t, 0.0)
+        np.maximum(Pn, 0.0, out=Pn)
+        overlap = (Pn == 0.0) & (g < 0.0)
+        any_ol = bool(overlap.any())
+        stp = alpha if alpha > 0 else 1.0 / diag
+        Pn[overlap] -= stp * g[overlap]
+        s = dx * Pn.sum()
+        Pn *= Wpos / (s if s > 0 else 1.0)
+        err = dx * np.sum(np.abs(Pn - P)) / Wpos
+        P, G_old, delta, it = Pn, Gn, (0.0 if any_ol else 1.0), it + 1
+    S = P > 0
+    gamma = _masked_mean(matvec(P) + h, S)
+    return P, gamma, it, err
+
+
+def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter):
+    """Projected CG for the Coulomb box, as `transient.contact.solve_tangential_box`
+    (c given: creepage control; T given (c None): force control).
+    Returns (q (n,), c, iterations, error)."""
+    force = T is not None
+    n = r.shape[0]
+    lo, hi = -bound, bound
+    scale = max(dx * bound.sum(), 1e-300)
+
+    def restore_force(q, free):
+        e = (T / dx - q.sum()) / max(np.count_nonzero(free), 1)
+        return np.clip(np.where(free, q + e, q), lo, hi)
+
+    q = np.clip(q0, lo, hi)
+    if force:
+        q = restore_force(q, bound > 0)
+
+    def grad(q, free, c_prev):
+        g = matvec(q) - r
+        cc = (_masked_mean(g, free) if free.any() else c_prev) if force else c
+        return g - cc, cc
+
+    t = np.zeros(n)
+    G_old, delta, it, err = 1.0, 0.0, 0, np.inf
+    cc = c0 if force else c
+    while err > tol and it < max_iter:
+        free = (q > lo) & (q < hi)
+        g, cc = grad(q, free, cc)
+        Gn = float(np.sum(g[free] ** 2))
+        t = np.where(free, g + delta * (Gn / (G_old if G_old > 0 else 1.0)) * t, 0.0)
+        if force:
+            t = np.where(free, t - _masked_mean(t, free), 0.0)
+        rt = matvec(t)
+        if force:
+            rt = rt - _masked_mean(rt, free)
+        den = float(np.sum(rt[free] * t[free]))
+        alpha = float(np.sum(g[free] * t[free])) / den if den > 0 else 0.0
+        qn = np.clip(np.where(free, q - alpha * t, q), lo, hi)
+        release = (((q >= hi) & (g > 0)) | ((q <= lo) & (g < 0))) & (bound > 0)
+        any_rel = bool(release.any())
+        stp = alpha if alpha > 0 else 1.0 / diag
+        qn = np.where(release, np.clip(q - stp * g, lo, hi), qn)
+        if force:
+            qn = restore_force(qn, (qn > lo) & (qn < hi))
+        err = dx * np.sum(np.abs(qn - q)) / scale
+        q, G_old, delta, it = qn, Gn, (0.0 if any_rel else 1.0), it + 1
+    free = (q > lo) & (q < hi)
+    _, cc = grad(q, free, cc)
+    return q, cc, it, err
+
+
+def _edge(v, idx, direction):
+    """As `transient.stepper._edge` (sub-cell zero, in cells beyond idx)."""
+    n = v.shape[0]
+    v0 = v[idx]
+    v1 = v[min(max(idx - direction, 0), n - 1)]
+    v2 = v[min(max(idx - 2 * direction, 0), n - 1)]
+    c = 0.5 * (v0 - 2 * v1 + v2)
+    b = v0 - v1 + c
+    sq = np.sqrt(max(b * b - 4 * c * v0, 0.0))
+    roots = [] if abs(c) <= 1e-300 else [u for u in ((-b - sq) / (2 * c), (-b + sq) / (2 * c)) if u >= 0]
+    u = min(roots) if roots else 1e9
+    if u > 1.0:
+        u = v0 / (v1 - v0) if v1 > v0 else 0.5
+    return min(max(u, 0.0), 1.0)
+
+
+def _interval(mask, value, xw, dx, sqrt_type):
+    """As `transient.stepper._interval`: sub-cell edges of the longest run of mask."""
+    m = np.concatenate([[0], mask.astype(np.int8), [0]])
+    dm = np.diff(m)
+    starts, ends = np.flatnonzero(dm == 1), np.flatnonzero(dm == -1) - 1
+    if starts.size == 0:
+        return 0.0, 0.0, 0
+    k = int(np.argmax(ends - starts))
+    il, ir = int(starts[k]), int(ends[k])
+    v = np.where(mask, value, 0.0)
+    if sqrt_type:
+        v = v * v
+    return xw[il] - dx * _edge(v, il, -1), xw[ir] + dx * _edge(v, ir, 1), ir - il + 1
+
+
+def step(m: SimpleNamespace, t0: float, t1: float, y: State):
+    """Advance a numpy `State` from t0 to t1 [s]: `transient.stepper.step` in numpy.
+    Returns (State, timings dict [s])."""
+    tic = time.perf_counter()
+    dt = t1 - t0
+    th, n, dx = m.theta, m.n_win, m.dx
+    interp = lambda tab, t: float(np.interp(t, m.t_tab, tab))
+    V0, V1 = interp(m.V_tab, t0), interp(m.V_tab, t1)
+    W0, W1 = interp(m.W_tab, t0), interp(m.W_tab, t1)
+    xc = float(y.xc)
+    xc1 = xc + 0.5 * dt * (V0 + V1)
+    i0 = int(np.round((xc1 - m.x0) / dx)) - n // 2
+    i0c = min(max(i0, 0), m.n_grid - n)
+    xw = m.x0 + dx * (i0c + np.arange(n))
+    sl_ = slice(i0c, i0c + n)
+    P0, q0, zn0, zt0 = y.P[sl_], y.q[sl_], y.zn[sl_], y.zt[sl_]
+    shift = lambda a: np.interp(xw - (xc1 - xc), xw, a, left=0.0, right=0.0)
+    G = m.G
+
+    f1 = 0.5 * (xw - xc1) ** 2
+    f0 = 0.5 * (xw - xc) ** 2
+    dn = m.C + th * m.k_n * dt
+    An = lambda p: G @ p + dn * p
+    h = f1 + zn0 + (1 - th) * m.k_n * dt * P0
+    t_n = time.perf_counter()
+    P1, gam, it_n, err_n = solve_normal_lcp(An, G[0, 0] + dn, h, W1, dx, shift(P0), m.tol, m.max_iter)
+    t_n = time.perf_counter() - t_n
+    zn1 = zn0 + m.k_n * dt * ((1 - th) * P0 + th * P1)
+
+    dtt = m.C1 + th * m.k_tau * dt
+    At = lambda v: G @ v + dtt * v
+    dB = m.Bc @ (P1 - P0)
+    r = G @ q0 + (m.C1 - (1 - th) * m.k_tau * dt) * q0 - m.beta * dB
+    bound = m.mu * P1
+    c_prev = float(y.diag[_D["c"]])
+    t_t = time.perf_counter()
+    if m.force_control:
+        T1 = min(max(interp(m.Tc_tab, t1), -m.mu * W1), m.mu * W1)
+        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + dtt, r, bound, dx, shift(q0), None, T1,
+                                                     c_prev * dt, m.tol, m.max_iter)
+    else:
+        c_dt = 0.5 * dt * (interp(m.Tc_tab, t0) + interp(m.Tc_tab, t1))
+        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + dtt, r, bound, dx, shift(q0), c_dt, None,
+                                                     0.0, m.tol, m.max_iter)
+    t_t = time.perf_counter() - t_t
+    zt1 = zt0 + m.k_tau * dt * ((1 - th) * q0 + th * q1)
+    S = c_dt + r - At(q1)
+
+    Pb, qb = 0.5 * (P0 + P1), 0.5 * (q0 + q1)
+    gamma0 = float(np.min(f0 + zn0)) if np.isnan(y.gamma) else float(y.gamma)
+    gamma1 = gam if W1 > 0 else float(np.min(f1 + zn1))
+    ext = (0.5 * (W0 + W1) * (gamma1 - gamma0) - dx * np.sum(Pb * (f1 - f0))
+           + c_dt * dx * np.sum(qb) - m.beta * dx * np.sum(qb * dB))
+    energy = y.energy + np.array([ext, dx * np.sum(Pb * (zn1 - zn0)), dx * np.sum(qb * (zt1 - zt0)),
+                                  dx * np.sum(q1 * S)])
+    stored = 0.5 * dx * (P1 @ An(P1) - th * m.k_n * dt * P1 @ P1 + q1 @ At(q1) - th * m.k_tau * dt * q1 @ q1)
+
+    contact = P1 > 0
+    cl, cr, _ = _interval(contact, P1, xw, dx, m.C == 0)
+    margin = bound - np.abs(q1)
+    stick = contact & (margin > 1e-9 * bound.max())
+    sl, sr, ns = _interval(stick, margin, xw, dx, m.C1 == 0)
+    T_act = dx * q1.sum()
+    moment = dx * np.sum((xw - xc1) * P1) - T_act
+    any_c = bool(contact.any())
+    diag = np.array([W1, V1, c_dt / dt, T_act, moment, gamma1,
+                     cl - xc1 if any_c else 0.0, cr - xc1 if any_c else 0.0,
+                     sl - xc1 if ns else 0.0, sr - xc1 if ns else 0.0,
+                     stick.sum() / max(contact.sum(), 1), it_n, it_t, err_n, err_t, stored, 0.0])
+
+    def put(full, w):
+        out = full.copy()
+        out[sl_] = w
+        return out
+
+    z = np.zeros_like(y.P)
+    y1 = State(zn=put(y.zn, zn1), zt=put(y.zt, zt1), P=put(z, P1), q=put(z, q1),
+               xc=np.array(xc1), gamma=np.array(gamma1), diag=diag, energy=energy)
+    return y1, dict(normal=t_n, tangential=t_t, total=time.perf_counter() - tic)
