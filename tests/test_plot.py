@@ -42,6 +42,12 @@ def _integral(y, x) -> float:
     return float(np.trapezoid(np.asarray(y)[o], np.asarray(x)[o]))
 
 
+def _moment_identity(ov) -> tuple[float, float]:
+    """(overlay moment, int x p dx - R int tau dx): eq. 4.1 in the run's fixed sense."""
+    return ov.moment_N, _integral(ov.x_m * ov.pressure_Pa, ov.x_m) - R * _integral(
+        ov.shear_Pa, ov.shear_x_m)
+
+
 def _write_run(path: Path, *, velocity_sign: float = 1.0, n_steps: int = 120, n_snap: int = 13,
                complete: bool = True, force_ratio: float | None = None,
                locked: bool = False) -> dict:
@@ -200,6 +206,12 @@ def test_steady_overlay_mirrors_for_negative_speed(tmp_path):
     np.testing.assert_allclose(b.shear_Pa, -a.shear_Pa, atol=1e-9 * a.pressure_Pa.max())
     assert np.max(np.abs(a.shear_Pa)) > 1e3            # a real, nonzero steady shear
     assert b.creepage == pytest.approx(a.creepage, rel=1e-9)
+    # the run's moment is in the fixed sense: it changes sign with the mirror
+    assert b.moment_N == pytest.approx(-a.moment_N, rel=1e-9)
+    assert b.mu_R == pytest.approx(-a.mu_R, rel=1e-9)
+    for ov in (a, b):
+        m, m_check = _moment_identity(ov)
+        assert m == pytest.approx(m_check, rel=1e-4)  # measured 1.3e-5 (401 points)
 
 
 def test_no_overlay_at_rest(tmp_path):
@@ -306,6 +318,9 @@ def test_full_sliding_overlay_has_resultant_mu_w(tmp_path, case, sign):
     assert _integral(ov.shear_Pa, ov.shear_x_m) == pytest.approx(want, rel=3e-3)
     pos = ov.shear_Pa[np.abs(ov.shear_Pa) > 1e-9 * np.abs(ov.shear_Pa).max()]
     assert np.all(np.sign(pos) == np.sign(want))
+    m, m_check = _moment_identity(ov)      # dominated by -R Q here
+    assert m == pytest.approx(m_check, rel=1e-4)   # measured 2e-6..1e-5
+    assert ov.mu_R == pytest.approx(m / (W_LOAD * R), rel=1e-9)
 
 
 def test_partial_run_without_fields_or_energy(tmp_path):

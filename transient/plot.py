@@ -65,7 +65,9 @@ class SteadyOverlay:
     x_m: (N,) moving-frame points x - X_c [m]; pressure_Pa: (N,) [Pa] there.
     shear_x_m, shear_Pa: (M,) shear tau [Pa] on its own nodes, or None when the
     shear was not computed (``note`` says why). contact_left_m, contact_right_m:
-    steady contact edges relative to the centre [m]. moment_N [N m/m], mu_R [-],
+    steady contact edges relative to the centre [m]. moment_N [N m/m] and mu_R =
+    m/(w R) [-] in the run file's fixed sense, m = int (X - X_c) p dX - R Q
+    (mirrored from the paper's rolling sense for V < 0; eq. 4.1),
     creepage (V - omega R)/V [-] (None without shear). velocity_m_per_s,
     normal_load_N_per_m: the state it is evaluated at. note: a legend remark.
     """
@@ -136,8 +138,11 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
                        note="mu = 0: no shear")
         elif "T" in kw and abs(kw["T"]) >= mu * g.W * (1.0 - 1e-9):
             # q' = mu P sgn(T') in the mirrored frame (eq. 3.4); tau = sign * q' = sgn(T) mu p
+            T_eff = math.copysign(mu * g.W, kw["T"])
             out.update(shear_x_m=x, shear_Pa=sign * math.copysign(mu, kw["T"]) * p,
-                       note="full sliding: tau = mu p")
+                       note="full sliding: tau = mu p",
+                       moment_N=prob.moment_scale_N * (ns.M - T_eff),
+                       mu_R=(ns.M - T_eff) / g.W)
         else:
             sh = solve_shear(ns, C1=g.C1, K1=g.K1, beta=g.beta, mu=mu, **kw)
             out.update(shear_x_m=sign * R * ns.D * (ns.L + sh.xi),
@@ -145,6 +150,10 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
                        moment_N=prob.moment_scale_N * sh.M, mu_R=float(sh.mu_R))
     except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
         out["note"] = f"shear not computed ({str(exc).splitlines()[0][:60]})"
+    # moments: the steady M is in the rolling sense (paper frame); the run's m is in the
+    # fixed sense, m = int (X - X_c) p dX - R Q (transient.stepper, eq. 4.1): m = sign M'
+    out["moment_N"] *= sign
+    out["mu_R"] *= sign
     return SteadyOverlay(**out)
 
 
