@@ -11,7 +11,14 @@ diffrax solver), `simulate` (chunked runs), `output` (HDF5), `check` (vs steady)
 that reading scenarios and files does not start JAX.
 """
 
+import os
 from importlib import import_module
+
+# Runtime checks inside equinox/diffrax report by NaN instead of a host callback, so
+# that the compiled chunk has no callbacks and JAX's persistent compilation cache can
+# keep it between runs (transient.model); a NaN in a step stops the run with a
+# SimulationError (transient.stepper's NaN check). A user's own setting wins.
+os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 from .output import FIELDS, SERIES, Run, RunExistsError, RunWriter, read_run
 from .scenario import Numerics, Output, Scenario, ScenarioError, load_scenario, parse_scenario

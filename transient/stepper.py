@@ -131,24 +131,38 @@ def _edge(v, idx, direction, dx):
 def _interval(mask, value, xw, dx, sqrt_type):
     """Left and right sub-cell edges (scaled x) of the longest run of `mask`,
     from the quantity `value` (> 0 inside) that vanishes at the edges linearly
-    or, where `sqrt_type` (a traced bool), like a square root; (0, 0) when empty."""
+    or, where `sqrt_type` (a traced bool), like a square root; (0, 0) when empty.
+    Returns (left, right, run length in cells)."""
     n = mask.shape[0]
-    m = mask.astype(jnp.int32)
-    start = m * (1 - jnp.concatenate([jnp.zeros(1, jnp.int32), m[:-1]]))
-    run = jnp.cumsum(start) * m
-    lengths = jax.ops.segment_sum(m, run, num_segments=n + 1).at[0].set(0)
-    k = jnp.argmax(lengths)
-    inrun = (run == k) & (k > 0)
-    il = jnp.argmax(inrun)
-    ir = n - 1 - jnp.argmax(inrun[::-1])
+    idx = jnp.arange(n)
+    last_gap = jax.lax.cummax(jnp.where(mask, -1, idx), axis=0)
+    length = jnp.where(mask, idx - last_gap, 0)
+    ir = jnp.argmax(length)
+    nrun = length[ir]
+    il = ir - nrun + 1
     v = jnp.where(mask, value, 0.0)
     v = jnp.where(sqrt_type, v * v, v)
-    ul = _edge(v, il, -1, dx)
-    ur = _edge(v, ir, 1, dx)
-    left = xw[il] - dx * ul
-    right = xw[ir] + dx * ur
-    has = k > 0
-    return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), jnp.sum(inrun)
+    left = xw[il] - dx * _edge(v, il, -1, dx)
+    right = xw[ir] + dx * _edge(v, ir, 1, dx)
+    has = nrun > 0
+    return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
+
+
+def _table(t, tt, vv):
+    """Piecewise-linear control table vv(tt) at time t, constant outside (small tables:
+    cheaper to compile than jnp.interp)."""
+    i = jnp.clip(jnp.sum(t >= tt) - 1, 0, tt.shape[0] - 2)
+    w = jnp.clip((t - tt[i]) / (tt[i + 1] - tt[i]), 0.0, 1.0)
+    return vv[i] + w * (vv[i + 1] - vv[i])
+
+
+def _shift(a, s):
+    """a moved by s cells (a(x - s dx)), linear between cells; s traced, |s| small.
+    Used for warm starts only: the window's ends hold zeros, so wrap-around is harmless."""
+    k = jnp.floor(s)
+    f = s - k
+    k = k.astype(jnp.int32)
+    return (1 - f) * jnp.roll(a, k) + f * jnp.roll(a, k + 1)
 
 
 def step(model: Model, t0, t1, y: State) -> State:
@@ -157,7 +171,7 @@ def step(model: Model, t0, t1, y: State) -> State:
     th = model.theta
     n = model.n_win
     dx = model.dx
-    interp = lambda tab, t: jnp.interp(t, model.t_tab, tab)
+    interp = lambda tab, t: _table(t, model.t_tab, tab)
     V0, V1 = interp(model.V_tab, t0), interp(model.V_tab, t1)
     W0, W1 = interp(model.W_tab, t0), interp(model.W_tab, t1)
     xc1 = y.xc + 0.5 * dt * (V0 + V1)
@@ -167,7 +181,7 @@ def step(model: Model, t0, t1, y: State) -> State:
     xw = model.x0 + dx * (i0c + jnp.arange(n))
     win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
     P0, q0, zn0, zt0 = win(y.P), win(y.q), win(y.zn), win(y.zt)
-    shift = lambda a: jnp.interp(xw - (xc1 - y.xc), xw, a, left=0.0, right=0.0)
+    shift = lambda a: _shift(a, (xc1 - y.xc) / dx)
 
     # --- normal problem ----------------------------------------------------------
     f1 = 0.5 * (xw - xc1) ** 2
