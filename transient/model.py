@@ -149,6 +149,9 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     scenario key). Returns the model and a `Discretisation` summary.
     """
     problem, numerics = scenario.problem, scenario.numerics
+    if numerics.coupling != "decoupled":
+        raise ValueError(f"numerics.coupling = {numerics.coupling!r}: only 'decoupled' (the paper's mode, "
+                         "shear does not act on the pressure) is implemented")
     R = problem.radius_m
     Fs = problem.force_scale_N_per_m
     t = np.asarray(scenario.time_s, dtype=np.float64)
