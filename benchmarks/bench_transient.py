@@ -1,6 +1,6 @@
 """Timing of the transient simulator on the standard start-up: prints tables of medians.
 
-    python benchmarks/bench_transient.py [--cells-per-contact 128] [--window-contact-widths W] [--chunk 25] [--repeat 3]
+    python benchmarks/bench_transient.py [--cells-per-contact 128] [--window-contact-widths W] [--cache] [--chunk 25] [--repeat 5]
 
 The run: scenarios/start-up.toml (load at rest, accelerate, roll freely to steady),
 numerics overridden so that about 128 cells are in contact (the grid is sized from
@@ -30,7 +30,12 @@ ap.add_argument("--chunk", type=int, default=25)
 ap.add_argument("--repeat", type=int, default=5)
 ap.add_argument("--window-contact-widths", type=float, default=None,
                 help="override numerics.window_contact_widths (default: the scenario's, 2.0)")
+ap.add_argument("--cache", action="store_true",
+                help="keep the package's persistent compilation cache on (default: off, so that "
+                     "the compile times are cold ones)")
 args = ap.parse_args()
+if not args.cache:
+    os.environ["VISCOROLL_JAX_CACHE"] = "off"     # read by transient.model at import
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, ROOT)

@@ -172,13 +172,27 @@ def _interval(mask, value, xw, dx, sqrt_type):
     return xw[il] - dx * _edge(v, il, -1), xw[ir] + dx * _edge(v, ir, 1), ir - il + 1
 
 
+def _table(t, tt, vv):
+    """As `transient.stepper._table`: piecewise-linear table, constant outside."""
+    i = min(max(int(np.sum(t >= tt)) - 1, 0), tt.shape[0] - 2)
+    w = min(max((t - tt[i]) / (tt[i + 1] - tt[i]), 0.0), 1.0)
+    return float(vv[i] + w * (vv[i + 1] - vv[i]))
+
+
+def _shift(a, s):
+    """As `transient.stepper._shift`: a moved by s cells, linear between cells."""
+    k = int(np.floor(s))
+    f = s - k
+    return (1 - f) * np.roll(a, k) + f * np.roll(a, k + 1)
+
+
 def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     """Advance a numpy `State` from t0 to t1 [s]: `transient.stepper.step` in numpy.
     Returns (State, timings dict [s])."""
     tic = time.perf_counter()
     dt = t1 - t0
     th, n, dx = m.theta, m.n_win, m.dx
-    interp = lambda tab, t: float(np.interp(t, m.t_tab, tab))
+    interp = lambda tab, t: _table(t, m.t_tab, tab)
     V0, V1 = interp(m.V_tab, t0), interp(m.V_tab, t1)
     W0, W1 = interp(m.W_tab, t0), interp(m.W_tab, t1)
     xc = float(y.xc)
@@ -188,7 +202,7 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     xw = m.x0 + dx * (i0c + np.arange(n))
     sl_ = slice(i0c, i0c + n)
     P0, q0, zn0, zt0 = y.P[sl_], y.q[sl_], y.zn[sl_], y.zt[sl_]
-    shift = lambda a: np.interp(xw - (xc1 - xc), xw, a, left=0.0, right=0.0)
+    shift = lambda a: _shift(a, (xc1 - xc) / dx)
     G = m.G
 
     f1 = 0.5 * (xw - xc1) ** 2
