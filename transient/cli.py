@@ -24,12 +24,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     steady_cli.register(sub)
+    from transient import plot as plot_cli
+
+    plot_cli.register(sub)
 
     r = sub.add_parser("run", help="run a transient scenario (TOML) and write its HDF5 history",
                        description="Run a transient scenario and write the time history to HDF5; "
                        "at the end, compare the last steady stretch with `steady`.")
     r.add_argument("scenario", help="scenario file (TOML; see docs/formats.md)")
-    r.add_argument("--out", required=True, help="output HDF5 file")
+    r.add_argument("--out", help="output HDF5 file (required unless --dry-run)")
+    r.add_argument("--dry-run", action="store_true",
+                   help="validate, print the discretisation and the warnings; run nothing")
     g = r.add_mutually_exclusive_group()
     g.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     g.add_argument("--resume", action="store_true", help="continue an interrupted run from its last checkpoint")
@@ -56,23 +61,53 @@ def _reference_groups(scn):
                 V_ref_m_per_s=V, w_ref_N_per_m=w)
 
 
+def _describe(scn, disc) -> str:
+    """The discretisation of a run, one line (SI)."""
+    return (f"{scn.source}: {disc.n_steps} steps of {disc.dt_s:.4g} s to t = {scn.t_end:.4g} s, "
+            f"{disc.n_grid} cells of {disc.dx_m * 1e6:.4g} um (window {disc.n_win} cells), "
+            f"estimated contact half-width {disc.a_est_m * 1e6:.4g} um "
+            f"(up to {disc.a_max_m * 1e6:.4g} um with creep at rest), "
+            f"chunks of {scn.output.chunk_steps} steps")
+
+
 def _cmd_run(args) -> int:
+    """`viscoroll run`: validate (exit 2 on bad input, warnings on stderr), then run,
+    resume (--resume) or only describe (--dry-run); exit 3 when the run fails
+    (the history up to the last good chunk stays in the file), 130 on Ctrl-C."""
     from . import __version__
     from .check import check_result
     from .model import build_model
     from .output import RunWriter
     from .scenario import load_scenario
+    from .scenario import ScenarioError
+    from .validity import check_scaled, check_size, validity_warnings
+
+    if args.out is None and not args.dry_run:
+        raise ValueError("--out: required (the output HDF5 file) unless --dry-run")
+    scn = load_scenario(args.scenario)
+    scaled_warnings = check_scaled(scn)
+    check_size(scn)
+    try:
+        model, disc = build_model(scn)
+    except ScenarioError:
+        raise
+    except (MemoryError, ArithmeticError, ValueError, RuntimeError) as exc:
+        # RuntimeError: steady.solve_normal (the grid's contact estimate) did not converge
+        raise ValueError(f"numerics: the discretisation cannot be built ({type(exc).__name__}: "
+                         f"{exc}); check the scenario's magnitudes (travel, time step, "
+                         "numerics.cells_per_contact, window_contact_widths)") from None
+    for w in (*scn.warnings, *scaled_warnings, *validity_warnings(scn, model, disc)):
+        print(f"viscoroll run: warning: {w}", file=sys.stderr)
+    if args.dry_run:
+        print(_describe(scn, disc))
+        return 0
     from .simulate import SimulationError, simulate
 
-    scn = load_scenario(args.scenario)
-    for w in scn.warnings:
-        print(f"viscoroll run: warning: {w}", file=sys.stderr)
     resume = None
     if args.resume:
         writer, state, step, _t = RunWriter.resume(args.out, scenario_text=scn.text)
         resume = (state, step)
     else:
-        model, disc = build_model(scn)
         writer = RunWriter(args.out, scenario_text=scn.text, version=__version__,
                            groups=_reference_groups(scn), x_m=model.x_grid * scn.problem.radius_m,
                            attrs=dict(dx_m=disc.dx_m, dt_s=disc.dt_s, n_steps=disc.n_steps,
@@ -80,10 +115,11 @@ def _cmd_run(args) -> int:
                            overwrite=args.overwrite)
     try:
         result = simulate(scn, writer=writer, progress=not args.quiet, resume=resume)
-    except SimulationError as exc:
+    except (SimulationError, ValueError) as exc:
+        # ValueError here: the writer refused a row (NaN/inf); nothing of it was written
         writer.close(complete=False)
-        print(f"viscoroll run: error: {exc}; the history up to the last good chunk is in {args.out}",
-              file=sys.stderr)
+        print(f"viscoroll run: error: {exc}; the history before the failed step is kept in "
+              f"{args.out} (marked incomplete)", file=sys.stderr)
         return 3
     except KeyboardInterrupt:
         writer.close(complete=False)

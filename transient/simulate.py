@@ -149,9 +149,10 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     model, disc = build_model(scenario, elastic=elastic)
     dt, n_total = disc.dt_s, disc.n_steps
     out = scenario.output
+    # fields every `field_every` steps, inside chunks of a multiple of that many steps
     field_every = max(1, int(round(out.field_interval_s / dt)))
-    chunk = min(out.chunk_steps, field_every)
-    field_every = chunk * max(1, round(field_every / chunk))
+    chunk = field_every * max(1, round(out.chunk_steps / field_every))
+    chunk = min(chunk, field_every * math.ceil(n_total / field_every))
     if resume is not None:
         y = _state_from_numpy(resume[0])
         done = int(resume[1])
@@ -165,29 +166,37 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     bar = _Progress(n_total, progress)
     wall0 = _time.perf_counter()
     compile_s = 0.0
+    f8 = jnp.float64
+    t_stop = jnp.asarray(n_total * dt, f8)
     if done == 0:
-        snap = fields_si(scenario, y)
-        _append_fields(writer, ftimes, fields, 0.0, snap)
+        _append_fields(writer, ftimes, fields, 0.0, fields_si(scenario, y))
     while done < n_total:
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
         tc = _time.perf_counter()
-        f8 = jnp.float64
-        y_new, raw, nd = run_chunk(model, y, jnp.asarray(t0, f8), jnp.asarray(t1, f8), jnp.asarray(dt, f8), chunk + 1)
-        nd = int(nd)
+        y_new, raw, rawf = run_chunk(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
+                                     chunk, field_every)
+        raw = {kk: np.asarray(v)[:k] for kk, v in raw.items()}
         if compile_s == 0.0:
             compile_s = _time.perf_counter() - tc
-        raw = {kk: np.asarray(v)[:nd] for kk, v in raw.items()}
-        fail = int(raw["diag"][-1, DIAG_NAMES.index("failed")]) if nd else 4
+        failed = raw["diag"][:, DIAG_NAMES.index("failed")] > 0
+        nd = int(np.argmax(failed)) + 1 if failed.any() else k
+        fail = int(raw["diag"][nd - 1, DIAG_NAMES.index("failed")])
         good = nd if fail == 0 else nd - 1
         si = series_si(scenario, {kk: v[:good] for kk, v in raw.items()})
         for name, v in si.items():
             series.setdefault(name, []).append(v)
         if writer is not None and good > 0:
             writer.append_series(si)
+        # field snapshots inside the chunk (at its every field_every-th step)
+        for j in range(min(good, k) // field_every):
+            snap = State(zn=rawf["zn"][j], zt=rawf["zt"][j], P=rawf["P"][j], q=rawf["q"][j],
+                         xc=None, gamma=None, diag=None, energy=None)
+            _append_fields(writer, ftimes, fields, t0 + (j + 1) * field_every * dt,
+                           fields_si(scenario, snap))
         if fail:
-            t_fail = float(raw["t"][-1]) if nd else t0
-            d = raw["diag"][-1] if nd else np.zeros(len(DIAG_NAMES))
+            t_fail = float(raw["t"][nd - 1])
+            d = raw["diag"][nd - 1]
             res = (d[DIAG_NAMES.index("error_normal")], d[DIAG_NAMES.index("error_tangential")])
             if writer is not None:
                 writer.flush()
@@ -196,10 +205,11 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
                 f"step {done + nd} at t = {t_fail:.6g} s: {FAIL_MESSAGES.get(fail, 'unknown failure')} "
                 f"(normal residual {res[0]:.3g}, tangential residual {res[1]:.3g}; "
                 f"iterations {int(d[DIAG_NAMES.index('iterations_normal')])}/"
-                f"{int(d[DIAG_NAMES.index('iterations_tangential')])})")
+                f"{int(d[DIAG_NAMES.index('iterations_tangential')])})"
+                + (_SOLVER_HINT.format(n=scenario.numerics) if fail in (1, 2) else ""))
         y = y_new
         done += k
-        if done % field_every == 0 or done == n_total:
+        if done == n_total and done % field_every:
             _append_fields(writer, ftimes, fields, t1, fields_si(scenario, y))
         if writer is not None:
             if out.checkpoint:
@@ -212,6 +222,13 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     return RunResult(series=cat, field_time_s=np.asarray(ftimes),
                      fields={k: np.stack(v) for k, v in fields.items()}, x_m=x_m, final=y,
                      model=model, disc=disc, wall_s=wall, compile_s=compile_s)
+
+
+# Likely cause and remedy of a non-converged per-step solve (failure codes 1, 2).
+_SOLVER_HINT = ("; likely cause: the iteration budget numerics.max_iterations = {n.max_iterations} "
+                "is too small for numerics.tolerance = {n.tolerance:g} (raise max_iterations, or "
+                "loosen tolerance if the residual is already small), or the step is too large "
+                "for the contact to settle (lower numerics.cells_per_step or dt_s)")
 
 
 def _append_fields(writer, ftimes, fields, t, snap):

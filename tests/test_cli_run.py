@@ -1,0 +1,195 @@
+"""`viscoroll run` input handling (issue 6.1, 6.3): one line per problem and exit 2,
+warnings on stderr, --dry-run, --overwrite; a property test of malformed and extreme
+scenarios through the command line (in-process, --dry-run: nothing is compiled)."""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from transient.cli import main
+from transient.scenario import ScenarioError, load_scenario
+
+BASE = {
+    "cylinder": {"radius_m": 0.05, "youngs_modulus_Pa": 210e9, "poisson_ratio": 0.3},
+    "base": {"youngs_modulus_Pa": 210e9, "poisson_ratio": 0.3},
+    "layer": {"thickness_m": 1e-4, "normal_modulus_Pa": 3.6e9, "normal_viscosity_Pa_s": 9e7,
+              "shear_modulus_Pa": 1.4e9, "shear_viscosity_Pa_s": math.inf},
+    "friction": {"coefficient": 0.3},
+    "motion": {"time_s": [0.0, 0.005, 0.02], "normal_load_N_per_m": [0.0, 9e4, 9e4],
+               "velocity_m_per_s": [0.1, 0.1, 0.1],
+               "tangential_force_N_per_m": [0.0, 0.0, 1e3]},
+    "numerics": {"cells_per_contact": 12},
+    "output": {"chunk_steps": 20},
+}
+
+
+def _val(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_val(x) for x in v) + "]"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    return str(v)
+
+
+def _dump(doc: dict) -> str:
+    lines = []
+    for sec, table in doc.items():
+        if isinstance(table, dict):
+            lines.append(f"[{sec}]")
+            lines += [f"{k} = {_val(v)}" for k, v in table.items()]
+        else:
+            lines.insert(0, f"{sec} = {_val(table)}")
+    return "\n".join(lines) + "\n"
+
+
+def _doc(**changes) -> dict:
+    doc = {k: dict(v) for k, v in BASE.items()}
+    for path, v in changes.items():
+        sec, key = path.split("__")
+        if v is None:
+            doc[sec].pop(key)
+        else:
+            doc[sec][key] = v
+    return doc
+
+
+def _run(tmp_path, doc_or_text, *extra, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(doc_or_text if isinstance(doc_or_text, str) else _dump(doc_or_text))
+    return main(["run", str(p), *extra])
+
+
+def test_every_problem_one_line_exit_2(tmp_path, capsys):
+    doc = _doc(cylinder__radius_m=-1.0, layer__thickness_m=None,
+               motion__slip_velocity_m_per_s=[0.0, 0.0, 0.0], numerics__bogus=1)
+    doc["motion"]["time_s"] = [0.0, 0.01, 0.005]
+    text = _dump(doc)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(text)
+    expected = info.value.problems
+    assert len(expected) == 4  # radius, missing key, both tangential, unknown key
+    rc = _run(tmp_path, text, "--out", str(tmp_path / "r.h5"))
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "Traceback" not in err
+    assert err.splitlines() == [f"viscoroll run: error: {p}" for p in expected]
+    assert not (tmp_path / "r.h5").exists()
+
+
+def test_dry_run_prints_discretisation_and_warnings(tmp_path, capsys):
+    # |Q| = 3e4 > mu w = 2.7e4 at the last entry: accepted but reported
+    doc = _doc(motion__tangential_force_N_per_m=[0.0, 0.0, 3e4])
+    rc = _run(tmp_path, doc, "--dry-run")
+    out, err = capsys.readouterr()
+    assert rc == 0
+    assert ("viscoroll run: warning: motion.tangential_force_N_per_m: |Q| exceeds mu w "
+            "(full sliding: the cylinder slides or skids) at 1 of 3 table times, first at "
+            "t = 0.02 s: |Q| = 30000 N/m > mu w = 27000 N/m") in err.splitlines()
+    from transient.model import build_model
+    disc = build_model(load_scenario(_dump(doc)))[1]
+    assert f"{disc.n_steps} steps of {disc.dt_s:.4g} s" in out
+    assert f"{disc.n_grid} cells" in out and f"(window {disc.n_win} cells)" in out
+    assert list(tmp_path.iterdir()) == [tmp_path / "s.toml"]  # nothing written
+
+
+def test_out_required_without_dry_run(tmp_path, capsys):
+    assert _run(tmp_path, _doc()) == 2
+    assert capsys.readouterr().err == ("viscoroll run: error: --out: required (the output "
+                                       "HDF5 file) unless --dry-run\n")
+
+
+def test_existing_file_needs_overwrite(tmp_path, capsys):
+    out = tmp_path / "r.h5"
+    out.write_bytes(b"not yours")
+    assert _run(tmp_path, _doc(), "--out", str(out)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("viscoroll run: error: ") and "pass --overwrite" in err
+    assert len(err.splitlines()) == 1
+    assert out.read_bytes() == b"not yours"
+
+
+def test_oversized_window_is_an_input_error(tmp_path, capsys):
+    doc = _doc(numerics__cells_per_contact=65536, numerics__window_contact_widths=2.0)
+    assert _run(tmp_path, doc, "--dry-run") == 2
+    err = capsys.readouterr().err
+    assert err.startswith("viscoroll run: error: numerics: the active window would have at "
+                          "least 131072 cells") and "256 GiB" in err
+
+
+# --- property: malformed and extreme scenarios through the CLI ---------------------
+
+_EXTREME = st.one_of(
+    st.sampled_from([0.0, -0.0, -1.0, 1e-300, 1e-30, 1e-9, 1e-3, 0.5, 1.0, 3.0, 1e3, 1e9,
+                     1e30, 1e300, math.inf, -math.inf, math.nan, 5e-324]),
+    st.floats(min_value=1e-12, max_value=1e12),
+    st.integers(min_value=-(2**66), max_value=2**66),
+    st.sampled_from(["inf", "x", "", True, [1.0], [0.0, 1.0, 2.0]]),
+)
+
+
+@st.composite
+def _scenarios(draw):
+    doc = _doc()
+    for _ in range(draw(st.integers(1, 4))):
+        sec = draw(st.sampled_from(sorted(doc)))
+        table = doc[sec]
+        key = draw(st.sampled_from(sorted(table) + ["unknown_key"]))
+        action = draw(st.sampled_from(["scalar", "scale", "delete", "entry"]))
+        if action == "delete":
+            table.pop(key, None)
+        elif action == "scale" and isinstance(table.get(key), (int, float, list)):
+            f = draw(st.sampled_from([1e-6, 1e-3, 0.1, 10.0, 1e3, 1e6, -1.0]))
+            v = table[key]
+            table[key] = ([x * f for x in v] if isinstance(v, list)
+                          else (type(v)(v * f) if isinstance(v, int) else v * f))
+        elif action == "entry" and isinstance(table.get(key), list):
+            v = list(table[key])
+            v[draw(st.integers(0, len(v) - 1))] = draw(_EXTREME)
+            table[key] = v
+        else:
+            table[key] = draw(_EXTREME)
+    return doc
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(_scenarios())
+def test_property_dry_run_accepts_or_reports(tmp_path, capsys, doc):
+    text = _dump(doc)
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return
+    rc = _run(tmp_path, text, "--dry-run")  # any unhandled exception fails the test
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    lines = err.splitlines()
+    if rc == 0:
+        assert all(ln.startswith("viscoroll run: warning: ") for ln in lines), lines
+        assert " steps of " in out and " cells of " in out
+    else:
+        assert rc == 2, (rc, err)
+        errors = [ln for ln in lines if ln.startswith("viscoroll run: error: ")]
+        assert errors and all(ln.startswith(("viscoroll run: error: ", "viscoroll run: warning: "))
+                              for ln in lines), lines
+        # each error line names what it is about: a key path (section first) or the option
+        for ln in errors:
+            assert _NAMED.match(ln[len("viscoroll run: error: "):]), ln
+
+
+_NAMED = re.compile(r"^(\[?(cylinder|base|layer|friction|motion|numerics|output)\b|unknown_key"
+                    r"|<string>|--out|/)")
