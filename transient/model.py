@@ -74,6 +74,32 @@ def _rest_time_s(time_s: np.ndarray, velocity_m_per_s: np.ndarray) -> float:
     return float(np.sum(np.diff(np.asarray(time_s, float))[still]))
 
 
+def _slow_time_s(time_s: np.ndarray, velocity_m_per_s: np.ndarray) -> float:
+    """Time spent at or near rest [s]: table segments with V = 0 at both ends, and half
+    of those that start or end at rest (ramps), where the layer creeps under the load."""
+    V = np.asarray(velocity_m_per_s, float)
+    dt = np.diff(np.asarray(time_s, float))
+    z0, z1 = V[:-1] == 0, V[1:] == 0
+    return float(np.sum(dt[z0 & z1]) + 0.5 * np.sum(dt[z0 ^ z1]))
+
+
+def _creep_half_width(problem: Problem, W: float, t_slow: float, elastic: bool) -> float:
+    """Largest contact half-width over R while the cylinder is at (or near) rest: the
+    static contact with the layer's spring compliance C plus the creep compliance
+    k_n t_slow (an upper bound: creep under a constant pressure; the pressure at a point
+    only falls as the contact spreads), from `steady.solve_normal` with K = 0."""
+    from steady import solve_normal
+
+    r = problem.rates()
+    Ceff = r["C"] + r["k_n"] * t_slow
+    if Ceff > 0:
+        try:
+            return solve_normal(0.0, Ceff, W, elastic=elastic).D
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+            pass
+    return estimate_half_width(problem, W, r["k_n"] * t_slow)
+
+
 def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.0) -> float:
     """A cheap upper-ish estimate of the contact half-width a/R at scaled load W:
     the larger of Hertz (MODEL.md 5.1) and Winkler (5.3) with the layer's compliance
@@ -161,8 +187,8 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     V_peak = float(np.abs(Vt).max())
     rates = problem.rates()
     a_est = _steady_half_width(problem, W_peak, V_peak, elastic)
-    rest = _rest_time_s(t, Vt)
-    a_max = max(a_est, estimate_half_width(problem, W_peak, rates["k_n"] * rest)) if rest > 0 else a_est
+    t_slow = _slow_time_s(t, Vt)
+    a_max = max(a_est, _creep_half_width(problem, W_peak, t_slow, elastic)) if t_slow > 0 else a_est
     dx = 2 * a_est / numerics.cells_per_contact
     n_win = int(math.ceil(numerics.window_contact_widths * 2 * a_max / dx))
     n_win += n_win % 2

@@ -124,7 +124,7 @@ class Numerics:
 
     cells_per_contact: int in [8, 65536], default 64: grid cells per estimated
         contact width 2a.
-    window_contact_widths: float in [1.2, 1000], default 2.0: length of the active
+    window_contact_widths: float in [1.2, 1000], default 1.5: length of the active
         window (cells that take part in a step), in estimated contact widths.
     cells_per_step: float in (0, 4], default 1.0: cylinder travel per step at the
         peak speed, in cells.
@@ -143,7 +143,7 @@ class Numerics:
     """
 
     cells_per_contact: int = 64
-    window_contact_widths: float = 2.0
+    window_contact_widths: float = 1.5
     cells_per_step: float = 1.0
     dt_s: float | None = None
     dashpot_rule: str = "trapezoidal"

@@ -175,8 +175,10 @@ def step(model: Model, t0, t1, y: State) -> State:
     V0, V1 = interp(model.V_tab, t0), interp(model.V_tab, t1)
     W0, W1 = interp(model.W_tab, t0), interp(model.W_tab, t1)
     xc1 = y.xc + 0.5 * dt * (V0 + V1)
-    # the active window: n cells centred on the cylinder
-    i0 = jnp.round((xc1 - model.x0) / dx).astype(jnp.int32) - n // 2
+    # the active window: n cells centred on the last step's contact (it sits ahead of
+    # the cylinder's centre by L D when rolling), or on the cylinder before contact
+    mid = 0.5 * (y.diag[_D["contact_left"]] + y.diag[_D["contact_right"]])
+    i0 = jnp.round((xc1 + mid - model.x0) / dx).astype(jnp.int32) - n // 2
     i0c = jnp.clip(i0, 0, model.n_grid - n)
     xw = model.x0 + dx * (i0c + jnp.arange(n))
     win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
@@ -271,7 +273,9 @@ class ContactStep(diffrax.AbstractSolver):
         return None
 
     def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
-        y1 = step(self.model, t0, t1, y0)
+        # args = t_stop: steps that end after it leave the state as it is
+        live = t1 <= args + 0.5 * (t1 - t0)
+        y1 = jax.lax.cond(live, lambda y: step(self.model, t0, t1, y), lambda y: y, y0)
         return y1, None, dict(y0=y0, y1=y1), None, diffrax.RESULTS.successful
 
     def func(self, terms, t0, y0, args):
@@ -282,30 +286,41 @@ def _series(t, y, args):
     return dict(t=t, xc=y.xc, diag=y.diag, energy=y.energy)
 
 
+def _fields(t, y, args):
+    return dict(P=y.P, q=y.q, zn=y.zn, zt=y.zt)
+
+
 def _failed(t, y, args, **kwargs):
     return y.diag[_D["failed"]] > 0
 
 
 @eqx.filter_jit
-def run_chunk(model: Model, y0: State, t0, t1, dt, max_steps: int):
-    """Advance from t0 to t1 [s] in constant steps of dt with diffrax
-    (t0, t1, dt: float64 scalars, traced; max_steps: static bound on the steps).
+def run_chunk(model: Model, y0: State, t0, dt, t_stop, n_steps: int, field_every: int):
+    """Advance n_steps steps of dt from t0 [s] with diffrax (t0, dt, t_stop: float64
+    scalars, traced; n_steps, field_every: static). The step times are given exactly
+    (`diffrax.StepTo`); steps that end after t_stop are no-ops, so that every chunk
+    of a run, the last included, has one compiled shape.
 
-    Returns (y_end, series, n_done): series is a dict of per-step arrays
-    (t, xc, diag, energy; first n_done rows valid); the chunk stops early, with
-    a failure code in diag, when a step fails (a diffrax Event).
+    Returns (y_end, series, fields): series is a dict of per-step arrays (t, xc,
+    diag, energy; rows for steps ending after t_stop or after a failure are to be
+    dropped by the caller); fields a dict (P, q, zn, zt: (n_steps // field_every,
+    n_grid)) at every field_every-th step. A failing step stops the chunk (a diffrax
+    Event) with its failure code in diag.
     """
+    ts = t0 + dt * jnp.arange(n_steps + 1)
+    fts = t0 + dt * field_every * jnp.arange(1, n_steps // field_every + 1)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: y),
         ContactStep(model),
-        t0=t0, t1=t1, dt0=dt, y0=y0,
+        t0=ts[0], t1=ts[-1], dt0=None, y0=y0, args=t_stop,
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(steps=True, fn=_series),
+                                    diffrax.SubSaveAt(ts=fts, fn=_fields),
                                     diffrax.SubSaveAt(t1=True)]),
-        stepsize_controller=diffrax.ConstantStepSize(),
+        stepsize_controller=diffrax.StepTo(ts=ts),
         event=diffrax.Event(_failed),
-        max_steps=max_steps,
+        max_steps=n_steps,
         throw=False,
     )
-    series, final = sol.ys
+    series, fields, final = sol.ys
     y_end = jax.tree_util.tree_map(lambda a: a[-1], final)
-    return y_end, series, sol.stats["num_accepted_steps"]
+    return y_end, series, fields
