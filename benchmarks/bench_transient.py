@@ -109,7 +109,7 @@ print(f"start-up.toml, cells_per_contact = {args.cells_per_contact}: n_grid = {d
       f"{os.cpu_count()} cores")
 
 # --- compile split: trace+lower and XLA compile of run_chunk and of the scan -------------
-args_dfx = (model, y0, jnp.asarray(0.0), jnp.asarray(K * dt), jnp.asarray(dt), K + 1)
+args_dfx = (model, y0, jnp.asarray(0.0), jnp.asarray(dt), jnp.asarray(n_steps * dt), K, K)
 tc = time.perf_counter()
 low = stp.run_chunk.lower(*args_dfx)
 t_lower = time.perf_counter() - tc
@@ -127,13 +127,13 @@ print(f"\ncompile split [s]: run_chunk (diffrax) trace+lower {t_lower:.2f}, XLA 
       f"scan over step trace+lower {t_lower_s:.2f}, XLA compile {t_comp_s:.2f}")
 
 
-dfx_steps = []   # steps diffrax actually took per chunk (ConstantStepSize may re-space a chunk: README)
+dfx_steps = []   # steps diffrax took per chunk (StepTo: always K)
 
 
 def dfx_call(y, done):
-    ye, series, nd = stp.run_chunk(model, y, jnp.asarray(done * dt), jnp.asarray((done + K) * dt),
-                                   jnp.asarray(dt), K + 1)
-    dfx_steps.append(int(nd))
+    ye, series, _fields = stp.run_chunk(model, y, jnp.asarray(done * dt), jnp.asarray(dt),
+                                        jnp.asarray(n_steps * dt), K, K)
+    dfx_steps.append(int(np.sum(np.isfinite(np.asarray(series["t"])))))
     return ye, series["diag"][:K]
 
 
@@ -222,15 +222,15 @@ stp.solve_normal_lcp, stp.solve_tangential_box = orig
 
 # --- end to end: simulate() as shipped, and with long chunks ----------------------------
 e2e = {}
-for label, over in (("as shipped (chunk = field cadence)", {}),
-                    ("field_interval_s = t_end, chunk_steps = 500", dict(field_interval_s=big, chunk_steps=500))):
+for label, over in (("as shipped (fields every 1 ms, 500-step chunks)", {}),
+                    ("second run, same shapes (compiled chunk reused)", {})):
     s2 = scen.with_overrides(**over)
     tc = time.perf_counter()
     r = simulate(s2)
+    fe = max(1, round(s2.output.field_interval_s / r.disc.dt_s))
+    chunk = min(fe * max(1, round(s2.output.chunk_steps / fe)), fe * int(np.ceil(r.disc.n_steps / fe)))
     e2e[label] = (time.perf_counter() - tc, r.compile_s, r.disc.n_steps,
-                  int(np.ceil(r.disc.n_steps / min(s2.output.chunk_steps,
-                                                   max(1, round(s2.output.field_interval_s / r.disc.dt_s))))),
-                  len(r.series["time_s"]))
+                  int(np.ceil(r.disc.n_steps / chunk)), len(r.series["time_s"]))
 
 # --- tables --------------------------------------------------------------------------
 d, s_, n_ = res["diffrax"], res["scan"], np_per
@@ -241,7 +241,7 @@ for name, comp, per, tot in (("diffrax", t_lower + t_comp, d["per"], d["total"])
                              ("scan", t_lower_s + t_comp_s, s_["per"], s_["total"]),
                              ("numpy", 0.0, n_, np_total)):
     print(f"{name:<10} {comp:>12.2f} {n_steps:>6d} {1e3 * per:>9.3f} {tot:>21.2f} {per / d['per']:>10.2f}")
-print(f"diffrax chunks that took other than {K} steps (ConstantStepSize re-spacing): "
+print(f"diffrax chunks that took other than {K} steps (must be 0 with StepTo): "
       f"{n_extra} of {len(dfx_steps)}")
 print(f"numpy vs JAX scan: max |P_numpy - P_jax| / max P over the chunk ends = {dev:.2e}; "
       f"steps with a different normal iteration count: {it_mis}")
@@ -259,5 +259,5 @@ print(f"\nend to end, simulate() in this process (includes build and compile) [s
 print(f"{'setting':<46} {'total':>7} {'1st chunk':>9} {'steps':>6} {'chunks':>7} {'rows':>6}")
 for label, (tot, comp, ns, nc, rows) in e2e.items():
     print(f"{label:<46} {tot:>7.2f} {comp:>9.2f} {ns:>6d} {nc:>7d} {rows:>6d}")
-print("(1st chunk: simulate's compile_s, the first chunk's wall time, compilation included; rows: series rows\n"
-      " written, = steps taken; more rows than steps means diffrax re-spaced chunks)")
+print("(1st chunk: simulate's compile_s, the first chunk's wall time, compilation included unless reused;\n"
+      " rows: series rows written, = steps taken)")

@@ -197,7 +197,9 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     W0, W1 = interp(m.W_tab, t0), interp(m.W_tab, t1)
     xc = float(y.xc)
     xc1 = xc + 0.5 * dt * (V0 + V1)
-    i0 = int(np.round((xc1 - m.x0) / dx)) - n // 2
+    from transient.stepper import DIAG_NAMES
+    mid = 0.5 * (y.diag[DIAG_NAMES.index("contact_left")] + y.diag[DIAG_NAMES.index("contact_right")])
+    i0 = int(np.round((xc1 + mid - m.x0) / dx)) - n // 2
     i0c = min(max(i0, 0), m.n_grid - n)
     xw = m.x0 + dx * (i0c + np.arange(n))
     sl_ = slice(i0c, i0c + n)
