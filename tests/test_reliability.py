@@ -185,7 +185,7 @@ def runs(tmp_path_factory):
                             stderr=subprocess.PIPE)
     seen, buf, t0 = 0, b"", time.monotonic()
     try:
-        while seen < 200:  # the progress bar: "step k/N" after each flushed chunk
+        while seen < 3000:  # the progress bar: "step k/N" after each flushed chunk
             assert time.monotonic() - t0 < 300, "no progress"
             chunk = os.read(proc.stderr.fileno(), 4096)
             assert chunk, f"the run ended before the kill: {buf[-500:]!r}"
@@ -194,6 +194,7 @@ def runs(tmp_path_factory):
             if steps:
                 seen, total = map(int, steps[-1])
                 assert seen < total, "the run finished before the kill"
+        time.sleep(0.05)  # into the next chunk (~0.2 s each): not right after a flush
     finally:
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
@@ -299,3 +300,35 @@ def test_non_convergence_stops_with_time_step_residual_and_cause(tmp_path, capsy
     for v in (*run.series.values(), *run.fields.values()):
         assert np.all(np.isfinite(v))
     assert np.all(run.fields["pressure_Pa"] == 0.0)   # unloaded until then
+
+
+def test_non_finite_result_stops_the_run_and_is_not_written(tmp_path, monkeypatch):
+    # a NaN that no failure code flags (here injected into the moment of one step)
+    import transient.simulate as sim
+    from transient.output import RunWriter
+
+    s = parse_scenario(KILL_TEXT)
+    model, disc = build_model(s)
+    t_bad = 1100 * disc.dt_s
+    orig = sim.series_si
+
+    def poisoned(scenario, raw):
+        si = orig(scenario, raw)
+        i = np.searchsorted(si["time_s"], t_bad * (1 - 1e-12))
+        if i < len(si["time_s"]):
+            si["moment_N"] = si["moment_N"].copy()
+            si["moment_N"][i] = np.nan
+        return si
+
+    monkeypatch.setattr(sim, "series_si", poisoned)
+    out = tmp_path / "r.h5"
+    w = RunWriter(out, scenario_text=s.text, version="test", groups={}, x_m=model.x_grid * R)
+    with pytest.raises(sim.SimulationError, match=r"^step 1100 at t = ([\d.]+) s: a non-finite "
+                       r"value \(NaN or inf\) in moment_N; it was not written"):
+        sim.simulate(s, writer=w, stop_after_steps=1200)
+    w.close(complete=False)
+    run = read_run(out)
+    assert len(run.time_s) == 1099 and run.checkpoint_step is not None
+    assert run.checkpoint_step < 1100
+    for v in run.series.values():
+        assert np.all(np.isfinite(v))

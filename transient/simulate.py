@@ -184,6 +184,10 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         fail = int(raw["diag"][nd - 1, DIAG_NAMES.index("failed")])
         good = nd if fail == 0 else nd - 1
         si = series_si(scenario, {kk: v[:good] for kk, v in raw.items()})
+        bad = _first_nonfinite(si)  # a non-finite result the failure codes missed
+        if bad is not None:
+            good, bad_name = bad
+            si = {kk: v[:good] for kk, v in si.items()}
         for name, v in si.items():
             series.setdefault(name, []).append(v)
         if writer is not None and good > 0:
@@ -194,6 +198,15 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
                          xc=None, gamma=None, diag=None, energy=None)
             _append_fields(writer, ftimes, fields, t0 + (j + 1) * field_every * dt,
                            fields_si(scenario, snap))
+        if bad is not None:  # before any failed step (those rows are not in si)
+            if writer is not None:
+                writer.flush()
+            bar.close()
+            raise SimulationError(
+                f"step {done + good + 1} at t = {float(raw['t'][good]):.6g} s: a non-finite value "
+                f"(NaN or inf) in {bad_name}; it was not written; likely cause: the scaled "
+                "problem overflows (extreme moduli, loads or rates: see `viscoroll run "
+                "--dry-run` warnings)")
         if fail:
             t_fail = float(raw["t"][nd - 1])
             d = raw["diag"][nd - 1]
@@ -229,6 +242,13 @@ _SOLVER_HINT = ("; likely cause: the iteration budget numerics.max_iterations = 
                 "is too small for numerics.tolerance = {n.tolerance:g} (raise max_iterations, or "
                 "loosen tolerance if the residual is already small), or the step is too large "
                 "for the contact to settle (lower numerics.cells_per_step or dt_s)")
+
+
+def _first_nonfinite(si: dict):
+    """(row, series name) of the first row of the SI series with a NaN or inf, or None."""
+    rows = [(int(np.argmax(~np.isfinite(v))), k) for k, v in si.items()
+            if v.dtype.kind == "f" and not np.all(np.isfinite(v))]
+    return min(rows) if rows else None
 
 
 def _append_fields(writer, ftimes, fields, t, snap):
