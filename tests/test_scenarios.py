@@ -125,7 +125,7 @@ def test_reciprocating_three_passes(runs):
     z1 = _dent(scn)
     width = 2 * solve_normal(*_KC(scn), _W(scn)).D * scn.problem.radius_m
     m = 2 * width
-    X_back = float(scn.position_at(0.24))
+    X_back = float(scn.position_at(0.22))
     X_end = float(scn.position_at(scn.t_end))
     thrice = _region_mean(res, X_back + m, X_end - m)
     assert thrice == pytest.approx(3 * z1, rel=0.02), f"three passes: {thrice:.4g} m vs {3 * z1:.4g} m"
