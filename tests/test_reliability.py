@@ -109,20 +109,33 @@ def test_penetration_beyond_small_strain_at_rest_winkler():
 
 def test_contact_may_outgrow_the_window_after_a_slow_crawl():
     # rolls at 0.1 m/s (the window is sized there), then crawls at 1e-5 m/s for 2 s:
-    # a point stays under the contact for about 2a/V_slow (capped by the crawl),
-    # long against the dashpot time, so the Winkler contact with creep is wider
-    C, K = 0.1, 10.0
-    text = scenario_text(time_s=[0, 0.01, 0.02, 2.02], load_W=[1e-5] * 4,
+    # the crawl moves 20 um, << a, so a point under its middle is pressed for ~2 s;
+    # the creep compliance k_n t = 40 >> C, so the contact is Winkler's (MODEL.md 5.3)
+    # with the compliance C + k_n t: a = R (3 (C + k_n t) W / 2)^(1/3) (the bodies'
+    # own compliance, ~ a/R = 0.08, changes a by ~0.1 %)
+    C, K, W = 0.1, 10.0, 1e-5
+    text = scenario_text(time_s=[0, 0.01, 0.02, 2.02], load_W=[W] * 4,
                          velocity=[0.1, 0.1, 1e-5, 1e-5], tangential=[0] * 4, C=C, K=K,
                          V_ref=0.1, numerics=dict(cells_per_contact=16))
     s = parse_scenario(text)
     model, disc = build_model(s)
     w = validity_warnings(s, model, disc)
     dwell = _number(r"for up to ([\d.e+-]+) s", w)
-    assert dwell == pytest.approx(min(2.0, 2 * disc.a_est_m / 1e-5), rel=0.05)
+    assert dwell == pytest.approx(2.0, rel=0.01)
     k_n = s.problem.rates()["k_n"]
-    a_creep = R * (1.5 * (C + k_n * dwell) * 1e-5) ** (1 / 3)
-    assert _number(r"half-width is ([\d.e+-]+) m >", w) == pytest.approx(a_creep, rel=2e-3)
+    assert k_n == pytest.approx(K * 0.1 / R)
+    a_creep = R * (1.5 * (C + k_n * dwell) * W) ** (1 / 3)
+    assert _number(r"half-width ([\d.e+-]+) m >", w) == pytest.approx(a_creep, rel=5e-3)
+    # rolling throughout: a pass lasts (4/3) a / V, the contact stays in the window
+    steady = scenario_text(time_s=[0, 0.01, 0.02], load_W=[W] * 3, velocity=[0.1] * 3,
+                           tangential=[0] * 3, C=C, K=K, V_ref=0.1,
+                           numerics=dict(cells_per_contact=16))
+    s = parse_scenario(steady)
+    model, disc = build_model(s)
+    assert not any("outgrow" in x for x in validity_warnings(s, model, disc))
+    from transient.validity import dwell_time_s
+    assert dwell_time_s(s, disc.a_est_m) == pytest.approx(
+        4 / 3 * disc.a_est_m / 0.1, rel=0.02)
 
 
 # --- 6.2 the travel never leaves the grid ----------------------------------------------

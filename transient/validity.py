@@ -145,12 +145,16 @@ def check_size(scenario, disc=None) -> None:
 
 
 def dwell_time_s(scenario, half_width_m: float, n_samples: int = 1500) -> float:
-    """Upper estimate of the longest time any base point spends within half_width_m
-    of the cylinder centre [s]: max over X of the measure of {t : |X_c(t) - X| < a},
-    with X_c(t) sampled at n_samples times (plus the table times) and X taken at the
-    sampled positions. Under a constant load the normal dashpot of such a point
-    creeps for this long (eq. 1.7: dz_n/dt = (h/eta_n) p), so the contact can grow
-    like a Winkler contact of compliance C + k_n * dwell (MODEL.md 5.3)."""
+    """The longest pressure-weighted time a base point spends under the contact [s]:
+    max over X of int (1 - (X_c(t) - X)^2/a^2)_+ dt, a = half_width_m, i.e. the
+    time under the contact weighted by a parabolic (Winkler, MODEL.md 5.3) pressure
+    profile relative to its peak. At rest it is the time at rest; for one pass at
+    constant V it is (4/3) a/V. X_c(t) is sampled at n_samples times (plus the table
+    times), X at up to 400 of the sampled positions.
+
+    Why weighted: the normal dashpot creeps as dz_n/dt = k_n P (eq. 1.7, scaled), so a
+    point creeps by k_n P_peak times this time: the contact there is the static one
+    with the compliance C + k_n * dwell (`transient.model._creep_half_width`)."""
     t = np.union1d(np.linspace(0.0, scenario.t_end, n_samples), scenario.time_s)
     X = scenario.position_at(t)
     wt = np.zeros_like(t)  # trapezoid weights
@@ -159,7 +163,8 @@ def dwell_time_s(scenario, half_width_m: float, n_samples: int = 1500) -> float:
     wt[1:] += 0.5 * dt
     best = 0.0
     for Xp in X[:: max(1, len(X) // 400)]:
-        best = max(best, float(np.sum(wt[np.abs(X - Xp) < half_width_m])))
+        u = 1.0 - ((X - Xp) / half_width_m) ** 2
+        best = max(best, float(np.sum(wt * np.maximum(u, 0.0))))
     return best
 
 
@@ -190,8 +195,10 @@ def validity_warnings(scenario, model, disc) -> list[str]:
       Delta_max R at the peak load and speed (MODEL.md 3), and at rest the Winkler
       penetration a^2/(2R) with the compliance grown over the time at rest (an
       upper bound: the bodies' elasticity widens the contact and lowers p);
-    - the contact may grow beyond the active window: the Winkler half-width with
-      the creep over the longest dwell (`dwell_time_s`) exceeds half the window.
+    - the contact may grow beyond the active window: the static contact (elastic
+      bodies, compliance C + k_n * dwell, `steady.solve_normal` with K = 0) with the
+      creep over the longest pressure-weighted dwell (`dwell_time_s`) is wider than
+      half the window.
     """
     from steady import solve_normal
 
@@ -262,14 +269,19 @@ def validity_warnings(scenario, model, disc) -> list[str]:
                    "(eq. 1.7) assumes small strain")
 
     if rates["k_n"] > 0:
+        from .model import _creep_half_width
+
         a_est = disc.a_est_m
         dwell = dwell_time_s(scenario, a_est)
-        a_dw = max(ref.winkler_half_width(rates["C"] + rates["k_n"] * dwell, W_pk) * R, a_est)
+        try:
+            a_dw = _creep_half_width(pr, W_pk, dwell, True) * R
+        except RuntimeError:  # steady.solve_normal: no convergence
+            a_dw = ref.winkler_half_width(rates["C"] + rates["k_n"] * dwell, W_pk) * R
         half_win = 0.5 * disc.n_win * dx
         if a_dw > half_win:
             out.append(f"the contact may outgrow the active window: a base point stays under "
-                       f"the contact for up to {_fmt(dwell)} s; with the creep over that time "
-                       f"the Winkler half-width is {_fmt(a_dw)} m > half the window "
-                       f"{_fmt(half_win)} m ({disc.n_win} cells); raise "
-                       "numerics.window_contact_widths")
+                       f"the contact for up to {_fmt(dwell)} s (pressure-weighted); the static "
+                       f"contact with the creep over that time has the half-width "
+                       f"{_fmt(a_dw)} m > half the window {_fmt(half_win)} m ({disc.n_win} "
+                       "cells); raise numerics.window_contact_widths")
     return out
