@@ -193,3 +193,35 @@ def test_property_dry_run_accepts_or_reports(tmp_path, capsys, doc):
 
 _NAMED = re.compile(r"^(\[?(cylinder|base|layer|friction|motion|numerics|output)\b|unknown_key"
                     r"|<string>|--out|/)")
+
+
+# --- --resume refusals (6.3): no traceback, one line, exit 2 -------------------------
+
+def _started_file(path, text):
+    """A run file as a run killed before its first checkpoint leaves it."""
+    import numpy as np
+
+    from transient.output import RunWriter
+
+    w = RunWriter(path, scenario_text=text, version="test", groups={},
+                  x_m=np.linspace(-0.01, 0.01, 50))
+    w.close(complete=False)
+
+
+@pytest.mark.parametrize("case", ["missing", "no_checkpoint", "other_scenario"])
+def test_resume_refusals(tmp_path, capsys, case):
+    text = _dump(_doc())
+    out = tmp_path / "r.h5"
+    if case == "no_checkpoint":
+        _started_file(out, text)
+    elif case == "other_scenario":
+        _started_file(out, text.replace("chunk_steps = 20", "chunk_steps = 21"))
+    before = out.read_bytes() if out.exists() else None
+    rc = _run(tmp_path, text, "--out", str(out), "--resume")
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.splitlines()) == 1 and "Traceback" not in err
+    expected = {"missing": "cannot open the run file to resume",
+                "no_checkpoint": "no checkpoint to resume from; pass --overwrite",
+                "other_scenario": "written for a different scenario text"}[case]
+    assert err.startswith(f"viscoroll run: error: {out}: ") and expected in err, err
+    assert (out.read_bytes() if out.exists() else None) == before
