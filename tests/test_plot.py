@@ -15,6 +15,8 @@ import argparse
 import math
 from pathlib import Path
 
+import re
+
 import numpy as np
 import pytest
 
@@ -97,9 +99,11 @@ def _write_run(path: Path, *, velocity_sign: float = 1.0, n_steps: int = 120, n_
     groups = dict(K=10.0, C=0.1, W=1e-5, K1=26.0, C1=0.26, beta=0.0, mu=MU)
     text = SCENARIO.read_text()
     if locked:
-        text = text.replace("tangential_force_N_per_m = [0.0, 0.0,     0.0,     0.0]",
-                            "slip_velocity_m_per_s = [0.0, 0.0,     0.1,     0.1]")
-        assert "slip_velocity_m_per_s" in text
+        # a locked cylinder: slip velocity V - omega R = V (whatever the table's length)
+        vel = re.search(r"^velocity_m_per_s\s*=\s*(\[.*\])", text, re.M).group(1)
+        text = re.sub(r"^tangential_force_N_per_m\s*=.*$", f"slip_velocity_m_per_s = {vel}", text,
+                      flags=re.M)
+        assert "slip_velocity_m_per_s" in text and "tangential_force_N_per_m" not in text
     with RunWriter(path, scenario_text=text, version="test", groups=groups,
                    x_m=x) as wr:
         wr.append_series({k: v[: n_steps // 2] for k, v in series.items()})
