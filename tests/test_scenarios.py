@@ -8,7 +8,6 @@ shape compiles once)."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np

@@ -43,7 +43,6 @@ the layer's relaxation length V eta_n/lambda_n over the contact width.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -383,6 +382,7 @@ def plot_convergence(result: ConvergenceResult, path) -> Path:
         ax.semilogy(result.distance[q], d, label=f"{q} ({result.measure[q]})")
     for tol in THRESHOLDS.values():
         ax.axhline(tol, color="grey", lw=0.8, ls="--")
+    ax.set_ylim(1e-6, None)  # a deviation of exactly 0 (e.g. delta = 0 both sides) sits below
     ax.set_xlabel("rolled distance since full load [contact widths 2a]")
     ax.set_ylabel("deviation from steady [1]")
     ax.set_title(f"convergence to steady: V = {result.velocity_m_per_s:g} m/s, De = {result.De:.3g}")
@@ -462,6 +462,16 @@ def register(subparsers) -> None:
 
 
 def _cmd_convergence(args) -> int:
+    from .simulate import SimulationError
+
+    try:
+        return _convergence_cli(args)
+    except SimulationError as exc:
+        print(f"viscoroll study: error: a run failed: {exc}", file=sys.stderr)
+        return 3
+
+
+def _convergence_cli(args) -> int:
     from .scenario import load_scenario
 
     scn = load_scenario(args.scenario)
