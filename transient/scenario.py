@@ -126,7 +126,7 @@ class Numerics:
         contact width 2a.
     window_contact_widths: float in [1.2, 1000], default 1.5: length of the active
         window (cells that take part in a step), in estimated contact widths.
-    cells_per_step: float in (0, 4], default 1.0: cylinder travel per step at the
+    cells_per_step: float in (0, 4], default 0.5: cylinder travel per step at the
         peak speed, in cells.
     dt_s: float > 0 [s] or None: the time step; overrides ``cells_per_step``;
         required when the velocity is zero throughout.
@@ -144,7 +144,7 @@ class Numerics:
 
     cells_per_contact: int = 64
     window_contact_widths: float = 1.5
-    cells_per_step: float = 1.0
+    cells_per_step: float = 0.5
     dt_s: float | None = None
     dashpot_rule: str = "trapezoidal"
     coupling: str = "decoupled"
