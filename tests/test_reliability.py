@@ -31,7 +31,7 @@ from transient.output import read_run
 from transient.scenario import parse_scenario
 from transient.validity import check_grid, validity_warnings, window_index_range
 
-from transient_cases import H, R, load_of, scenario_text
+from transient_cases import H, R, scenario_text
 
 ROOT = Path(__file__).resolve().parents[1]
 

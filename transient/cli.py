@@ -72,14 +72,13 @@ def _describe(scn, disc) -> str:
 
 def _cmd_run(args) -> int:
     """`viscoroll run`: validate (exit 2 on bad input, warnings on stderr), then run,
-    resume (--resume) or only describe (--dry-run); exit 3 when the run fails
-    (the history up to the last good chunk stays in the file), 130 on Ctrl-C."""
+    resume (--resume) or only describe (--dry-run); exit 3 when a step fails (every
+    step before it stays in the file, marked incomplete), 130 on Ctrl-C."""
     from . import __version__
     from .check import check_result
     from .model import build_model
     from .output import RunWriter
-    from .scenario import load_scenario
-    from .scenario import ScenarioError
+    from .scenario import ScenarioError, load_scenario
     from .validity import check_scaled, check_size, validity_warnings
 
     if args.out is None and not args.dry_run:
