@@ -183,7 +183,7 @@ def test_steady_rolling_dissipation_identity(general_runs):
 
 # --- 5.4 Carter's rolling (no layer) and the reference length -------------------------
 
-def carter_text(ell=None, cells=48):
+def carter_text(ell=None, cells=48, cells_per_step=None):
     W, mu, ratio = 1e-4, 0.3, 0.5
     a = ref.hertz_half_width(W)
     V = 0.1
@@ -191,10 +191,16 @@ def carter_text(ell=None, cells=48):
     t2 = t1 + 2 * a * R / V     # tangential force ramp
     t3 = t2 + 5 * 2 * a * R / V  # roll five widths at constant force
     num = dict(cells_per_contact=cells)
+    out = None
     if ell is not None:
         num["reference_length_m"] = ell
+    if cells_per_step is not None:
+        # 64-step chunks for every step size: one compiled shape for the dt study
+        num["cells_per_step"] = cells_per_step
+        dt = cells_per_step * (2 * a / cells) * R / V
+        out = dict(chunk_steps=64, field_interval_s=64 * dt)
     return scenario_text(time_s=[0, t1, t2, t3], load_W=[0, W, W, W], velocity=[V] * 4,
-                         tangential=[0, 0, ratio, ratio], mu=mu, numerics=num), W, mu, ratio
+                         tangential=[0, 0, ratio, ratio], mu=mu, numerics=num, output=out), W, mu, ratio
 
 
 @pytest.fixture(scope="module")
@@ -246,3 +252,19 @@ def test_reference_length_does_not_matter_under_load_and_force_control(carter_ru
     assert c1 == pytest.approx(c2, rel=1e-6)
     g1, g2 = r1.series["approach_m"][-1], r2.series["approach_m"][-1]
     assert abs(g1 - g2) > 1e-3 * abs(g1), "the approach does depend on the reference length"
+
+
+def test_time_step_order_of_the_creepage():
+    """At fixed dx, the steady creepage's error is a time-step error (docs/transient.md):
+    it must fall at least at first order when the travel per step is halved twice
+    (measured at 32 cells: see the assertion message)."""
+    errs = {}
+    for cps in (1.0, 0.5, 0.25):
+        text, W, mu, ratio = carter_text(None, 32, cps)
+        res = simulate(parse_scenario(text))
+        s = res.series
+        creep = np.mean(s["slip_velocity_m_per_s"][-8:] / s["velocity_m_per_s"][-8:])
+        errs[cps] = abs(creep / ref.carter_creepage(W, mu, ratio * mu * W) - 1)
+    orders = (math.log2(errs[1.0] / errs[0.5]), math.log2(errs[0.5] / errs[0.25]))
+    assert errs[1.0] > errs[0.5] > errs[0.25], errs
+    assert errs[1.0] / errs[0.25] > 4, f"creepage errors {errs}, orders {orders}"
