@@ -179,7 +179,9 @@ def test_check_grid_boundary_is_exact():
 KILL_TEXT = scenario_text(
     time_s=[0.0, 0.005, 10.0], load_W=[0.0, 1e-5, 1e-5], velocity=[0.1, 0.1, 0.1],
     tangential=[0.0, 0.0, 0.3], C=0.1, K=10.0, C1=0.26, K1=26.0, V_ref=0.1,
-    numerics=dict(cells_per_contact=12), output=dict(chunk_steps=5, field_interval_s=1.0))
+    numerics=dict(cells_per_contact=12, cells_per_step=1.0),
+    output=dict(chunk_steps=5, field_interval_s=1.0))
+# chunks hold a whole number of field intervals: here one, ~991 steps (a checkpoint each)
 
 
 @pytest.fixture(scope="module")
@@ -322,7 +324,9 @@ def test_non_finite_result_stops_the_run_and_is_not_written(tmp_path, monkeypatc
 
     s = parse_scenario(KILL_TEXT)
     model, disc = build_model(s)
-    t_bad = 1100 * disc.dt_s
+    chunk = round(s.output.field_interval_s / disc.dt_s)  # steps per chunk (see KILL_TEXT)
+    n_bad = chunk + 109                                    # inside the second chunk
+    t_bad = n_bad * disc.dt_s
     orig = sim.series_si
 
     def poisoned(scenario, raw):
@@ -336,12 +340,11 @@ def test_non_finite_result_stops_the_run_and_is_not_written(tmp_path, monkeypatc
     monkeypatch.setattr(sim, "series_si", poisoned)
     out = tmp_path / "r.h5"
     w = RunWriter(out, scenario_text=s.text, version="test", groups={}, x_m=model.x_grid * R)
-    with pytest.raises(sim.SimulationError, match=r"^step 1100 at t = ([\d.]+) s: a non-finite "
-                       r"value \(NaN or inf\) in moment_N; it was not written"):
-        sim.simulate(s, writer=w, stop_after_steps=1200)
+    with pytest.raises(sim.SimulationError, match=rf"^step {n_bad} at t = ([\d.]+) s: a "
+                       r"non-finite value \(NaN or inf\) in moment_N; it was not written"):
+        sim.simulate(s, writer=w, stop_after_steps=n_bad + 100)
     w.close(complete=False)
     run = read_run(out)
-    assert len(run.time_s) == 1099 and run.checkpoint_step is not None
-    assert run.checkpoint_step < 1100
+    assert len(run.time_s) == n_bad - 1 and run.checkpoint_step == chunk
     for v in run.series.values():
         assert np.all(np.isfinite(v))
