@@ -268,3 +268,29 @@ def test_time_step_order_of_the_creepage():
     orders = (math.log2(errs[1.0] / errs[0.5]), math.log2(errs[0.5] / errs[0.25]))
     assert errs[1.0] > errs[0.5] > errs[0.25], errs
     assert errs[1.0] / errs[0.25] > 4, f"creepage errors {errs}, orders {orders}"
+
+
+def test_check_compares_the_end_of_the_last_steady_stretch(general_runs):
+    """A run that goes on after its last steady stretch (braking, a dwell) is compared at
+    the stretch's end: rows and snapshots after it must not enter the comparison."""
+    import dataclasses
+
+    sol, runs = general_runs
+    scn, res = runs[48]
+    t_end = float(scn.time_s[-1])
+    # the same scenario with a slowing segment appended, and junk rows for it
+    t = np.append(scn.time_s, 1.5 * t_end)
+    scn2 = dataclasses.replace(
+        scn, time_s=t, normal_load_N_per_m=np.append(scn.normal_load_N_per_m, scn.normal_load_N_per_m[-1]),
+        velocity_m_per_s=np.append(scn.velocity_m_per_s, 0.5 * scn.velocity_m_per_s[-1]),
+        tangential_force_N_per_m=np.append(scn.tangential_force_N_per_m, 0.0))
+    extra = np.linspace(t_end, 1.5 * t_end, 11)[1:]
+    series2 = {k: np.concatenate([v, np.full(extra.size, 7.0 * (v[-1] if v[-1] else 1.0))])
+               for k, v in res.series.items()}
+    series2["time_s"] = np.concatenate([res.series["time_s"], extra])
+    fields2 = {k: np.concatenate([v, 3.0 * v[-1:]]) for k, v in res.fields.items()}
+    res2 = dataclasses.replace(res, series=series2, fields=fields2,
+                               field_time_s=np.append(res.field_time_s, extra[-1]))
+    a, b = check_result(scn, res).values, check_result(scn2, res2).values
+    for key in ("D_rel", "L_abs", "mu_R_rel", "pressure_L2_rel", "delta_max_rel"):
+        assert b[key] == pytest.approx(a[key], rel=1e-12, abs=1e-15), key

@@ -69,6 +69,14 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
     if tt.size == 0 or tt[-1] < t1 * (1 - 1e-9):
         raise ValueError(f"check: the run ends at t = {tt[-1] if tt.size else 0:.6g} s, before the end "
                          f"of its last steady stretch ({t1:.6g} s): incomplete run?")
+    # the state at the end of the stretch (the run may go on: braking, dwell, ...)
+    end = int(np.searchsorted(tt, t1 * (1 + 1e-12) + 1e-15, side="right"))
+    series = {k: v[:end] for k, v in series.items()}
+    fi = int(np.searchsorted(field_time_s, t1 * (1 + 1e-12) + 1e-15, side="right")) - 1
+    if fi < 0 or field_time_s[fi] < t0:
+        raise ValueError(f"check: no field snapshot inside the last steady stretch ({t0:.6g} s to "
+                         f"{t1:.6g} s): lower output.field_interval_s")
+    t_field = float(field_time_s[fi])
     m = scenario.motion_at(t1)
     V, w = float(m["velocity_m_per_s"]), float(m["normal_load_N_per_m"])
     sgn = 1.0 if V > 0 else -1.0
@@ -89,19 +97,22 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
                 L_transient=L, L_steady=sol.L, L_abs=L - sol.L,
                 mu_R_transient=mu_R, mu_R_steady=sol.mu_R, mu_R_rel=mu_R / sol.mu_R - 1.0
                 if sol.mu_R != 0 else math.nan)
-    # profile and layer penetration from the last field snapshot (end of the run)
-    P = fields["pressure_Pa"][-1] / Ss
-    xc = float(series["position_m"][-1]) / R
+    # profile and layer penetration from the last field snapshot of the stretch
+    P = fields["pressure_Pa"][fi] / Ss
+    xc = float(np.interp(t_field, tt[:end], series["position_m"])) / R
     x = x_m / R
     xi = sgn * (x - xc) / sol.D - sol.L
     Ps = sol.pressure(xi)
     vals["pressure_L2_rel"] = float(np.linalg.norm(P - Ps) / np.linalg.norm(Ps))
     rates = p.rates()
-    v3 = rates["C"] * P + fields["dashpot_normal_m"][-1] / R
+    v3 = rates["C"] * P + fields["dashpot_normal_m"][fi] / R
     dmax = float(np.max(np.where(P > 0, v3, -np.inf)))
     vals.update(delta_max_transient=dmax, delta_max_steady=sol.delta_max,
                 delta_max_rel=dmax / sol.delta_max - 1.0 if sol.delta_max > 0 else math.nan)
     # shear
+    if t_field < t1 * (1 - 1e-9):
+        notes.append(f"profile and Delta_max from the snapshot at t = {t_field:.6g} s "
+                     f"(the stretch ends at {t1:.6g} s)")
     if p.friction_coefficient > 0:
         try:
             if scenario.tangential_force_N_per_m is not None:
