@@ -20,7 +20,7 @@ from transient.simulate import simulate
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 NAMES = sorted(p.stem for p in SCENARIOS.glob("*.toml"))
-CELLS = 12  # cells per contact width: reduced resolution (the files say 64)
+CELLS = 12  # cells per contact width, one cell of travel per step: reduced resolution
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,8 @@ def runs():
 
     def get(name):
         if name not in cache:
-            scn = load_scenario(SCENARIOS / f"{name}.toml").with_overrides(cells_per_contact=CELLS)
+            scn = load_scenario(SCENARIOS / f"{name}.toml").with_overrides(
+                cells_per_contact=CELLS, cells_per_step=1.0)
             cache[name] = (scn, simulate(scn))
         return cache[name]
 

@@ -23,7 +23,7 @@ from transient.scenario import load_scenario, parse_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 START = SCENARIOS / "start-up.toml"
-KW = dict(cells_per_contact=16, widths=6.0)
+KW = dict(cells_per_contact=16, cells_per_step=1.0, widths=6.0)  # reduced resolution
 SPEEDS = (0.1, 0.3, 1.0)  # m/s: De = 0.81, 2.47, 8.26
 
 
@@ -108,7 +108,8 @@ def _parser():
 
 def test_cli_json_keys_and_plot(by_speed, tmp_path, capsys):
     args = _parser().parse_args(["study", "convergence", str(START), "--json", "--widths", "6",
-                                 "--cells-per-contact", "16", "--out", str(tmp_path)])
+                                 "--cells-per-contact", "16", "--cells-per-step", "1",
+                                 "--out", str(tmp_path)])
     assert args.func(args) == 0
     out = json.loads(capsys.readouterr().out)
     ref = by_speed[0.1]

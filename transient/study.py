@@ -458,6 +458,8 @@ def register(subparsers) -> None:
                    help="contact widths rolled after the load ramp (default 15)")
     c.add_argument("--cells-per-contact", type=int, default=None,
                    help="override numerics.cells_per_contact (cells per contact width)")
+    c.add_argument("--cells-per-step", type=float, default=None,
+                   help="override numerics.cells_per_step (cells of travel per step)")
     c.set_defaults(func=_cmd_convergence)
 
 
@@ -478,6 +480,8 @@ def _convergence_cli(args) -> int:
     kw = dict(widths=args.widths)
     if args.cells_per_contact is not None:
         kw["cells_per_contact"] = args.cells_per_contact
+    if args.cells_per_step is not None:
+        kw["cells_per_step"] = args.cells_per_step
     out = None
     if args.out:
         out = Path(args.out)
