@@ -180,8 +180,9 @@ KILL_TEXT = scenario_text(
     time_s=[0.0, 0.005, 10.0], load_W=[0.0, 1e-5, 1e-5], velocity=[0.1, 0.1, 0.1],
     tangential=[0.0, 0.0, 0.3], C=0.1, K=10.0, C1=0.26, K1=26.0, V_ref=0.1,
     numerics=dict(cells_per_contact=12, cells_per_step=1.0),
-    output=dict(chunk_steps=5, field_interval_s=1.0))
-# chunks hold a whole number of field intervals: here one, ~991 steps (a checkpoint each)
+    output=dict(chunk_steps=100, field_interval_s=1.0))
+# ~9900 steps of ~1 ms; chunks of 100 steps (a flush and a checkpoint each), field
+# snapshots every 1000 steps (the interval of ~991 steps rounded to whole chunks)
 
 
 @pytest.fixture(scope="module")
@@ -271,6 +272,18 @@ def test_resume_after_sigkill_ends_with_the_uninterrupted_history(runs, capsys):
     assert "pass --overwrite" in capsys.readouterr().err
 
 
+def test_checkpoints_and_snapshots_follow_the_output_settings(runs):
+    # chunk_steps = 100 is honoured although the snapshots are ~991 steps apart: the
+    # killed run was checkpointed at a multiple of 100 steps; snapshots every 1000
+    # steps (whole chunks), plus t = 0 and the end
+    k, a = read_run(runs["killed"]), read_run(runs["A"])
+    assert k.checkpoint_step % 100 == 0
+    dt = a.time_s[0]
+    n = len(a.time_s)
+    expect = np.concatenate([[0.0], dt * np.arange(1000, n + 1, 1000), [dt * n]])
+    np.testing.assert_allclose(a.field_time_s, expect, rtol=1e-12)
+
+
 def test_same_scenario_gives_bitwise_the_same_file(runs):
     da, aa = _all_items(runs["A"])
     db, ab = _all_items(runs["B"])
@@ -324,8 +337,8 @@ def test_non_finite_result_stops_the_run_and_is_not_written(tmp_path, monkeypatc
 
     s = parse_scenario(KILL_TEXT)
     model, disc = build_model(s)
-    chunk = round(s.output.field_interval_s / disc.dt_s)  # steps per chunk (see KILL_TEXT)
-    n_bad = chunk + 109                                    # inside the second chunk
+    chunk = s.output.chunk_steps      # < the field interval's steps: chunks keep their size
+    n_bad = chunk + 37                # inside the second chunk
     t_bad = n_bad * disc.dt_s
     orig = sim.series_si
 

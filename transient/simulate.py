@@ -149,10 +149,19 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     model, disc = build_model(scenario, elastic=elastic)
     dt, n_total = disc.dt_s, disc.n_steps
     out = scenario.output
-    # fields every `field_every` steps, inside chunks of a multiple of that many steps
+    # fields every `field_every` steps. Chunks of chunk_steps >= field_every hold a
+    # multiple of field_every steps, snapshots inside (snap_every = field_every); shorter
+    # chunks keep chunk_steps (a flush and checkpoint each: a run with rare snapshots
+    # must not go unsaved for long), snapshots at chunk ends (snap_every = chunk) with
+    # field_every rounded to a multiple of the chunk.
     field_every = max(1, int(round(out.field_interval_s / dt)))
-    chunk = field_every * max(1, round(out.chunk_steps / field_every))
-    chunk = min(chunk, field_every * math.ceil(n_total / field_every))
+    if out.chunk_steps >= field_every:
+        chunk = field_every * max(1, round(out.chunk_steps / field_every))
+        snap_every = field_every
+    else:
+        chunk = snap_every = out.chunk_steps
+        field_every = chunk * max(1, round(field_every / chunk))
+    chunk = min(chunk, snap_every * math.ceil(n_total / snap_every))
     if resume is not None:
         y = _state_from_numpy(resume[0])
         done = int(resume[1])
@@ -175,7 +184,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         t0, t1 = done * dt, (done + k) * dt
         tc = _time.perf_counter()
         y_new, raw, rawf = run_chunk(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
-                                     chunk, field_every)
+                                     chunk, snap_every)
         raw = {kk: np.asarray(v)[:k] for kk, v in raw.items()}
         if compile_s == 0.0:
             compile_s = _time.perf_counter() - tc
@@ -192,11 +201,13 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
             series.setdefault(name, []).append(v)
         if writer is not None and good > 0:
             writer.append_series(si)
-        # field snapshots inside the chunk (at its every field_every-th step)
-        for j in range(min(good, k) // field_every):
+        # field snapshots inside the chunk (at its every snap_every-th step)
+        for j in range(min(good, k) // snap_every):
+            if (done + (j + 1) * snap_every) % field_every:
+                continue
             snap = State(zn=rawf["zn"][j], zt=rawf["zt"][j], P=rawf["P"][j], q=rawf["q"][j],
                          xc=None, gamma=None, diag=None, energy=None)
-            _append_fields(writer, ftimes, fields, t0 + (j + 1) * field_every * dt,
+            _append_fields(writer, ftimes, fields, t0 + (j + 1) * snap_every * dt,
                            fields_si(scenario, snap))
         if bad is not None:  # before any failed step (those rows are not in si)
             if writer is not None:
