@@ -1,5 +1,12 @@
-"""Physical and numerical validity of a discretised scenario (issue 6.2), checked
-before a run: warnings with numbers, and the one error (the travel leaves the grid).
+"""Physical and numerical validity of a scenario (issue 6.2), checked before a run.
+
+Errors (ValueError, one line naming the keys): the scaled groups overflow
+(`check_scaled`), the discretisation is too large (`check_size`), the travel leaves
+the grid (`check_grid`). Warnings (one line each, with numbers): `check_scaled`
+(contact not small against R) and `validity_warnings` (contact under-resolved,
+time step over a cell, layer not thin, penetration beyond small strain, contact
+outgrowing the active window). The thresholds (module constants) are this
+project's choices, stated where they are defined.
 
 Conventions: SI, fixed (base) frame X, cylinder centre X_c(t) with X_c(0) = 0
 (MODEL.md section 2); contact half-widths a are estimated from the steady solution
@@ -16,7 +23,8 @@ discrete equations); dx < h only means that the grid resolves scales at which th
 thin-layer model is no longer the physics, which the h/a warning already covers.
 So no warning compares dx with h.
 
-numpy/scipy only (no JAX): the model object is read for its grid numbers only.
+The `transient.model` helpers (which load JAX) are imported inside the functions;
+the model object is read for its grid numbers only.
 """
 
 from __future__ import annotations
