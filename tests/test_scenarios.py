@@ -43,8 +43,7 @@ def test_bundled_set_is_complete():
     for name in NAMES:
         text = (SCENARIOS / f"{name}.toml").read_text()
         assert text.startswith("#"), f"{name}.toml: needs a header comment"
-        if name != "start-up":  # start-up.toml is the lead's file
-            assert "viscoroll run scenarios/" in text, f"{name}.toml: header must say how to run it"
+        assert "viscoroll run scenarios/" in text, f"{name}.toml: header must say how to run it"
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -93,10 +93,12 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
     M = sgn * avg("moment_N") / Ms
     mu_R = M / g.W
     notes = []
+    if np.any(scenario.velocity_m_per_s[1:] * scenario.velocity_m_per_s[:-1] < 0):
+        notes.append("the run reverses: earlier passes' dents are in the layer, which the "
+                     "steady solution (virgin layer) does not have")
     vals = dict(D_transient=D, D_steady=sol.D, D_rel=D / sol.D - 1.0,
-                L_transient=L, L_steady=sol.L, L_abs=L - sol.L,
-                mu_R_transient=mu_R, mu_R_steady=sol.mu_R, mu_R_rel=mu_R / sol.mu_R - 1.0
-                if sol.mu_R != 0 else math.nan)
+                L_transient=L, L_steady=sol.L, L_abs=L - sol.L)
+    T_s = None  # the steady tangential force, once known (for M, eq. 4.1)
     # profile and layer penetration from the last field snapshot of the stretch
     P = fields["pressure_Pa"][fi] / Ss
     xc = float(np.interp(t_field, tt[:end], series["position_m"])) / R
@@ -122,16 +124,26 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
                     delta_t = sgn * avg("slip_velocity_m_per_s") / V
                     vals.update(delta_transient=delta_t, delta_steady=sh.delta,
                                 delta_abs=delta_t - sh.delta)
+                    T_s = sh.T
                 else:
+                    T_s = math.copysign(p.friction_coefficient * g.W, T)
                     notes.append("full sliding (|T| >= mu W): creepage not compared")
             else:
                 delta = float(m["slip_velocity_m_per_s"]) / V
-                sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, delta=delta)
                 T_t = sgn * avg("tangential_force_N_per_m") / Fs
-                vals.update(T_transient=T_t, T_steady=sh.T,
-                            T_rel=T_t / sh.T - 1.0 if sh.T != 0 else T_t - sh.T)
+                if abs(delta) >= 1.0:  # a locked or counter-rotating cylinder slides fully
+                    T_s = math.copysign(p.friction_coefficient * g.W, delta)
+                    notes.append("full sliding (|delta| >= 1): T = mu W compared")
+                else:
+                    T_s = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, delta=delta).T
+                vals.update(T_transient=T_t, T_steady=T_s,
+                            T_rel=T_t / T_s - 1.0 if T_s != 0 else T_t - T_s)
         except ValueError as exc:
             notes.append(f"shear not compared: {exc}")
+    # steady moment with the tangential force: M = D^2 int (xi + L) P dxi - T (eq. 4.1)
+    mu_R_s = (sol.M - (T_s or 0.0)) / g.W
+    vals.update(mu_R_transient=mu_R, mu_R_steady=mu_R_s,
+                mu_R_rel=mu_R / mu_R_s - 1.0 if mu_R_s != 0 else mu_R - mu_R_s)
     return CheckReport(values=vals, notes=tuple(notes))
 
 

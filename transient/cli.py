@@ -25,8 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     steady_cli.register(sub)
     from transient import plot as plot_cli
+    from transient import study as study_cli
 
     plot_cli.register(sub)
+    study_cli.register(sub)
 
     r = sub.add_parser("run", help="run a transient scenario (TOML) and write its HDF5 history",
                        description="Run a transient scenario and write the time history to HDF5; "

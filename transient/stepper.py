@@ -308,7 +308,7 @@ def run_chunk(model: Model, y0: State, t0, dt, t_stop, n_steps: int, field_every
     Event) with its failure code in diag.
     """
     ts = t0 + dt * jnp.arange(n_steps + 1)
-    fts = t0 + dt * field_every * jnp.arange(1, n_steps // field_every + 1)
+    fts = ts[field_every::field_every]  # the same floats as the step times (within [t0, t1])
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: y),
         ContactStep(model),
