@@ -62,7 +62,7 @@ def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> f
     if V > 0 and (r["C"] > 0 or elastic):
         try:
             return solve_normal(r["k_n"] * problem.radius_m / V, r["C"], W, elastic=elastic).D
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError):
             pass
     return estimate_half_width(problem, W)
 
@@ -95,7 +95,7 @@ def _creep_half_width(problem: Problem, W: float, t_slow: float, elastic: bool) 
     if Ceff > 0:
         try:
             return solve_normal(0.0, Ceff, W, elastic=elastic).D
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError):
             pass
     return estimate_half_width(problem, W, r["k_n"] * t_slow)
 

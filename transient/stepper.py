@@ -69,8 +69,10 @@ FAIL_MESSAGES = {
     1: "the normal contact iteration did not converge",
     2: "the stick/slip iteration did not converge",
     3: "the contact reached the edge of the active window (increase numerics.window_contact_widths)",
-    4: "a NaN appeared in the solution",
-    5: "the active window reached the end of the grid (the travel leaves the grid)",
+    4: "a NaN or inf appeared in the pressure, shear or slip (likely: extreme parameters "
+       "overflow the scaled groups, or k_n dt >> 1: lower numerics.dt_s or cells_per_step)",
+    5: "the active window reached the end of the grid (the grid is sized from the travel and "
+       "checked before the run: please report this)",
 }
 
 
