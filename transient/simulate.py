@@ -66,9 +66,13 @@ def series_si(scenario: Scenario, raw: dict) -> dict:
         "position_m": raw["xc"] * R,
         "velocity_m_per_s": d["V"] * R,
         "slip_velocity_m_per_s": d["c"] * R,
+        "omega_R_m_per_s": (d["V"] - d["c"]) * R,
         "normal_load_N_per_m": d["W"] * Fs,
         "tangential_force_N_per_m": d["T"] * Fs,
         "moment_N": d["moment"] * Ms,
+        # mu_R = m/(w R) = M/W (eq. 4.2), 0 while unloaded
+        "rolling_friction_coefficient": np.where(d["W"] > 0, d["moment"] / np.where(d["W"] > 0, d["W"], 1.0), 0.0),
+        "layer_penetration_max_m": d["v3_max"] * R,
         "contact_left_m": d["contact_left"] * R,
         "contact_right_m": d["contact_right"] * R,
         "stick_left_m": d["stick_left"] * R,

@@ -59,7 +59,7 @@ DIAG_NAMES = (
     "W", "V", "c", "T", "moment", "gamma",
     "contact_left", "contact_right", "stick_left", "stick_right", "stick_fraction",
     "iterations_normal", "iterations_tangential", "error_normal", "error_tangential",
-    "stored", "failed",
+    "stored", "v3_max", "failed",
 )
 _D = {name: i for i, name in enumerate(DIAG_NAMES)}
 ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction")
@@ -252,7 +252,7 @@ def step(model: Model, t0, t1, y: State) -> State:
         jnp.where(jnp.any(contact), cl - xc1, 0.0), jnp.where(jnp.any(contact), cr - xc1, 0.0),
         jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick) / ncont,
         nres.iterations.astype(float), tres.iterations.astype(float), nres.error, tres.error,
-        stored, failed.astype(float),
+        stored, jnp.max(jnp.where(contact, model.C * P1 + zn1, 0.0)), failed.astype(float),
     ])
     put = lambda full, w: jax.lax.dynamic_update_slice(full, w, (i0c,))
     return State(zn=put(y.zn, zn1), zt=put(y.zt, zt1), P=put(jnp.zeros_like(y.P), P1),
