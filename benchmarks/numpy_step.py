@@ -30,7 +30,7 @@ _D = {name: i for i, name in enumerate(DIAG_NAMES)}
 
 def numpy_model(model) -> SimpleNamespace:
     """The fields of a `transient.model.Model` as numpy arrays / Python scalars."""
-    names = ("G", "Bc", "t_tab", "W_tab", "V_tab", "Tc_tab")
+    names = ("G", "t_tab", "W_tab", "V_tab", "Tc_tab")
     scal = ("dx", "x0", "C", "C1", "k_n", "k_tau", "beta", "mu", "xc0")
     static = ("theta", "n_grid", "n_win", "force_control", "tol", "max_iter")
     d = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in names}
@@ -219,7 +219,8 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
 
     dtt = m.C1 + th * m.k_tau * dt
     At = lambda v: G @ v + dtt * v
-    dB = m.Bc @ (P1 - P0)
+    from transient.kernels import beta_operator
+    dB = beta_operator(P1 - P0, dx)
     r = G @ q0 + (m.C1 - (1 - th) * m.k_tau * dt) * q0 - m.beta * dB
     bound = m.mu * P1
     c_prev = float(y.diag[_D["c"]])

@@ -183,13 +183,12 @@ def test_steady_rolling_dissipation_identity(general_runs):
 
 # --- 5.4 Carter's rolling (no layer) and the reference length -------------------------
 
-def carter_text(ell=None, cells=48, cells_per_step=None):
+def carter_text(ell=None, cells=48, cells_per_step=None, V=0.1):
     W, mu, ratio = 1e-4, 0.3, 0.5
     a = ref.hertz_half_width(W)
-    V = 0.1
-    t1 = 2 * a * R / V          # load ramp over one contact width of rolling
-    t2 = t1 + 2 * a * R / V     # tangential force ramp
-    t3 = t2 + 5 * 2 * a * R / V  # roll five widths at constant force
+    t1 = 2 * a * R / abs(V)          # load ramp over one contact width of rolling
+    t2 = t1 + 2 * a * R / abs(V)     # tangential force ramp
+    t3 = t2 + 5 * 2 * a * R / abs(V)  # roll five widths at constant force
     num = dict(cells_per_contact=cells)
     out = None
     if ell is not None:
@@ -197,7 +196,7 @@ def carter_text(ell=None, cells=48, cells_per_step=None):
     if cells_per_step is not None:
         # 64-step chunks for every step size: one compiled shape for the dt study
         num["cells_per_step"] = cells_per_step
-        dt = cells_per_step * (2 * a / cells) * R / V
+        dt = cells_per_step * (2 * a / cells) * R / abs(V)
         out = dict(chunk_steps=64, field_interval_s=64 * dt)
     return scenario_text(time_s=[0, t1, t2, t3], load_W=[0, W, W, W], velocity=[V] * 4,
                          tangential=[0, 0, ratio, ratio], mu=mu, numerics=num, output=out), W, mu, ratio
@@ -294,3 +293,40 @@ def test_check_compares_the_end_of_the_last_steady_stretch(general_runs):
     a, b = check_result(scn, res).values, check_result(scn2, res2).values
     for key in ("D_rel", "L_abs", "mu_R_rel", "pressure_L2_rel", "delta_max_rel"):
         assert b[key] == pytest.approx(a[key], rel=1e-12, abs=1e-15), key
+
+
+def test_unlike_bodies_pressed_at_rest_carry_no_net_shear():
+    """A cylinder pressed at rest onto an unlike base (beta != 0), with no rigid slip:
+    the normal-tangential coupling gives an antisymmetric shear and no net force, by
+    symmetry (Johnson, Contact Mechanics, section 5.4; the beta operator's reference,
+    transient.kernels)."""
+    W = 1e-3
+    text = scenario_text(time_s=[0, 1, 2], load_W=[0, W, W], velocity=[0, 0, 0], slip=[0, 0, 0],
+                         mu=0.3, base=(210e9, 0.0), numerics=dict(cells_per_contact=32, dt_s=0.1))
+    scn = parse_scenario(text)
+    assert abs(scn.problem.beta) > 0.1
+    res = simulate(scn)
+    x, P, q, xc = scaled(scn, res)
+    T = res.series["tangential_force_N_per_m"][-1]
+    w = res.series["normal_load_N_per_m"][-1]
+    assert abs(T) < 1e-9 * scn.problem.friction_coefficient * w, f"net shear {T:.3g} N/m"
+    assert np.max(np.abs(q)) > 0.01 * scn.problem.friction_coefficient * P.max(), "no shear at all?"
+    # antisymmetric about the centre (the grid is symmetric about it at rest)
+    i = np.argmax(P)
+    n = min(i, len(q) - 1 - i)
+    assert np.max(np.abs(q[i - n:i + n + 1] + q[i - n:i + n + 1][::-1])) < 1e-8 * np.max(np.abs(q))
+
+
+def test_check_is_mirror_invariant(carter_runs):
+    """The Carter start-up rolling in -x with the same force Q > 0 (in +X): mirrored, that
+    is rolling in +x with -Q, so the steady creepage (V - omega R)/V changes sign, and
+    `check` must compare the run with it (delta itself is mirror-invariant)."""
+    W, mu, ratio, runs = carter_runs
+    scn, res = runs[None]
+    text, *_ = carter_text(None, V=-0.1)
+    scn_m = parse_scenario(text)
+    res_m = simulate(scn_m)
+    a, b = check_result(scn, res).values, check_result(scn_m, res_m).values
+    assert b["delta_steady"] == pytest.approx(-a["delta_steady"], rel=1e-9)
+    assert b["delta_transient"] == pytest.approx(-a["delta_transient"], rel=1e-3)
+    assert abs(b["delta_abs"]) < 0.03 * abs(b["delta_steady"])

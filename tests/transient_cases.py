@@ -34,14 +34,18 @@ def _fmt(v):
 
 
 def scenario_text(*, time_s, load_W, velocity, tangential=None, slip=None, C=None, K=None,
-                  C1=None, K1=None, V_ref=0.1, mu=0.3, numerics=None, output=None) -> str:
+                  C1=None, K1=None, V_ref=0.1, mu=0.3, numerics=None, output=None,
+                  base=None) -> str:
     """A scenario from groups: load_W is the table of scaled loads; C, K (and C1, K1)
     the layer's groups at the speed V_ref (K = 0 or None: no dashpot; C None: no layer);
-    tangential: table of T/(mu W_peak) (force control) or slip: table of V - omega R [m/s]."""
+    tangential: table of T/(mu W_peak) (force control) or slip: table of V - omega R [m/s].
+    base: (E2, nu2) for an unlike base (beta != 0; the scales then use this file's E*
+    only approximately: callers compare with Problem's own groups)."""
     s = 0.5 * H * math.pi * E_STAR
     lines = [
         "[cylinder]", f"radius_m = {R}", f"youngs_modulus_Pa = {E}", f"poisson_ratio = {NU}",
-        "[base]", f"youngs_modulus_Pa = {E}", f"poisson_ratio = {NU}",
+        "[base]", f"youngs_modulus_Pa = {E if base is None else base[0]}",
+        f"poisson_ratio = {NU if base is None else base[1]}",
     ]
     if C is not None:
         eta = lambda k: math.inf if not k else s / (V_ref * k)

@@ -121,7 +121,7 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
                 T = float(m["tangential_force_N_per_m"]) / Fs * sgn
                 if abs(T) < p.friction_coefficient * g.W:
                     sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, T=T)
-                    delta_t = sgn * avg("slip_velocity_m_per_s") / V
+                    delta_t = avg("slip_velocity_m_per_s") / V  # (V - omega R)/V: mirror-invariant
                     vals.update(delta_transient=delta_t, delta_steady=sh.delta,
                                 delta_abs=delta_t - sh.delta)
                     T_s = sh.T

@@ -12,8 +12,14 @@ with the log-kernel matrix (the cell integral of -ln|x - s|/ell)
          = -[F(d + dx/2) - F(d - dx/2)] + dx ln(ell),   d = x_i - x_j,
     F(u) = u ln|u| - u,
 
-and B the cell-centred cumulative integral (B P)_i = dx (sum_{j<i} P_j + P_i/2),
-the integral from the window's start (where P = 0) of d(u1-u2)/dx's -beta P term.
+and B the antisymmetric integral of d(u1-u2)/dx's -beta P term,
+
+    (B P)_i = (dx/2) (sum_{j<i} P_j - sum_{j>i} P_j),
+
+i.e. the tangential surface displacement of a half-plane under normal line loads,
+u_x = -(k/2) P sgn(x - s) (Johnson, Contact Mechanics, eq. 2.19), whose rigid part is
+fixed by symmetry (unlike the log kernel's constant): a cylinder pressed at rest onto an
+unlike base gets an antisymmetric shear with no net force (tested).
 
 The 2D caveat (MODEL.md section 4): displacements are fixed only up to a constant,
 here through the reference length ell. Load-controlled pressure and force-controlled
@@ -27,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["log_kernel_matrix", "cumulative_matrix", "default_reference_length"]
+__all__ = ["log_kernel_matrix", "beta_operator", "default_reference_length"]
 
 
 def _F(u: np.ndarray) -> np.ndarray:
@@ -49,10 +55,11 @@ def log_kernel_matrix(n: int, dx: float, ell: float) -> np.ndarray:
     return g[idx]
 
 
-def cumulative_matrix(n: int, dx: float) -> np.ndarray:
-    """B (n, n): (B P)_i = dx (sum_{j<i} P_j + P_i/2), lower triangular."""
-    B = np.tril(np.ones((n, n)), -1) + 0.5 * np.eye(n)
-    return dx * B
+def beta_operator(P, dx):
+    """(B P) of the module docstring, (n,) -> (n,), for numpy or jax arrays (O(n):
+    cumulative sums, no matrix)."""
+    c = P.cumsum()
+    return dx * (c - 0.5 * P - 0.5 * c[-1])
 
 
 def default_reference_length(window_length: float) -> float:

@@ -23,7 +23,7 @@ import numpy as np
 from steady.params import Problem
 from steady import reference as ref
 
-from .kernels import cumulative_matrix, default_reference_length, log_kernel_matrix
+from .kernels import default_reference_length, log_kernel_matrix
 from .scenario import Scenario
 
 jax.config.update("jax_enable_x64", True)
@@ -113,7 +113,7 @@ def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.
 class Model(eqx.Module):
     """Everything the time step needs (scaled units; see module docstring).
 
-    Arrays: G (n_win, n_win) log kernel; Bc (n_win, n_win) cumulative integral;
+    Arrays: G (n_win, n_win) log kernel;
     tables t_tab (k,) [s], W_tab (k,) scaled load, V_tab (k,) V/R [1/s],
     Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
     Scalars: dx, x0 (grid origin), C, C1, k_n, k_tau [1/s], beta, mu, theta
@@ -122,7 +122,6 @@ class Model(eqx.Module):
     """
 
     G: jax.Array
-    Bc: jax.Array
     t_tab: jax.Array
     W_tab: jax.Array
     V_tab: jax.Array
@@ -215,7 +214,7 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
         Tc = np.asarray(scenario.slip_velocity_m_per_s, float) / R
     theta = 0.5 if numerics.dashpot_rule == "trapezoidal" else 1.0
     model = Model(
-        G=jnp.asarray(G), Bc=jnp.asarray(cumulative_matrix(n_win, dx)),
+        G=jnp.asarray(G),
         t_tab=jnp.asarray(t - t[0]), W_tab=jnp.asarray(Wt), V_tab=jnp.asarray(Vt / R),
         Tc_tab=jnp.asarray(Tc), theta=theta,
         # scalars as arrays: one compiled step serves every parameter set of a shape

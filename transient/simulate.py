@@ -96,7 +96,9 @@ def fields_si(scenario: Scenario, y: State) -> dict:
     S = p.stress_scale_Pa
     P, q = np.asarray(y.P), np.asarray(y.q)
     mu = p.friction_coefficient
-    stick = (P > 0) & (np.abs(q) < mu * P * (1 - 1e-9))
+    bound = mu * P
+    # the same stick test as the step's diagnostics (transient.stepper.step)
+    stick = (P > 0) & (bound - np.abs(q) > 1e-9 * (bound.max() if bound.size else 0.0))
     return {
         "pressure_Pa": P * S,
         "shear_Pa": q * S,

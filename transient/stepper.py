@@ -48,6 +48,7 @@ import jax
 import jax.numpy as jnp
 
 from .contact import solve_normal_lcp, solve_tangential_box
+from .kernels import beta_operator
 from .model import Model
 
 jax.config.update("jax_enable_x64", True)
@@ -200,7 +201,7 @@ def step(model: Model, t0, t1, y: State) -> State:
     # --- tangential problem ------------------------------------------------------
     diag_t = model.G[0, 0] + model.C1 + th * model.k_tau * dt
     At = lambda v: model.G @ v + (model.C1 + th * model.k_tau * dt) * v
-    dB = model.Bc @ (P1 - P0)
+    dB = beta_operator(P1 - P0, dx)
     r = model.G @ q0 + (model.C1 - (1 - th) * model.k_tau * dt) * q0 - model.beta * dB
     bound = model.mu * P1
     c_prev = y.diag[_D["c"]]
@@ -216,6 +217,19 @@ def step(model: Model, t0, t1, y: State) -> State:
                                     tol=model.tol, max_iter=model.max_iter)
     q1 = tres.q
     c_dt = tres.c
+    if model.force_control:
+        # full sliding (|T| >= mu W): q = mu P sgn T exactly, and c the least rigid slip
+        # that keeps every contact cell sliding that way (S = c - (A q - r) >= 0 for T > 0)
+        full = (jnp.abs(T1) >= model.mu * W1) & (W1 > 0) & (model.mu > 0)
+        sg = jnp.where(T1 >= 0, 1.0, -1.0)
+        q_full = sg * bound
+        g_full = At(q_full) - r
+        in_c = P1 > 0
+        c_full = jnp.where(sg > 0, jnp.max(jnp.where(in_c, g_full, -jnp.inf)),
+                           jnp.min(jnp.where(in_c, g_full, jnp.inf)))
+        q1 = jnp.where(full, q_full, q1)
+        c_dt = jnp.where(full, c_full, c_dt)
+        tres = tres._replace(converged=tres.converged | full)
     zt1 = zt0 + model.k_tau * dt * ((1 - th) * q0 + th * q1)
     S = c_dt + r - At(q1)
 
