@@ -602,7 +602,8 @@ def _warnings(problem: Problem, motion: dict) -> list[str]:
     if Q is not None:
         mu = problem.friction_coefficient
         w = motion["normal_load_N_per_m"]
-        over = np.abs(Q) > mu * w
+        with np.errstate(over="ignore"):  # huge finite inputs: mu w = inf is still a valid bound
+            over = np.abs(Q) > mu * w
         if np.any(over):
             i = int(np.argmax(over))
             t = motion["time_s"]
