@@ -1,6 +1,7 @@
 """Timing of the transient simulator on the standard start-up: prints tables of medians.
 
-    python benchmarks/bench_transient.py [--cells-per-contact 128] [--window-contact-widths W] [--cache] [--chunk 25] [--repeat 5]
+    python benchmarks/bench_transient.py [--scenario scenarios/start-up.toml] [--cells-per-contact 128]
+        [--window-contact-widths W] [--cache] [--chunk 25] [--repeat 5]
 
 The run: scenarios/start-up.toml (load at rest, accelerate, roll freely to steady),
 numerics overridden so that about 128 cells are in contact (the grid is sized from
@@ -25,11 +26,14 @@ import sys
 import time
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("--scenario", default=None,
+                help="scenario file (default: scenarios/start-up.toml; scenarios/braking.toml "
+                     "times the stick/slip solve under traction)")
 ap.add_argument("--cells-per-contact", type=int, default=128)
 ap.add_argument("--chunk", type=int, default=25)
 ap.add_argument("--repeat", type=int, default=5)
 ap.add_argument("--window-contact-widths", type=float, default=None,
-                help="override numerics.window_contact_widths (default: the scenario's, 2.0)")
+                help="override numerics.window_contact_widths (default: the scenario's)")
 ap.add_argument("--cache", action="store_true",
                 help="keep the package's persistent compilation cache on (default: off, so that "
                      "the compile times are cold ones)")
@@ -92,7 +96,7 @@ def run_chunked(call, y0, n_steps, chunk):
     return np.array(ts), ends, np.concatenate(diags)[:n_steps], first
 
 
-scenario = load_scenario(os.path.join(ROOT, "scenarios", "start-up.toml"))
+scenario = load_scenario(args.scenario or os.path.join(ROOT, "scenarios", "start-up.toml"))
 big = float(scenario.time_s[-1] - scenario.time_s[0])
 over = dict(cells_per_contact=args.cells_per_contact, checkpoint=False)
 if args.window_contact_widths is not None:
@@ -103,7 +107,7 @@ K = args.chunk
 n_steps = (disc.n_steps // K) * K          # whole chunks only (one compiled shape)
 dt = disc.dt_s
 y0 = stp.initial_state(model)
-print(f"start-up.toml, cells_per_contact = {args.cells_per_contact}: n_grid = {disc.n_grid}, n_win = {disc.n_win}, "
+print(f"{os.path.basename(scenario.source)}, cells_per_contact = {args.cells_per_contact}: n_grid = {disc.n_grid}, n_win = {disc.n_win}, "
       f"dx = {disc.dx_m * 1e6:.2f} um, dt = {dt * 1e6:.1f} us, {disc.n_steps} steps "
       f"(timed: {n_steps} in chunks of {K}); jax {jax.__version__} on {jax.devices()[0].platform}, "
       f"{os.cpu_count()} cores")
