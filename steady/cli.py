@@ -40,7 +40,7 @@ NORMAL_KEYS = (
     ("x_leading", "b/R, leading edge"),
     ("delta_max", "max v3/R, layer penetration"),
     ("xi_delta_max", "xi where it is reached"),
-    ("M", "2 m/(pi E* R^2), rolling moment (free rolling)"),
+    ("M", "2 m/(pi E* R^2), rolling moment (free rolling; with --mu: minus T, eq. 4.1)"),
     ("mu_R", "M/W, rolling friction coefficient"),
 )
 

@@ -381,6 +381,8 @@ def _find_D(ops, K, C, W, elastic, rtol):
     if not elastic and K > 0:
         guesses.append(math.sqrt(K * W / 2.0))   # De -> 0 of eq. 2.5: W = 2 D^2/K
     x = math.log(max(guesses))
+    best = (math.inf, None)
+    prev = math.inf
     for _ in range(60):
         D = math.exp(x)
         F, L, slope = _solve_fixed_D(ops, K, C, D, elastic, with_derivative=True)
@@ -388,11 +390,25 @@ def _find_D(ops, K, C, W, elastic, rtol):
         if not (w > 0 and math.isfinite(slope)):
             raise RuntimeError(f"solve_normal: W(D) = {w} at D = {D} for K = {K}, C = {C}")
         f = math.log(w / W)
+        if abs(f) < best[0]:
+            best = (abs(f), (D, F, L))
         step = f / min(max(slope, 1.0), 4.0)
         if abs(f) < rtol or abs(step) < 1e-14:   # converged, or at round-off
             return D, F, L
+        # stagnation at W(D)'s round-off (rigid mode: ~1e-9 relative): the best iterate
+        if abs(f) < _W_NOISE and abs(f) > 0.5 * prev:
+            return best[1]
+        prev = abs(f)
         x -= step
+    if best[0] < _W_NOISE:
+        return best[1]
     raise RuntimeError(f"solve_normal: no convergence for K = {K}, C = {C}, W = {W}")
+
+
+# W(D) is computed to about 1e-9 relative (rigid mode: 1e-9 to 5e-8 near De ~ 0.1);
+# Newton stops there when it no longer gains (independent review: 16 of 441 rigid solves
+# wandered at the round-off before this).
+_W_NOISE = 1e-7
 
 
 def _package(ops, K, C, W, D, F, L, elastic):

@@ -55,7 +55,7 @@ def check_number(
     hi_b = ")" if (high_open or (math.isinf(high) and not allow_inf)) else "]"
     rng = f"{lo_b}{low:g}, {high:g}{hi_b}"
     unit_s = f" {unit}" if unit else ""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str, bytes)):
         raise ValueError(f"{name} = {value!r}{unit_s}: must be a number in {rng}")
     try:
         v = float(value)
@@ -167,6 +167,11 @@ class Problem:
     velocity_m_per_s: float | None = None
 
     def __post_init__(self):
+        for key, kind in (("cylinder", Elastic), ("base", Elastic)):
+            if not isinstance(getattr(self, key), kind):
+                raise ValueError(f"{key} = {getattr(self, key)!r}: must be a steady.params.Elastic")
+        if self.layer is not None and not isinstance(self.layer, Layer):
+            raise ValueError(f"layer = {self.layer!r}: must be a steady.params.Layer or None")
         object.__setattr__(self, "radius_m", check_number(
             "cylinder.radius_m", self.radius_m, "m", low=0.0, low_open=True))
         object.__setattr__(self, "friction_coefficient", check_number(

@@ -305,7 +305,8 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
         or theta = C1 K/(C K1) > 0 instead of K1 (needs pressure.K, pressure.C);
         C1 = K1 = 0 is no layer.
       beta: pi E* (k1 - k2)/2 (eq. 3.1). mu >= 0.
-      T (|T| <= mu W) or delta (|delta| <= 1): exactly one.
+      T (|T| <= mu W) or delta (any finite creepage; beyond the full-sliding creepage the
+        contact slides fully): exactly one.
       n: cells over [-1, 1] (uniform). elastic: keep the bodies' shear compliance
         (the Cauchy term); False drops it (the simplified model's assumption).
     Returns a `ShearSolution`. Raises ValueError on bad input.

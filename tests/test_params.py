@@ -115,8 +115,8 @@ def test_bad_input_names_parameter_value_unit_range(make, words):
 
 
 def test_check_number_rejects_non_numbers_and_bools():
-    for v in ("abc", None, True, [1.0]):
+    for v in ("abc", "2.5", None, True, [1.0]):   # numeric strings too: a number is a number
         with pytest.raises(ValueError, match="x = "):
             check_number("x", v, "m", low=0.0)
-    assert check_number("x", "2.5", "m") == 2.5
+    assert check_number("x", 2.5, "m") == 2.5
     assert check_number("eta", INF, "Pa s", low=0.0, low_open=True, allow_inf=True) == INF

@@ -266,3 +266,14 @@ def test_bad_input(kwargs, name):
         solve_normal(**kwargs)
     if "=" in name:
         assert "[" in str(e.value) or "(" in str(e.value), "message gives the range"
+
+
+@pytest.mark.parametrize("K, C, W", [(1.0, 0.01, 0.01), (10.0, 0.1, 1.4988e-3), (0.3, 3.0, 1e-4),
+                                     (100.0, 0.03, 1e-5), (3.0, 0.01, 0.1)])
+def test_rigid_mode_load_solve_converges(K, C, W):
+    """Rigid bodies (elastic=False) for a given W: D from the solver gives back W through
+    the closed form of eq. 2.5 (W = 2 D^2 L/K). Cases that once stalled at W(D)'s
+    round-off (De ~ 0.1) included."""
+    sol = solve_normal(K, C, W, elastic=False)
+    assert ref.rigid_load(K, C, sol.D) == pytest.approx(W, rel=1e-7)
+    assert sol.L == pytest.approx(ref.rigid_shift(K, C, sol.D), abs=1e-8)
