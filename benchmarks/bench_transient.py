@@ -13,7 +13,7 @@ printed, with a warning when it is far from 128). Timed, all on the same steps:
   scan      a bare jax.lax.scan over transient.stepper.step (the framework's overhead);
   numpy     benchmarks/numpy_step.py (the same algorithm, tolerance and iteration cap
             in plain numpy), checked to give the same pressure;
-  simulate  transient.simulate.simulate end to end (build, compile, chunks, output
+  simulate  transient.runner.simulate end to end (build, compile, chunks, output
             in memory), as shipped and with one chunk per 500 steps;
 and where the step's time goes (normal solve, tangential solve, the rest) by
 stubbing the solvers out of a copy of the step. Per-step times are medians over
@@ -55,7 +55,7 @@ import transient.stepper as stp  # noqa: E402
 from transient.contact import NormalResult, TangentialResult  # noqa: E402
 from transient.model import build_model  # noqa: E402
 from transient.scenario import load_scenario  # noqa: E402
-from transient.simulate import simulate  # noqa: E402
+from transient.runner import simulate  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 _D = {n: i for i, n in enumerate(stp.DIAG_NAMES)}

@@ -23,6 +23,7 @@ dict into `results` in `_run_steady`.
 from __future__ import annotations
 
 import argparse
+import os
 import json
 
 __all__ = ["register", "normal_results", "shear_results"]
@@ -108,6 +109,12 @@ def _run_steady(args) -> int:
         results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"
                                      for z in shear["zones"])
     _emit(results, meanings, args.json)
+    if sol.D > 0.1:  # after the results: an error above stays the only line
+        import sys
+
+        print(f"viscoroll steady: warning: contact half-width (a+b)/(2R) = D = {sol.D:.3g} > 0.1: "
+              "beyond the small-contact (half-plane, f = x^2/2R) assumption of the model",
+              file=sys.stderr)
     return 0
 
 
@@ -184,7 +191,8 @@ def shear_results(args, sol) -> dict:
         kw["T"] = ratio * check_number("mu", args.mu, "", low=0.0) * sol.W
     if args.shear == "simplified":
         if args.beta != 0.0:
-            raise ValueError(f"beta = {args.beta:g}: the simplified model has beta = 0")
+            raise ValueError(f"beta = {args.beta:g}: the simplified model has beta = 0 "
+                             "(drop --beta, or use --shear general)")
         s = solve_shear_simplified(sol, **kw)
     else:
         s = solve_shear(sol, beta=args.beta, **kw)
@@ -200,6 +208,8 @@ def shear_results(args, sol) -> dict:
 def _run_figures(args) -> int:
     from .figures import FIGURES, write_all
 
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise ValueError(f"--out {args.out}: exists and is not a folder")
     names = args.only or list(FIGURES)
     for path in write_all(args.out, names):
         print(path)

@@ -355,7 +355,7 @@ def test_real_start_up_run_meets_its_overlay(tmp_path):
     relative L2 difference 0.8%, mu_R 0.4% (0.13% pressure at 32 cells)."""
     import dataclasses
     from transient.scenario import load_scenario
-    from transient.simulate import build_model, simulate
+    from transient.runner import build_model, simulate
     from transient.plot import _centre_at
 
     s = load_scenario(SCENARIO).with_overrides(cells_per_contact=16, chunk_steps=200)

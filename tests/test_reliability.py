@@ -332,7 +332,7 @@ def test_non_convergence_stops_with_time_step_residual_and_cause(tmp_path, capsy
 
 def test_non_finite_result_stops_the_run_and_is_not_written(tmp_path, monkeypatch):
     # a NaN that no failure code flags (here injected into the moment of one step)
-    import transient.simulate as sim
+    import transient.runner as sim
     from transient.output import RunWriter
 
     s = parse_scenario(KILL_TEXT)

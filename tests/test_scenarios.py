@@ -16,7 +16,7 @@ import pytest
 from steady import solve_normal
 from transient.check import check_result
 from transient.scenario import load_scenario
-from transient.simulate import simulate
+from transient.runner import simulate
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 NAMES = sorted(p.stem for p in SCENARIOS.glob("*.toml"))

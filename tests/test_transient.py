@@ -13,7 +13,7 @@ from steady import reference as ref
 from steady import solve_normal
 from transient.check import check_result
 from transient.scenario import parse_scenario
-from transient.simulate import simulate
+from transient.runner import simulate
 
 from transient_cases import R, rolling_text, scenario_text
 

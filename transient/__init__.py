@@ -6,7 +6,7 @@ problem at each step (MODEL.md section 4); checks the steady state against `stea
 
 Modules: `scenario` (TOML input, validation), `kernels` (influence operators),
 `contact` (per-step solvers), `model` (discretisation), `stepper` (the step and the
-diffrax solver), `simulate` (chunked runs), `output` (HDF5), `check` (vs steady),
+diffrax solver), `runner` (chunked runs: `simulate`), `output` (HDF5), `check` (vs steady),
 `cli` (the `viscoroll` command). The JAX-based names are imported on first use, so
 that reading scenarios and files does not start JAX.
 """
@@ -31,7 +31,7 @@ except Exception:  # not installed (running from a checkout)
     __version__ = "0.1.0"
 
 _LAZY = {
-    "simulate": "simulate", "RunResult": "simulate", "SimulationError": "simulate",
+    "simulate": "runner", "RunResult": "runner", "SimulationError": "runner",
     "build_model": "model", "Model": "model", "Discretisation": "model",
     "State": "stepper", "step": "stepper", "ContactStep": "stepper", "run_chunk": "stepper",
     "initial_state": "stepper",

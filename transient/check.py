@@ -148,7 +148,7 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
 
 
 def check_result(scenario, result) -> CheckReport:
-    """Compare an in-memory `transient.simulate.RunResult` with `steady`."""
+    """Compare an in-memory `transient.runner.RunResult` with `steady`."""
     return _compare(scenario, result.series, result.x_m, result.field_time_s, result.fields)
 
 

@@ -17,11 +17,14 @@ def build_parser() -> argparse.ArgumentParser:
     """The full `viscoroll` parser with every subcommand."""
     from steady import cli as steady_cli
 
+    from transient import __version__
+
     parser = argparse.ArgumentParser(
         prog="viscoroll",
         description="Rolling/sliding contact of an elastic cylinder on a base with a "
         "thin Maxwell coating: steady (moving-frame) and transient solutions.",
     )
+    parser.add_argument("--version", action="version", version=f"viscoroll {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     steady_cli.register(sub)
     from transient import plot as plot_cli
@@ -102,7 +105,7 @@ def _cmd_run(args) -> int:
     if args.dry_run:
         print(_describe(scn, disc))
         return 0
-    from .simulate import SimulationError, simulate
+    from .runner import SimulationError, simulate
 
     resume = None
     if args.resume:
@@ -123,8 +126,10 @@ def _cmd_run(args) -> int:
               f"{args.out} (marked incomplete)", file=sys.stderr)
         return 3
     except KeyboardInterrupt:
+        hint = ("resume with --resume" if writer.has_checkpoint
+                else "no checkpoint was written yet: start again with --overwrite")
         writer.close(complete=False)
-        print(f"viscoroll run: interrupted; resume with --resume (data in {args.out})", file=sys.stderr)
+        print(f"viscoroll run: interrupted; {hint} (data in {args.out})", file=sys.stderr)
         return 130
     writer.close(complete=True)
     print(f"wrote {args.out}: {result.disc.n_steps} steps of {result.disc.dt_s:.4g} s, "
@@ -161,6 +166,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return 0
     except (ValueError, FileNotFoundError, IsADirectoryError) as exc:
         lines = getattr(exc, "problems", None) or str(exc).splitlines() or [type(exc).__name__]
         for line in lines:

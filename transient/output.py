@@ -167,6 +167,8 @@ class RunWriter:
                  groups: Mapping[str, float], x_m: np.ndarray,
                  attrs: Mapping | None = None, overwrite: bool = False):
         path = os.fspath(path)
+        if os.path.isdir(path):
+            raise ValueError(f"{path}: is a folder; --out names the run file to write (e.g. {path}/run.h5)")
         if os.path.exists(path) and not overwrite:
             raise RunExistsError(f"{path}: run file exists; pass --overwrite to replace "
                                  "it or --resume to continue it")
@@ -320,6 +322,14 @@ class RunWriter:
             _append(self._d(n), arrays[n], n0, m)
 
     # -- checkpoints, flush, close -----------------------------------------------
+    @property
+    def has_checkpoint(self) -> bool:
+        """Whether the file holds a checkpoint (`resume` can continue it)."""
+        try:
+            return _CKPT in self._f or _CKPT_NEW in self._f
+        except Exception:
+            return False
+
     def write_checkpoint(self, step: int, t: float, state: Mapping[str, np.ndarray]) -> None:
         """Replace the checkpoint with the simulator's ``state`` after ``step`` at time t [s].
 

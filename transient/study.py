@@ -279,9 +279,9 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
     virgin layer, distances to steady within 1% and 0.1% for D, L, Delta_max, T or delta, mu_R.
 
     Arguments as `convergence_scenario`. Raises ValueError for bad input or a scenario
-    without a steady stretch; `transient.simulate.SimulationError` if a step fails.
+    without a steady stretch; `transient.runner.SimulationError` if a step fails.
     """
-    from .simulate import simulate
+    from .runner import simulate
 
     scn, info = convergence_scenario(scenario, velocity_m_per_s=velocity_m_per_s, widths=widths,
                                      ramp_widths=ramp_widths, fields_per_width=fields_per_width,
@@ -446,10 +446,10 @@ def register(subparsers) -> None:
                               description="Studies built on transient runs.")
     sub = p.add_subparsers(dest="study", required=True, metavar="STUDY")
     c = sub.add_parser(
-        "convergence", help="rolled distance until the transient stays within 1%/0.1% of steady",
+        "convergence", help="rolled distance until the transient stays within 1%%/0.1%% of steady",
         description="Roll at the constant speed of the scenario's last steady stretch from a "
         "virgin layer and report, for D, L, Delta_max, T or delta and mu_R, the rolled distance "
-        "(contact widths since full load) after which each stays within 1% and 0.1% of `steady`.")
+        "(contact widths since full load) after which each stays within 1%% and 0.1%% of `steady`.")
     c.add_argument("scenario", help="scenario file (TOML; see docs/formats.md)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("--sweep", metavar="V1,V2,...", help="speeds [m/s]: one run each (Deborah sweep)")
@@ -464,7 +464,7 @@ def register(subparsers) -> None:
 
 
 def _cmd_convergence(args) -> int:
-    from .simulate import SimulationError
+    from .runner import SimulationError
 
     try:
         return _convergence_cli(args)
