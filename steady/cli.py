@@ -187,7 +187,7 @@ def shear_results(args, sol) -> dict:
         kw["delta"] = args.delta
     else:
         ratio = 0.0 if args.T_ratio is None else args.T_ratio
-        ratio = check_number("T_ratio", ratio, "", low=-1.0, high=1.0)
+        ratio = check_number("--T-ratio", ratio, "", low=-1.0, high=1.0)
         kw["T"] = ratio * check_number("mu", args.mu, "", low=0.0) * sol.W
     if args.shear == "simplified":
         if args.beta != 0.0:

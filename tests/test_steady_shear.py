@@ -364,7 +364,7 @@ def test_cli_shear_json_matches_library(capsys, fig4):
 
 @pytest.mark.parametrize("argv, name", [
     (["--theta", "0.1"], "--theta needs --mu"),
-    (["--mu", "0.1", "--T-ratio", "1.5"], "T_ratio = 1.5"),
+    (["--mu", "0.1", "--T-ratio", "1.5"], "--T-ratio = 1.5"),
     (["--mu", "-1"], "mu = -1"),
     (["--mu", "0.1", "--C1", "0.1"], "C1 = 0.1: give K1"),
     (["--mu", "0.1", "--C1", "0.1", "--K1", "1", "--beta", "0.4", "--shear", "simplified"],
