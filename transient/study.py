@@ -131,7 +131,13 @@ class ConvergenceResult:
             rows.append(f"{q:>10s} {self.steady[q]: .5e} {f(self.within[q]['within_1pct']):>10s} "
                         f"{f(self.within[q]['within_0p1pct']):>12s} {self.final_deviation[q]:10.2e}  "
                         f"{self.measure[q]}")
-        return "\n".join(rows + [f"  note: {n}" for n in self.notes])
+        notes = list(self.notes)
+        floor = [q for q in self.within if self.within[q]["within_0p1pct"] is None
+                 and self.final_deviation[q] > THRESHOLDS["within_0p1pct"]]
+        if floor:
+            notes.append(f"{', '.join(floor)}: the end state itself is off by more than 0.1% "
+                         "(the resolution's floor, not a slow transient): raise --cells-per-contact")
+        return "\n".join(rows + [f"  note: {n}" for n in notes])
 
 
 def _control(scenario: Scenario, t: float) -> tuple[str, float]:
@@ -334,7 +340,9 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
         dev, desc = _measure(q, x, info["steady"][q], info["steady"], g.mu, g.W)
         out["distance"][q], out["value"][q], out["deviation"][q] = dist, x, dev
         out["measure"][q] = desc
-        out["within"][q] = {k: _within(dist, dev, tol) for k, tol in THRESHOLDS.items()}
+        # distances to 1e-6 contact widths (the sampling is coarser): no float noise in JSON
+        out["within"][q] = {k: (None if (d := _within(dist, dev, tol)) is None else round(max(d, 0.0), 6))
+                            for k, tol in THRESHOLDS.items()}
         out["final_deviation"][q] = float(dev[-1]) if dev.size else math.nan
     return ConvergenceResult(velocity_m_per_s=V, load_N_per_m=info["w"], control=info["control"],
                              De=info["De"], width_m=width, steady=info["steady"], scenario=scn,
