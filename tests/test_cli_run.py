@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from transient.cli import main
 from transient.scenario import ScenarioError, load_scenario
+from transient_cases import toml_dump as _dump
 
 BASE = {
     "cylinder": {"radius_m": 0.05, "youngs_modulus_Pa": 210e9, "poisson_ratio": 0.3},
@@ -27,33 +28,6 @@ BASE = {
     "numerics": {"cells_per_contact": 12},
     "output": {"chunk_steps": 20},
 }
-
-
-def _val(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_val(x) for x in v) + "]"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    return str(v)
-
-
-def _dump(doc: dict) -> str:
-    lines = []
-    for sec, table in doc.items():
-        if isinstance(table, dict):
-            lines.append(f"[{sec}]")
-            lines += [f"{k} = {_val(v)}" for k, v in table.items()]
-        else:
-            lines.insert(0, f"{sec} = {_val(table)}")
-    return "\n".join(lines) + "\n"
 
 
 def _doc(**changes) -> dict:

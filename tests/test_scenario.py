@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from transient.scenario import ScenarioError, load_scenario, parse_scenario
+from transient_cases import toml_dump as _dump
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,34 +47,6 @@ tangential_force_N_per_m = [0.0, 0.0, 100.0, 100.0]
 
 def _doc():
     return tomllib.loads(BASE)
-
-
-def _dump(doc: dict) -> str:
-    """Minimal TOML writer for the test documents (tables of scalars/arrays)."""
-    def val(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, list):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            if math.isinf(v):
-                return "inf" if v > 0 else "-inf"
-            return repr(v)
-        return str(v)
-
-    lines = []
-    for k, v in doc.items():
-        if not isinstance(v, dict):
-            lines.append(f"{k} = {val(v)}")
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            lines.append(f"[{k}]")
-            lines += [f"{kk} = {val(vv)}" for kk, vv in v.items()]
-    return "\n".join(lines) + "\n"
 
 
 def _problems(text: str) -> list[str]:

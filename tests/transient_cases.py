@@ -21,16 +21,34 @@ def load_of(W: float) -> float:
     return W * math.pi * R * E_STAR / 2
 
 
-def _fmt(v):
-    if isinstance(v, str):
-        return f'"{v}"'
+def toml_value(v) -> str:
+    """A TOML literal for a test value (bool, str, list, float incl. nan/inf, int)."""
     if isinstance(v, bool):
         return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    if isinstance(v, float) and math.isinf(v):
-        return "inf"
-    return repr(v)
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    return str(v)
+
+
+def toml_dump(doc: dict) -> str:
+    """A minimal TOML document: top-level scalars first, then one table per dict."""
+    lines = [f"{k} = {toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            lines.append(f"[{k}]")
+            lines += [f"{kk} = {toml_value(vv)}" for kk, vv in v.items()]
+    return "\n".join(lines) + "\n"
+
+
+_fmt = toml_value
 
 
 def scenario_text(*, time_s, load_W, velocity, tangential=None, slip=None, C=None, K=None,
