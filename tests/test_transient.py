@@ -166,6 +166,12 @@ def test_energy_balance_closes_and_shrinks(general_runs):
         rel[cells] = abs(s["energy_residual_J_per_m"][-1]) / ext
     assert rel[48] < 5e-3, rel
     assert rel[48] < 0.6 * rel[24], f"energy residual must shrink with refinement: {rel}"
+    # and the residual is exactly the scheme's discretisation term (friction booked at the
+    # step's end, contact-edge gaps): every energy term is booked once and right
+    for cells, (scn, res) in runs.items():
+        s = res.series
+        gap = s["energy_residual_J_per_m"] - s["energy_discretisation_J_per_m"]
+        assert np.max(np.abs(gap)) < 1e-9 * s["external_work_J_per_m"][-1], (cells, np.max(np.abs(gap)))
 
 
 def test_steady_rolling_dissipation_identity(general_runs):

@@ -88,6 +88,10 @@ SERIES: dict[str, tuple[str, str, str]] = {
                                      "t = 0: time integral of int tau s_dot dX"),
     "energy_residual_J_per_m": ("J/m", "f8", "external work minus stored energy minus "
                                 "dissipation (zero up to discretisation error)"),
+    "energy_discretisation_J_per_m": ("J/m", "f8", "the scheme's discretisation term of the "
+                                      "energy balance since t = 0 (friction booked at the end of "
+                                      "each step, contact-edge gaps): equals the residual to "
+                                      "round-off (docs/transient.md)"),
     "iterations_normal": ("1", "i8", "iterations of the normal contact solve in the step"),
     "iterations_tangential": ("1", "i8", "iterations of the stick/slip solve in the step"),
 }

@@ -85,6 +85,7 @@ def series_si(scenario: Scenario, raw: dict) -> dict:
         "dashpot_dissipation_shear_J_per_m": dt_,
         "friction_dissipation_J_per_m": fr,
         "energy_residual_J_per_m": ext - stored - dn - dt_ - fr,
+        "energy_discretisation_J_per_m": e["discretisation"] * Ms,
         "iterations_normal": d["iterations_normal"],
         "iterations_tangential": d["iterations_tangential"],
     }

@@ -35,7 +35,8 @@ external work = W_bar dgamma - dx sum P_bar df + c dt dx sum q_bar
 stored = dx [P.G P + C P.P + q.G q + C1 q.q]/2;
 dashpot dissipation = dx sum P_bar dz_n (+ the same for shear);
 friction dissipation = dx sum q^{n+1} S >= 0.
-The balance closes up to contact-edge and O(dt) terms (tested).
+The balance closes up to contact-edge and O(dt) terms (tested), and exactly with the
+discretisation term -dx sum (q^{n+1} - q^n) S/2 - dx sum P_bar (gap^{n+1} - gap^n).
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ DIAG_NAMES = (
     "stored", "v3_max", "failed",
 )
 _D = {name: i for i, name in enumerate(DIAG_NAMES)}
-ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction")
+ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction", "discretisation")
 _E = {name: i for i, name in enumerate(ENERGY_NAMES)}
 
 FAIL_MESSAGES = {
@@ -244,7 +245,13 @@ def step(model: Model, t0, t1, y: State) -> State:
     d_f = dx * jnp.sum(q1 * S)
     stored = 0.5 * dx * (P1 @ An(P1) - th * model.k_n * dt * P1 @ P1
                          + q1 @ At(q1) - th * model.k_tau * dt * q1 @ q1)
-    energy = y.energy + jnp.stack([ext, d_n, d_t, d_f])
+    # the scheme's exact balance: ext = d(stored) + d_n + d_t + d_f + disc, with
+    # disc = -dx sum dq S/2 - dx sum P_bar dgap (friction booked with q^{n+1}; the
+    # complementarity gaps at the contact edges): both O(dt), shrinking with refinement
+    gap1 = An(P1) + h - gamma1
+    gap0 = model.G @ P0 + model.C * P0 + f0 + zn0 - gamma0
+    disc = -0.5 * dx * jnp.sum((q1 - q0) * S) - dx * jnp.sum(Pb * (gap1 - gap0))
+    energy = y.energy + jnp.stack([ext, d_n, d_t, d_f, disc])
 
     # --- diagnostics ---------------------------------------------------------------
     contact = P1 > 0
