@@ -336,3 +336,37 @@ def test_check_is_mirror_invariant(carter_runs):
     assert b["delta_steady"] == pytest.approx(-a["delta_steady"], rel=1e-9)
     assert b["delta_transient"] == pytest.approx(-a["delta_transient"], rel=1e-3)
     assert abs(b["delta_abs"]) < 0.03 * abs(b["delta_steady"])
+
+
+def _traction_text(coupling, base=None):
+    W, V = 1e-4, 0.1
+    a = ref.hertz_half_width(W)
+    t1 = 2 * a * R / V
+    t2 = t1 + 2 * a * R / V
+    t3 = t2 + 5 * 2 * a * R / V
+    return scenario_text(time_s=[0, t1, t2, t3], load_W=[0, W, W, W], velocity=[V] * 4,
+                         tangential=[0, 0, 0.5, 0.5], mu=0.3, base=base,
+                         numerics=dict(cells_per_contact=32, coupling=coupling))
+
+
+def test_coupled_mode_is_conservative_and_reduces_to_decoupled():
+    """Coupled mode (the shear's normal displacement -beta B q in the gap, MODEL.md
+    section 2): the bodies' compliance is then reciprocal (Betti), so the energy balance
+    closes exactly with the cross term beta q.B P in the stored energy and no coupling
+    work (with the opposite sign it misses by 8e-3 of the work); with beta = 0 it is the
+    decoupled model."""
+    unlike = simulate(parse_scenario(_traction_text("coupled", base=(210e9, 0.0))))
+    s = unlike.series
+    ext = s["external_work_J_per_m"][-1]
+    gap = np.max(np.abs(s["energy_residual_J_per_m"] - s["energy_discretisation_J_per_m"]))
+    assert gap < 1e-12 * ext, gap / ext
+    like_c = simulate(parse_scenario(_traction_text("coupled")))
+    like_d = simulate(parse_scenario(_traction_text("decoupled")))
+    for name in ("pressure_Pa", "shear_Pa"):
+        a, b = like_c.fields[name][-1], like_d.fields[name][-1]
+        assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), name
+    # and with beta != 0 the coupling does act: the contact shifts
+    d_unlike = simulate(parse_scenario(_traction_text("decoupled", base=(210e9, 0.0))))
+    shift = (s["contact_left_m"][-1] + s["contact_right_m"][-1]) - (
+        d_unlike.series["contact_left_m"][-1] + d_unlike.series["contact_right_m"][-1])
+    assert abs(shift) > 1e-3 * s["contact_right_m"][-1]

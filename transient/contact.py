@@ -147,7 +147,11 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
 
     q = jnp.clip(q0, lo, hi)
     if force:
-        q = restore_force(q, bound > 0)
+        # restore the force on the warm start's free (stick) cells only: shifting cells that
+        # sit on the bound would make them spuriously free, and the multiplier c (their mean
+        # gradient) wrong when the iteration then stops at once
+        interior = (q > lo) & (q < hi)
+        q = restore_force(q, jnp.where(jnp.any(interior), interior, bound > 0))
 
     def grad(q, free, c_prev):
         g = matvec(q) - r

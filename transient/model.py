@@ -118,7 +118,8 @@ class Model(eqx.Module):
     Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
     Scalars: dx, x0 (grid origin), C, C1, k_n, k_tau [1/s], beta, mu, theta
     (dashpot rule weight: 1/2 trapezoidal, 1 backward Euler).
-    Static: n_grid, n_win, force_control, tol, max_iter.
+    Static: theta (dashpot rule), coupled (shear acts on the pressure), n_grid, n_win,
+    force_control, tol, max_iter.
     """
 
     G: jax.Array
@@ -136,6 +137,7 @@ class Model(eqx.Module):
     mu: float
     xc0: float
     theta: float = eqx.field(static=True)
+    coupled: bool = eqx.field(static=True)
     n_grid: int = eqx.field(static=True)
     n_win: int = eqx.field(static=True)
     force_control: bool = eqx.field(static=True)
@@ -174,9 +176,6 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     scenario key). Returns the model and a `Discretisation` summary.
     """
     problem, numerics = scenario.problem, scenario.numerics
-    if numerics.coupling != "decoupled":
-        raise ValueError(f"numerics.coupling = {numerics.coupling!r}: only 'decoupled' (the paper's mode, "
-                         "shear does not act on the pressure) is implemented")
     R = problem.radius_m
     Fs = problem.force_scale_N_per_m
     t = np.asarray(scenario.time_s, dtype=np.float64)
@@ -216,7 +215,7 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     model = Model(
         G=jnp.asarray(G),
         t_tab=jnp.asarray(t - t[0]), W_tab=jnp.asarray(Wt), V_tab=jnp.asarray(Vt / R),
-        Tc_tab=jnp.asarray(Tc), theta=theta,
+        Tc_tab=jnp.asarray(Tc), theta=theta, coupled=numerics.coupling == "coupled",
         # scalars as arrays: one compiled step serves every parameter set of a shape
         **{k: jnp.asarray(v, dtype=jnp.float64) for k, v in dict(
             dx=dx, x0=x0, C=rates["C"], C1=rates["C1"], k_n=rates["k_n"], k_tau=rates["k_tau"],

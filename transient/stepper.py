@@ -28,6 +28,8 @@ cylinder particle over the base particle at x_j over the step (MODEL.md 2, 5b):
 
 c = (V - omega R)/R [1/s]. Stick: S = 0, |q| <= mu P; slip: q = mu P sgn(S).
 Under force control dx sum q = T(t) and c is the unknown.
+Coupled mode (`Model.coupled`): the gap also holds the shear's normal displacement
+-beta B q^{n+1} (MODEL.md section 2), and the two problems are swept to a fixed point.
 
 Energy (MODEL.md 5.7), per step, in units of pi E* R^2/2 per unit length:
 external work = W_bar dgamma - dx sum P_bar df + c dt dx sum q_bar
@@ -66,6 +68,9 @@ DIAG_NAMES = (
 _D = {name: i for i, name in enumerate(DIAG_NAMES)}
 ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction", "discretisation")
 _E = {name: i for i, name in enumerate(ENERGY_NAMES)}
+
+# coupled mode: sweeps of the fixed point between the normal and tangential problems
+COUPLING_SWEEPS = 4
 
 FAIL_MESSAGES = {
     1: "the normal contact iteration did not converge",
@@ -195,42 +200,57 @@ def step(model: Model, t0, t1, y: State) -> State:
     diag_n = model.G[0, 0] + model.C + th * model.k_n * dt
     An = lambda p: model.G @ p + (model.C + th * model.k_n * dt) * p
     h = f1 + zn0 + (1 - th) * model.k_n * dt * P0
-    nres = solve_normal_lcp(An, diag_n, h, W1, dx, shift(P0), tol=model.tol, max_iter=model.max_iter)
-    P1 = nres.P
-    zn1 = zn0 + model.k_n * dt * ((1 - th) * P0 + th * P1)
-
-    # --- tangential problem ------------------------------------------------------
+    # coupled mode: the shear's normal displacement -beta B q (MODEL.md section 2) enters
+    # the gap; decoupled (the paper's): it is dropped
+    cpl = model.beta if model.coupled else 0.0
     diag_t = model.G[0, 0] + model.C1 + th * model.k_tau * dt
     At = lambda v: model.G @ v + (model.C1 + th * model.k_tau * dt) * v
-    dB = beta_operator(P1 - P0, dx)
-    r = model.G @ q0 + (model.C1 - (1 - th) * model.k_tau * dt) * q0 - model.beta * dB
-    bound = model.mu * P1
     c_prev = y.diag[_D["c"]]
     if model.force_control:
         T1 = interp(model.Tc_tab, t1)
-        # full sliding when |T| >= mu W: q = mu P sgn T, and c the least slip that
-        # makes every contact cell slip that way
-        tres = solve_tangential_box(At, diag_t, r, bound, dx, shift(q0), T=jnp.clip(T1, -model.mu * W1, model.mu * W1),
-                                    c0=c_prev * dt, tol=model.tol, max_iter=model.max_iter)
     else:
-        c_dt = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
-        tres = solve_tangential_box(At, diag_t, r, bound, dx, shift(q0), c=c_dt,
-                                    tol=model.tol, max_iter=model.max_iter)
-    q1 = tres.q
-    c_dt = tres.c
-    if model.force_control:
-        # full sliding (|T| >= mu W): q = mu P sgn T exactly, and c the least rigid slip
-        # that keeps every contact cell sliding that way (S = c - (A q - r) >= 0 for T > 0)
-        full = (jnp.abs(T1) >= model.mu * W1) & (W1 > 0) & (model.mu > 0)
-        sg = jnp.where(T1 >= 0, 1.0, -1.0)
-        q_full = sg * bound
-        g_full = At(q_full) - r
-        in_c = P1 > 0
-        c_full = jnp.where(sg > 0, jnp.max(jnp.where(in_c, g_full, -jnp.inf)),
-                           jnp.min(jnp.where(in_c, g_full, jnp.inf)))
-        q1 = jnp.where(full, q_full, q1)
-        c_dt = jnp.where(full, c_full, c_dt)
-        tres = tres._replace(converged=tres.converged | full)
+        c_given = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
+
+    def solve_pair(q_est, P_warm, q_warm, c_warm):
+        """Normal problem with the shear estimate q_est, then the stick/slip problem."""
+        nres = solve_normal_lcp(An, diag_n, h - cpl * beta_operator(q_est, dx), W1, dx, P_warm,
+                                tol=model.tol, max_iter=model.max_iter)
+        P1 = nres.P
+        dB = beta_operator(P1 - P0, dx)
+        r = model.G @ q0 + (model.C1 - (1 - th) * model.k_tau * dt) * q0 - model.beta * dB
+        bound = model.mu * P1
+        if model.force_control:
+            tres = solve_tangential_box(At, diag_t, r, bound, dx, q_warm,
+                                        T=jnp.clip(T1, -model.mu * W1, model.mu * W1),
+                                        c0=c_warm, tol=model.tol, max_iter=model.max_iter)
+            # full sliding (|T| >= mu W): q = mu P sgn T exactly, and c the least rigid
+            # slip that keeps every contact cell sliding that way (S >= 0 for T > 0)
+            full = (jnp.abs(T1) >= model.mu * W1) & (W1 > 0) & (model.mu > 0)
+            sg = jnp.where(T1 >= 0, 1.0, -1.0)
+            q_full = sg * bound
+            g_full = At(q_full) - r
+            in_c = P1 > 0
+            c_full = jnp.where(sg > 0, jnp.max(jnp.where(in_c, g_full, -jnp.inf)),
+                               jnp.min(jnp.where(in_c, g_full, jnp.inf)))
+            tres = tres._replace(q=jnp.where(full, q_full, tres.q), c=jnp.where(full, c_full, tres.c),
+                                 converged=tres.converged | full)
+        else:
+            tres = solve_tangential_box(At, diag_t, r, bound, dx, q_warm, c=c_given,
+                                        tol=model.tol, max_iter=model.max_iter)
+        return nres, tres, r, dB, bound
+
+    nres, tres, r, dB, bound = solve_pair(shift(q0), shift(P0), shift(q0), c_prev * dt)
+    if model.coupled:
+        # fixed point between the two problems (|beta| < 1: a contraction in practice)
+        # (each sweep starts both solvers from the step's own warm starts: restarting the
+        # box CG from a converged solution can stop short, see docs/transient.md)
+        def body(i, carry):
+            nres, tres, r, dB, bound = carry
+            return solve_pair(tres.q, shift(P0), shift(q0), c_prev * dt)
+
+        nres, tres, r, dB, bound = jax.lax.fori_loop(0, COUPLING_SWEEPS, body, (nres, tres, r, dB, bound))
+    P1, q1, c_dt = nres.P, tres.q, tres.c
+    zn1 = zn0 + model.k_n * dt * ((1 - th) * P0 + th * P1)
     zt1 = zt0 + model.k_tau * dt * ((1 - th) * q0 + th * q1)
     S = c_dt + r - At(q1)
 
@@ -239,17 +259,21 @@ def step(model: Model, t0, t1, y: State) -> State:
     gamma0 = jnp.where(jnp.isnan(y.gamma), jnp.min(f0 + zn0), y.gamma)
     gamma1 = jnp.where(W1 > 0, nres.gamma, jnp.min(f1 + zn1))
     ext = (0.5 * (W0 + W1) * (gamma1 - gamma0) - dx * jnp.sum(Pb * (f1 - f0))
-           + c_dt * dx * jnp.sum(qb) - model.beta * dx * jnp.sum(qb * dB))
+           + c_dt * dx * jnp.sum(qb))
+    if not model.coupled:  # decoupled: the dropped normal displacement's defect
+        ext = ext - model.beta * dx * jnp.sum(qb * dB)
     d_n = dx * jnp.sum(Pb * (zn1 - zn0))
     d_t = dx * jnp.sum(qb * (zt1 - zt0))
     d_f = dx * jnp.sum(q1 * S)
     stored = 0.5 * dx * (P1 @ An(P1) - th * model.k_n * dt * P1 @ P1
                          + q1 @ At(q1) - th * model.k_tau * dt * q1 @ q1)
+    if model.coupled:  # the reciprocal cross term (Betti): beta q.B P
+        stored = stored + cpl * dx * q1 @ beta_operator(P1, dx)
     # the scheme's exact balance: ext = d(stored) + d_n + d_t + d_f + disc, with
     # disc = -dx sum dq S/2 - dx sum P_bar dgap (friction booked with q^{n+1}; the
     # complementarity gaps at the contact edges): both O(dt), shrinking with refinement
-    gap1 = An(P1) + h - gamma1
-    gap0 = model.G @ P0 + model.C * P0 + f0 + zn0 - gamma0
+    gap1 = An(P1) + h - cpl * beta_operator(q1, dx) - gamma1
+    gap0 = model.G @ P0 + model.C * P0 + f0 + zn0 - cpl * beta_operator(q0, dx) - gamma0
     disc = -0.5 * dx * jnp.sum((q1 - q0) * S) - dx * jnp.sum(Pb * (gap1 - gap0))
     energy = y.energy + jnp.stack([ext, d_n, d_t, d_f, disc])
 
