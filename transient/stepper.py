@@ -33,8 +33,8 @@ Coupled mode (`Model.coupled`): the gap also holds the shear's normal displaceme
 
 Energy (MODEL.md 5.7), per step, in units of pi E* R^2/2 per unit length:
 external work = W_bar dgamma - dx sum P_bar df + c dt dx sum q_bar
-               - beta dx sum q_bar B dP;
-stored = dx [P.G P + C P.P + q.G q + C1 q.q]/2;
+               - beta dx sum q_bar B dP   (the last term: decoupled mode only);
+stored = dx [P.G P + C P.P + q.G q + C1 q.q]/2   (+ beta dx q.B P coupled: Betti);
 dashpot dissipation = dx sum P_bar dz_n (+ the same for shear);
 friction dissipation = dx sum q^{n+1} S >= 0.
 The balance closes up to contact-edge and O(dt) terms (tested), and exactly with the
