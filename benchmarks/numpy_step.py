@@ -1,4 +1,4 @@
-"""A plain-numpy transcription of `transient.stepper.step` (for benchmarks only).
+"""A plain-numpy transcription of `transient.stepper.step`, decoupled mode (for benchmarks only).
 
 Same algorithm, same operators, same stopping rule (tolerance and iteration cap) as
 `transient.contact.solve_normal_lcp` / `solve_tangential_box` and
@@ -31,7 +31,7 @@ _D = {name: i for i, name in enumerate(DIAG_NAMES)}
 def numpy_model(model) -> SimpleNamespace:
     """The fields of a `transient.model.Model` as numpy arrays / Python scalars."""
     names = ("G", "t_tab", "W_tab", "V_tab", "Tc_tab")
-    scal = ("dx", "x0", "C", "C1", "k_n", "k_tau", "beta", "mu", "xc0")
+    scal = ("dx", "x0", "C", "C1", "k_n", "k_tau", "beta", "mu")
     static = ("theta", "n_grid", "n_win", "force_control", "tol", "max_iter")
     d = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in names}
     d.update({k: float(getattr(model, k)) for k in scal})
@@ -104,8 +104,9 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter
         return np.clip(np.where(free, q + e, q), lo, hi)
 
     q = np.clip(q0, lo, hi)
-    if force:
-        q = restore_force(q, bound > 0)
+    if force:  # on the warm start's free cells (as transient.contact)
+        interior = (q > lo) & (q < hi)
+        q = restore_force(q, interior if interior.any() else bound > 0)
 
     def grad(q, free, c_prev):
         g = matvec(q) - r
@@ -226,9 +227,14 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     c_prev = float(y.diag[_D["c"]])
     t_t = time.perf_counter()
     if m.force_control:
-        T1 = min(max(interp(m.Tc_tab, t1), -m.mu * W1), m.mu * W1)
+        T_req = interp(m.Tc_tab, t1)
+        T1 = min(max(T_req, -m.mu * W1), m.mu * W1)
         q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + dtt, r, bound, dx, shift(q0), None, T1,
                                                      c_prev * dt, m.tol, m.max_iter)
+        if abs(T_req) >= m.mu * W1 and W1 > 0 and m.mu > 0:  # full sliding, as the JAX step
+            q1 = np.sign(T_req or 1.0) * bound
+            g_full = At(q1) - r
+            c_dt = g_full[P1 > 0].max() if T_req >= 0 else g_full[P1 > 0].min()
     else:
         c_dt = 0.5 * dt * (interp(m.Tc_tab, t0) + interp(m.Tc_tab, t1))
         q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + dtt, r, bound, dx, shift(q0), c_dt, None,
@@ -242,8 +248,11 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     gamma1 = gam if W1 > 0 else float(np.min(f1 + zn1))
     ext = (0.5 * (W0 + W1) * (gamma1 - gamma0) - dx * np.sum(Pb * (f1 - f0))
            + c_dt * dx * np.sum(qb) - m.beta * dx * np.sum(qb * dB))
+    gap1 = An(P1) + h - gamma1
+    gap0 = G @ P0 + m.C * P0 + f0 + zn0 - gamma0
+    disc = -0.5 * dx * np.sum((q1 - q0) * S) - dx * np.sum(Pb * (gap1 - gap0))
     energy = y.energy + np.array([ext, dx * np.sum(Pb * (zn1 - zn0)), dx * np.sum(qb * (zt1 - zt0)),
-                                  dx * np.sum(q1 * S)])
+                                  dx * np.sum(q1 * S), disc])
     stored = 0.5 * dx * (P1 @ An(P1) - th * m.k_n * dt * P1 @ P1 + q1 @ At(q1) - th * m.k_tau * dt * q1 @ q1)
 
     contact = P1 > 0
@@ -257,7 +266,8 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     diag = np.array([W1, V1, c_dt / dt, T_act, moment, gamma1,
                      cl - xc1 if any_c else 0.0, cr - xc1 if any_c else 0.0,
                      sl - xc1 if ns else 0.0, sr - xc1 if ns else 0.0,
-                     stick.sum() / max(contact.sum(), 1), it_n, it_t, err_n, err_t, stored, 0.0])
+                     stick.sum() / max(contact.sum(), 1), it_n, it_t, err_n, err_t, stored,
+                     float(np.max(np.where(contact, m.C * P1 + zn1, 0.0))), 0.0])
 
     def put(full, w):
         out = full.copy()

@@ -135,7 +135,6 @@ class Model(eqx.Module):
     k_tau: float
     beta: float
     mu: float
-    xc0: float
     theta: float = eqx.field(static=True)
     coupled: bool = eqx.field(static=True)
     n_grid: int = eqx.field(static=True)
@@ -219,7 +218,7 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
         # scalars as arrays: one compiled step serves every parameter set of a shape
         **{k: jnp.asarray(v, dtype=jnp.float64) for k, v in dict(
             dx=dx, x0=x0, C=rates["C"], C1=rates["C1"], k_n=rates["k_n"], k_tau=rates["k_tau"],
-            beta=problem.beta, mu=problem.friction_coefficient, xc0=0.0).items()},
+            beta=problem.beta, mu=problem.friction_coefficient).items()},
         n_grid=n_grid, n_win=n_win, force_control=force_control,
         tol=float(numerics.tolerance), max_iter=int(numerics.max_iterations),
     )

@@ -67,7 +67,6 @@ DIAG_NAMES = (
 )
 _D = {name: i for i, name in enumerate(DIAG_NAMES)}
 ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction", "discretisation")
-_E = {name: i for i, name in enumerate(ENERGY_NAMES)}
 
 # coupled mode: sweeps of the fixed point between the normal and tangential problems
 COUPLING_SWEEPS = 4
@@ -106,11 +105,11 @@ def initial_state(model: Model) -> State:
     """A virgin layer, unloaded, the cylinder at x = 0."""
     f8 = jnp.float64  # strong types: the chunk's output state must match its input
     z = jnp.zeros(model.n_grid, f8)
-    return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(model.xc0, f8), gamma=jnp.asarray(jnp.nan, f8),
+    return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(0.0, f8), gamma=jnp.asarray(jnp.nan, f8),
                  diag=jnp.zeros(len(DIAG_NAMES), f8), energy=jnp.zeros(len(ENERGY_NAMES), f8))
 
 
-def _edge(v, idx, direction, dx):
+def _edge(v, idx, direction):
     """Sub-cell position (in cells, relative to cell idx) where v vanishes: the
     three-point quadratic through idx, idx - direction, idx - 2 direction
     (MODEL.md 5b), its smallest root in [0, 1] cells beyond idx. Callers pass
@@ -151,8 +150,8 @@ def _interval(mask, value, xw, dx, sqrt_type):
     il = ir - nrun + 1
     v = jnp.where(mask, value, 0.0)
     v = jnp.where(sqrt_type, v * v, v)
-    left = xw[il] - dx * _edge(v, il, -1, dx)
-    right = xw[ir] + dx * _edge(v, ir, 1, dx)
+    left = xw[il] - dx * _edge(v, il, -1)
+    right = xw[ir] + dx * _edge(v, ir, 1)
     has = nrun > 0
     return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
 
@@ -211,13 +210,15 @@ def step(model: Model, t0, t1, y: State) -> State:
     else:
         c_given = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
 
+    Gq0 = model.G @ q0  # the explicit part of the slip, the same in every sweep
+
     def solve_pair(q_est, P_warm, q_warm, c_warm):
         """Normal problem with the shear estimate q_est, then the stick/slip problem."""
         nres = solve_normal_lcp(An, diag_n, h - cpl * beta_operator(q_est, dx), W1, dx, P_warm,
                                 tol=model.tol, max_iter=model.max_iter)
         P1 = nres.P
         dB = beta_operator(P1 - P0, dx)
-        r = model.G @ q0 + (model.C1 - (1 - th) * model.k_tau * dt) * q0 - model.beta * dB
+        r = Gq0 + (model.C1 - (1 - th) * model.k_tau * dt) * q0 - model.beta * dB
         bound = model.mu * P1
         if model.force_control:
             tres = solve_tangential_box(At, diag_t, r, bound, dx, q_warm,
@@ -252,7 +253,8 @@ def step(model: Model, t0, t1, y: State) -> State:
     P1, q1, c_dt = nres.P, tres.q, tres.c
     zn1 = zn0 + model.k_n * dt * ((1 - th) * P0 + th * P1)
     zt1 = zt0 + model.k_tau * dt * ((1 - th) * q0 + th * q1)
-    S = c_dt + r - At(q1)
+    Atq1 = At(q1)
+    S = c_dt + r - Atq1
 
     # --- energy (module docstring) -------------------------------------------------
     Pb, qb = 0.5 * (P0 + P1), 0.5 * (q0 + q1)
@@ -265,14 +267,15 @@ def step(model: Model, t0, t1, y: State) -> State:
     d_n = dx * jnp.sum(Pb * (zn1 - zn0))
     d_t = dx * jnp.sum(qb * (zt1 - zt0))
     d_f = dx * jnp.sum(q1 * S)
-    stored = 0.5 * dx * (P1 @ An(P1) - th * model.k_n * dt * P1 @ P1
-                         + q1 @ At(q1) - th * model.k_tau * dt * q1 @ q1)
+    AnP1 = An(P1)
+    stored = 0.5 * dx * (P1 @ AnP1 - th * model.k_n * dt * P1 @ P1
+                         + q1 @ Atq1 - th * model.k_tau * dt * q1 @ q1)
     if model.coupled:  # the reciprocal cross term (Betti): beta q.B P
         stored = stored + cpl * dx * q1 @ beta_operator(P1, dx)
     # the scheme's exact balance: ext = d(stored) + d_n + d_t + d_f + disc, with
     # disc = -dx sum dq S/2 - dx sum P_bar dgap (friction booked with q^{n+1}; the
     # complementarity gaps at the contact edges): both O(dt), shrinking with refinement
-    gap1 = An(P1) + h - cpl * beta_operator(q1, dx) - gamma1
+    gap1 = AnP1 + h - cpl * beta_operator(q1, dx) - gamma1
     gap0 = model.G @ P0 + model.C * P0 + f0 + zn0 - cpl * beta_operator(q0, dx) - gamma0
     disc = -0.5 * dx * jnp.sum((q1 - q0) * S) - dx * jnp.sum(Pb * (gap1 - gap0))
     energy = y.energy + jnp.stack([ext, d_n, d_t, d_f, disc])
