@@ -173,6 +173,36 @@ def test_resume_truncates_to_checkpoint_and_continues_identically(tmp_path):
         RunWriter.resume(p)
 
 
+def test_resume_rebuilds_a_file_whose_checkpoint_links_are_broken(tmp_path, monkeypatch):
+    """A SIGKILL inside a checkpoint's link update can leave HDF5's group index
+    inconsistent (seen once: "Couldn't delete link (record is not in B-tree)"). Resume
+    then rebuilds the file from its valid rows and checkpoint; the run ends identical."""
+    p = tmp_path / "run.h5"
+    w = write(p, 3)
+    t, ser, ft, fields, _ = chunk(3)  # flushed but not checkpointed: must be dropped
+    w.append_series(ser)
+    w.append_fields(ft, fields)
+    w.close(complete=False)
+    with h5py.File(p, "r+") as f:  # a stale second checkpoint group, as after a kill
+        f.copy("checkpoint", "checkpoint_new")
+        f["checkpoint_new"].attrs["step"] = np.int64(-1)
+    real_del = h5py.Group.__delitem__
+
+    def broken(self, name):
+        if "checkpoint" in str(name):
+            raise KeyError("Couldn't delete link (record is not in B-tree)")
+        return real_del(self, name)
+
+    monkeypatch.setattr(h5py.Group, "__delitem__", broken)
+    w, state, step, _ = RunWriter.resume(p, scenario_text=TOML)
+    monkeypatch.setattr(h5py.Group, "__delitem__", real_del)
+    assert step == 2 and (w.series_rows, w.field_rows) == (3 * ROWS, 3)
+    write(p, 2, start=3, writer=w).close(complete=True)
+    run = read_run(p)
+    assert_run_equals(run, 5)
+    assert run.attrs["grid"] == "uniform" and run.groups == GROUPS
+
+
 def test_resume_without_checkpoint_refused(tmp_path):
     p = tmp_path / "run.h5"
     write(p, 2, checkpoint=False).close(complete=False)

@@ -423,12 +423,19 @@ class RunWriter:
             ns, nf = int(g.attrs["series_rows"]), int(g.attrs["field_rows"])
             state = {n: g[n][()] for n in g}
             step, t = int(g.attrs["step"]), float(g.attrs["t_s"])
-            if g.name.lstrip("/") == _CKPT_NEW:
-                if _CKPT in f:
-                    del f[_CKPT]
-                f.move(_CKPT_NEW, _CKPT)
-            elif _CKPT_NEW in f:
-                del f[_CKPT_NEW]
+            try:
+                if g.name.lstrip("/") == _CKPT_NEW:
+                    if _CKPT in f:
+                        del f[_CKPT]
+                    f.move(_CKPT_NEW, _CKPT)
+                elif _CKPT_NEW in f:
+                    del f[_CKPT_NEW]
+            except (KeyError, OSError, RuntimeError):
+                # a kill inside a checkpoint's link update can leave the group index
+                # inconsistent ("record is not in B-tree"): rebuild the file from its
+                # valid rows and checkpoint instead of editing it in place
+                f.close()
+                return cls._rebuild(path, ns, nf, state, step, t)
             for n in list(f):
                 if n in SERIES:
                     f[n].resize((ns,))
@@ -442,6 +449,34 @@ class RunWriter:
         w = cls.__new__(cls)
         w._init_open(f, path)
         w.flush()
+        return w, state, step, t
+
+    @classmethod
+    def _rebuild(cls, path: str, ns: int, nf: int, state: dict, step: int, t: float):
+        """Write a fresh copy of `path` holding its first ns series rows, nf field rows
+        and the given checkpoint, replace `path` with it, and reopen it for writing."""
+        with h5py.File(path, "r") as f:
+            root = dict(f.attrs)
+            x = f["x_m"][()]
+            series = {n: f[n][:ns] for n in f if n in SERIES}
+            ftime = f["field_time_s"][:nf]
+            fields = {n: f[n][:nf] for n in f if n in FIELDS}
+        groups = {k[len("groups_"):]: float(v) for k, v in root.items() if k.startswith("groups_")}
+        extra = {k: v for k, v in root.items() if k not in _RESERVED and not k.startswith("groups_")}
+        tmp = path + ".rebuild"
+        w = cls(tmp, scenario_text=str(root["scenario_toml"]), version=str(root["viscoroll_version"]),
+                groups=groups, x_m=x, attrs=extra, overwrite=True)
+        w._f.attrs["created_utc"] = root.get("created_utc", w._f.attrs["created_utc"])
+        if ns:
+            w.append_series(series)
+        if nf:
+            w.append_fields(ftime, fields)
+        w.write_checkpoint(step, t, state)
+        w._f.close()
+        os.replace(tmp, path)
+        f = h5py.File(path, "r+")
+        w = cls.__new__(cls)
+        w._init_open(f, path)
         return w, state, step, t
 
 
