@@ -5,7 +5,8 @@ imports `transient`. Also the one home of the problem's parameters and their
 nondimensionalisation (`steady.params`).
 """
 
-from .params import Elastic, Groups, Layer, Problem, check_number, effective_modulus
+from .params import (Elastic, Groups, Layer, Problem, Prony, ScaledProny, Shift, ViscoLayer,
+                     check_number, effective_modulus)
 from . import reference
 from .shear import (PressureProfile, ShearSolution, hertz_profile, rigid_profile,
                     solve_shear, solve_shear_simplified)
@@ -16,6 +17,10 @@ __all__ = [
     "Groups",
     "Layer",
     "Problem",
+    "Prony",
+    "ScaledProny",
+    "Shift",
+    "ViscoLayer",
     "check_number",
     "effective_modulus",
     "reference",

@@ -27,6 +27,10 @@ from dataclasses import dataclass, field
 __all__ = [
     "Elastic",
     "Layer",
+    "Prony",
+    "Shift",
+    "ViscoLayer",
+    "ScaledProny",
     "Problem",
     "Groups",
     "check_number",
@@ -147,12 +151,280 @@ class Layer:
                              allow_inf=inf_ok, **pos),
             )
 
+    def visco(self) -> "ViscoLayer":
+        """The same layer as a `ViscoLayer`: one Maxwell branch per direction (or an
+        equilibrium spring where the viscosity is inf)."""
+        return ViscoLayer(self.thickness_m,
+                          Prony.maxwell(self.normal_modulus_Pa, self.normal_viscosity_Pa_s, "layer.normal"),
+                          Prony.maxwell(self.shear_modulus_Pa, self.shear_viscosity_Pa_s, "layer.shear"))
+
+
+@dataclass(frozen=True)
+class Prony:
+    """The layer's law in one direction (normal or shear) as a Prony series of the
+    relaxation modulus (generalised Maxwell / Wiechert model) with an optional dashpot
+    in parallel (docs/model.md section 1b). At a fixed base material point, with the
+    strain eps = v3/h (normal; shear alike with u3 and tau):
+
+        p = E_inf eps + sum_i sigma_i + eta_par d(eps)/dt,
+        d(sigma_i)/dt + sigma_i/tau_i = E_i d(eps)/dt        (one branch per i)
+
+    so the relaxation modulus is E(t) = E_inf + sum_i E_i exp(-t/tau_i) (+ eta_par
+    delta(t)). Special cases: the paper's Maxwell element (eq. 1.7: E_inf = 0, one
+    branch E_1 = lambda, tau_1 = eta/lambda), a purely elastic layer (E_inf only), the
+    standard linear solid (E_inf and one branch), Kelvin-Voigt (E_inf and eta_par).
+
+    equilibrium_modulus_Pa: E_inf >= 0 [Pa]; moduli_Pa: E_i > 0 [Pa];
+    relaxation_times_s: tau_i > 0 [s] (same length as moduli_Pa; both may be empty);
+    viscosity_Pa_s: eta_par >= 0 [Pa s] (the parallel dashpot; 0: none).
+    At least one of E_inf, E_i, eta_par must be positive. All finite.
+    """
+
+    equilibrium_modulus_Pa: float = 0.0
+    moduli_Pa: tuple = ()
+    relaxation_times_s: tuple = ()
+    viscosity_Pa_s: float = 0.0
+    name: str = field(default="layer.normal", compare=False)
+
+    def __post_init__(self):
+        n = self.name
+        set_ = lambda k, v: object.__setattr__(self, k, v)
+        set_("equilibrium_modulus_Pa", check_number(
+            f"{n}.equilibrium_modulus_Pa", self.equilibrium_modulus_Pa, "Pa", low=0.0))
+        set_("viscosity_Pa_s", check_number(f"{n}.viscosity_Pa_s", self.viscosity_Pa_s,
+                                            "Pa s", low=0.0))
+        for key, unit in (("moduli_Pa", "Pa"), ("relaxation_times_s", "s")):
+            vals = getattr(self, key)
+            if isinstance(vals, (str, bytes)) or not hasattr(vals, "__len__"):
+                raise ValueError(f"{n}.{key} = {vals!r}: must be a list of numbers > 0 [{unit}]")
+            set_(key, tuple(check_number(f"{n}.{key}[{i}]", v, unit, low=0.0, low_open=True)
+                            for i, v in enumerate(vals)))
+        if len(self.moduli_Pa) != len(self.relaxation_times_s):
+            raise ValueError(
+                f"{n}.moduli_Pa has {len(self.moduli_Pa)} entries and {n}.relaxation_times_s "
+                f"{len(self.relaxation_times_s)}: one relaxation time per modulus")
+        if self.equilibrium_modulus_Pa == 0 and not self.moduli_Pa and self.viscosity_Pa_s == 0:
+            raise ValueError(f"{n}: no stiffness (equilibrium_modulus_Pa = 0, no branches, "
+                             "viscosity_Pa_s = 0): give at least one of them > 0")
+
+    @classmethod
+    def maxwell(cls, modulus_Pa: float, viscosity_Pa_s: float, name: str = "layer.normal") -> "Prony":
+        """The paper's Maxwell element (eq. 1.7): spring lambda [Pa] in series with a
+        dashpot eta [Pa s]; eta = inf is the purely elastic layer (no branch)."""
+        lam = check_number(f"{name}.modulus_Pa", modulus_Pa, "Pa", low=0.0, low_open=True)
+        eta = check_number(f"{name}.viscosity_Pa_s", viscosity_Pa_s, "Pa s", low=0.0,
+                           low_open=True, allow_inf=True)
+        if math.isinf(eta):
+            return cls(equilibrium_modulus_Pa=lam, name=name)
+        return cls(moduli_Pa=(lam,), relaxation_times_s=(eta / lam,), name=name)
+
+    @property
+    def n_branches(self) -> int:
+        return len(self.moduli_Pa)
+
+    @property
+    def instantaneous_modulus_Pa(self) -> float:
+        """E_inf + sum E_i [Pa] (the parallel dashpot excluded; inf when eta_par > 0)."""
+        if self.viscosity_Pa_s > 0:
+            return math.inf
+        return self.equilibrium_modulus_Pa + sum(self.moduli_Pa)
+
+    @property
+    def is_solid(self) -> bool:
+        """True when the layer has an equilibrium modulus (bounded creep at rest)."""
+        return self.equilibrium_modulus_Pa > 0
+
+    def as_maxwell(self):
+        """(lambda [Pa], eta [Pa s]) when this law is the paper's Maxwell element
+        (eta = inf for a purely elastic layer), else None."""
+        if self.viscosity_Pa_s != 0:
+            return None
+        if self.n_branches == 0:
+            return (self.equilibrium_modulus_Pa, math.inf)
+        if self.n_branches == 1 and self.equilibrium_modulus_Pa == 0:
+            lam = self.moduli_Pa[0]
+            return (lam, lam * self.relaxation_times_s[0])
+        return None
+
+    def shifted(self, a_T: float) -> "Prony":
+        """Time-temperature superposition: every relaxation time (and the parallel
+        dashpot's viscosity, a modulus times a time) multiplied by a_T > 0."""
+        a_T = check_number(f"{self.name} shift factor a_T", a_T, "", low=0.0, low_open=True)
+        return Prony(self.equilibrium_modulus_Pa, self.moduli_Pa,
+                     tuple(t * a_T for t in self.relaxation_times_s),
+                     self.viscosity_Pa_s * a_T, name=self.name)
+
+    def relaxation_modulus(self, t_s):
+        """E(t) [Pa] at times t >= 0 [s] (without the parallel dashpot's delta)."""
+        import numpy as np
+
+        t = np.asarray(t_s, float)
+        out = np.full_like(t, self.equilibrium_modulus_Pa)
+        for E, tau in zip(self.moduli_Pa, self.relaxation_times_s):
+            out = out + E * np.exp(-t / tau)
+        return out
+
+    def complex_modulus(self, omega_rad_s):
+        """(E'(omega), E''(omega)) [Pa], storage and loss moduli at angular
+        frequencies omega [rad/s]: E' = E_inf + sum E_i w^2 tau^2/(1 + w^2 tau^2),
+        E'' = sum E_i w tau/(1 + w^2 tau^2) + eta_par w."""
+        import numpy as np
+
+        w = np.asarray(omega_rad_s, float)
+        Es = np.full_like(w, self.equilibrium_modulus_Pa)
+        El = self.viscosity_Pa_s * w
+        for E, tau in zip(self.moduli_Pa, self.relaxation_times_s):
+            wt = w * tau
+            Es = Es + E * wt**2 / (1 + wt**2)
+            El = El + E * wt / (1 + wt**2)
+        return Es, El
+
+
+_R_GAS = 8.314462618  # J/(mol K)
+_ZERO_C_K = 273.15
+
+
+@dataclass(frozen=True)
+class Shift:
+    """Time-temperature superposition (docs/model.md section 1b): every relaxation
+    time at temperature T is its value at the reference temperature times a_T(T).
+
+    model "WLF":       log10 a_T = -C1 (T - T_ref)/(C2 + T - T_ref)   (C1 [-], C2 [K])
+    model "arrhenius": ln a_T = (E_a/R_gas) (1/T - 1/T_ref), T in kelvin (E_a [J/mol])
+    reference_temperature_C: T_ref [degC].
+    """
+
+    model: str
+    reference_temperature_C: float
+    C1: float | None = None
+    C2: float | None = None
+    activation_energy_J_per_mol: float | None = None
+
+    def __post_init__(self):
+        models = ("WLF", "arrhenius")
+        if self.model not in models:
+            raise ValueError(f"layer.shift.model = {self.model!r}: must be one of {', '.join(models)}")
+        object.__setattr__(self, "reference_temperature_C", check_number(
+            "layer.shift.reference_temperature_C", self.reference_temperature_C, "degC",
+            low=-_ZERO_C_K, low_open=True))
+        need = ("C1", "C2") if self.model == "WLF" else ("activation_energy_J_per_mol",)
+        other = ("activation_energy_J_per_mol",) if self.model == "WLF" else ("C1", "C2")
+        for k in need:
+            if getattr(self, k) is None:
+                raise ValueError(f"layer.shift.{k}: required with model = {self.model!r}")
+        for k in other:
+            if getattr(self, k) is not None:
+                raise ValueError(f"layer.shift.{k} = {getattr(self, k)!r}: not a parameter of "
+                                 f"model = {self.model!r}")
+        if self.model == "WLF":
+            object.__setattr__(self, "C1", check_number("layer.shift.C1", self.C1, "", low=0.0))
+            object.__setattr__(self, "C2", check_number("layer.shift.C2", self.C2, "K",
+                                                        low=0.0, low_open=True))
+        else:
+            object.__setattr__(self, "activation_energy_J_per_mol", check_number(
+                "layer.shift.activation_energy_J_per_mol", self.activation_energy_J_per_mol,
+                "J/mol", low=0.0))
+
+    def a_T(self, temperature_C: float) -> float:
+        """The shift factor a_T > 0 at temperature T [degC]; ValueError outside the
+        model's range (WLF: T > T_ref - C2)."""
+        T = check_number("layer.temperature_C", temperature_C, "degC", low=-_ZERO_C_K, low_open=True)
+        dT = T - self.reference_temperature_C
+        if self.model == "WLF":
+            if self.C2 + dT <= 0:
+                raise ValueError(
+                    f"layer.temperature_C = {T:g} degC: outside the WLF range (T > T_ref - C2 = "
+                    f"{self.reference_temperature_C - self.C2:g} degC)")
+            log10a = -self.C1 * dT / (self.C2 + dT)
+            a = 10.0**log10a
+        else:
+            a = math.exp(self.activation_energy_J_per_mol / _R_GAS
+                         * (1.0 / (T + _ZERO_C_K) - 1.0 / (self.reference_temperature_C + _ZERO_C_K)))
+        if not (0.0 < a < math.inf):
+            raise ValueError(f"layer.temperature_C = {T:g} degC: the shift factor a_T = {a:g} "
+                             "under- or overflows; the temperature is too far from the reference")
+        return a
+
+
+@dataclass(frozen=True)
+class ViscoLayer:
+    """A thin coating with a general visco-elastic law per direction (docs/model.md
+    section 1b), one Winkler element per base point, as `Layer` is for the paper's
+    Maxwell law (which `Layer.visco()` maps onto this class).
+
+    thickness_m: h > 0 [m]; normal, shear: `Prony` laws at the reference temperature;
+    shift: `Shift` or None; temperature_C: the layer's temperature [degC] (required
+    with a shift, not allowed without one).
+    """
+
+    thickness_m: float
+    normal: Prony
+    shear: Prony
+    shift: Shift | None = None
+    temperature_C: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "thickness_m", check_number(
+            "layer.thickness_m", self.thickness_m, "m", low=0.0, low_open=True))
+        for key in ("normal", "shear"):
+            if not isinstance(getattr(self, key), Prony):
+                raise ValueError(f"layer.{key} = {getattr(self, key)!r}: must be a steady.params.Prony")
+        if self.shift is not None and not isinstance(self.shift, Shift):
+            raise ValueError(f"layer.shift = {self.shift!r}: must be a steady.params.Shift or None")
+        if self.shift is not None and self.temperature_C is None:
+            raise ValueError("layer.temperature_C: required with [layer.shift] (the layer's "
+                             "temperature in degC)")
+        if self.shift is None and self.temperature_C is not None:
+            raise ValueError(f"layer.temperature_C = {self.temperature_C!r} degC: has no effect "
+                             "without a [layer.shift] table (WLF or arrhenius)")
+        if self.shift is not None:
+            self.shift.a_T(self.temperature_C)  # validates the temperature's range
+
+    @property
+    def a_T(self) -> float:
+        """Shift factor at the layer's temperature (1 without a shift)."""
+        return 1.0 if self.shift is None else self.shift.a_T(self.temperature_C)
+
+    def effective(self) -> "ViscoLayer":
+        """The layer at its temperature: relaxation times times a_T, no shift left."""
+        if self.shift is None:
+            return self
+        a = self.a_T
+        return ViscoLayer(self.thickness_m, self.normal.shifted(a), self.shear.shifted(a))
+
+    def as_maxwell(self) -> "Layer | None":
+        """The equivalent paper `Layer` (Maxwell in both directions, at the layer's
+        temperature), or None."""
+        eff = self.effective()
+        n, s = eff.normal.as_maxwell(), eff.shear.as_maxwell()
+        if n is None or s is None:
+            return None
+        return Layer(eff.thickness_m, n[0], n[1], s[0], s[1])
+
+
+@dataclass(frozen=True)
+class ScaledProny:
+    """A `Prony` law in the simulators' scaled units (docs/model.md section 1b):
+    P = e_inf (v3/R) + sum_i S_i + visc d(v3/R)/dt, dS_i/dt + S_i/tau_i = e_i d(v3/R)/dt,
+    with P = 2p/(pi E*) (q likewise in shear), e = E/s and visc = eta_par/s, where
+    s = h pi E*/(2R) [Pa]. So the paper's Maxwell constants are C = 1/e_1 and
+    k_n = 1/(e_1 tau_1) = C/tau_1 [1/s] (and K = k_n R/V).
+
+    e_inf [-], e (n,) [-], tau (n,) [s] (temperature shift applied), visc [s].
+    """
+
+    e_inf: float
+    e: tuple
+    tau: tuple
+    visc: float
+
 
 @dataclass(frozen=True)
 class Problem:
     """A dimensional problem: cylinder on a coated base, in SI units.
 
-    radius_m: R > 0 [m]; cylinder, base: `Elastic`; layer: `Layer` or None (bare
+    radius_m: R > 0 [m]; cylinder, base: `Elastic`; layer: `Layer` (the paper's
+    Maxwell law), `ViscoLayer` (a general Prony law per direction) or None (bare
     half-plane); friction_coefficient: mu >= 0 [-]; normal_load_N_per_m: w > 0
     [N/m] and velocity_m_per_s: V > 0 [m/s], the steady load and rolling speed
     (optional: transient runs carry their own w(t), V(t) and pass them to `groups`).
@@ -161,7 +433,7 @@ class Problem:
     radius_m: float
     cylinder: Elastic
     base: Elastic
-    layer: Layer | None
+    layer: "Layer | ViscoLayer | None"
     friction_coefficient: float
     normal_load_N_per_m: float | None = None
     velocity_m_per_s: float | None = None
@@ -170,8 +442,9 @@ class Problem:
         for key, kind in (("cylinder", Elastic), ("base", Elastic)):
             if not isinstance(getattr(self, key), kind):
                 raise ValueError(f"{key} = {getattr(self, key)!r}: must be a steady.params.Elastic")
-        if self.layer is not None and not isinstance(self.layer, Layer):
-            raise ValueError(f"layer = {self.layer!r}: must be a steady.params.Layer or None")
+        if self.layer is not None and not isinstance(self.layer, (Layer, ViscoLayer)):
+            raise ValueError(f"layer = {self.layer!r}: must be a steady.params.Layer, "
+                             "ViscoLayer or None")
         object.__setattr__(self, "radius_m", check_number(
             "cylinder.radius_m", self.radius_m, "m", low=0.0, low_open=True))
         object.__setattr__(self, "friction_coefficient", check_number(
@@ -208,6 +481,11 @@ class Problem:
         lay = self.layer
         if lay is None:
             return dict(C=0.0, C1=0.0, k_n=0.0, k_tau=0.0)
+        if isinstance(lay, ViscoLayer):
+            lay = lay.as_maxwell()
+            if lay is None:
+                raise ValueError("layer: a general visco-elastic law has no Maxwell groups "
+                                 "(C, K, C1, K1); use Problem.scaled_layer()")
         s = lay.thickness_m * math.pi * self.E_star / 2.0
         R = self.radius_m
         return dict(
@@ -216,6 +494,35 @@ class Problem:
             k_n=s / (R * lay.normal_viscosity_Pa_s),
             k_tau=s / (R * lay.shear_viscosity_Pa_s),
         )
+
+    @property
+    def is_maxwell(self) -> bool:
+        """True when the layer is absent or the paper's Maxwell law (in both
+        directions, at its temperature): the paper's groups K, C, K1, C1 apply."""
+        lay = self.layer
+        return not isinstance(lay, ViscoLayer) or lay.as_maxwell() is not None
+
+    def visco_layer(self) -> "ViscoLayer | None":
+        """The layer as a `ViscoLayer` at its temperature (shift applied), or None."""
+        lay = self.layer
+        if lay is None:
+            return None
+        return (lay.visco() if isinstance(lay, Layer) else lay).effective()
+
+    def scaled_layer(self) -> "tuple[ScaledProny, ScaledProny] | None":
+        """(normal, shear) laws in scaled units (`ScaledProny`, docs/model.md section
+        1b), the temperature shift applied; None without a layer."""
+        lay = self.visco_layer()
+        if lay is None:
+            return None
+        s = lay.thickness_m * math.pi * self.E_star / (2.0 * self.radius_m)  # [Pa]: P = (E/s) (v3/R)
+
+        def one(pr: Prony) -> ScaledProny:
+            return ScaledProny(e_inf=pr.equilibrium_modulus_Pa / s,
+                               e=tuple(E / s for E in pr.moduli_Pa),
+                               tau=tuple(pr.relaxation_times_s), visc=pr.viscosity_Pa_s / s)
+
+        return one(lay.normal), one(lay.shear)
 
     def groups(self, velocity_m_per_s: float | None = None,
                normal_load_N_per_m: float | None = None) -> "Groups":
