@@ -32,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     plot_cli.register(sub)
     study_cli.register(sub)
+    from transient import layer_cli; layer_cli.register(sub)  # noqa: E702  `layer fit` (docs/fit.md)
 
     r = sub.add_parser("run", help="run a transient scenario (TOML) and write its HDF5 history",
                        description="Run a transient scenario and write the time history to HDF5; "
