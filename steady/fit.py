@@ -67,8 +67,14 @@ _ZERO_C_K = 273.15
 class FitInputError(ValueError):
     """Bad fit input: `.problems` holds one line per problem."""
 
+    MAX_LINES = 20
+
     def __init__(self, problems: list[str]):
-        self.problems = list(problems)
+        problems = list(problems)
+        if len(problems) > self.MAX_LINES:
+            problems = problems[:self.MAX_LINES] + [f"... and {len(problems) - self.MAX_LINES} "
+                                                    "more problems"]
+        self.problems = problems
         super().__init__("\n".join(self.problems))
 
 
@@ -475,6 +481,8 @@ def fit_dma(curves: list[DMACurve], *, reference_temperature_C: float | None = N
     curves = list(curves)
     temps = [c.temperature_C for c in curves]
     shift, T_ref, logs = None, None, {}
+    if len(curves) == 2:
+        fit_wlf(temps, [0.0, 0.0], temps[0])      # raises: a WLF fit needs 3 temperatures
     if len(curves) > 1:
         if reference_temperature_C is None:
             med = float(np.median(temps))
@@ -595,11 +603,14 @@ def maxwell_rolling_model(problem: Problem, load_N_per_m: float, *, elastic: boo
     `steady.solve_normal` at the groups of eq. 2.1 and 2.3: C = h pi E*/(2 R lambda_n),
     K = h pi E*/(2 V eta_n), W = 2 w/(pi R E*); width = 2 D R. The problem's geometry,
     bodies and layer thickness are used; its layer constants are not (they are the
-    start of the fit). elastic=False: rigid bodies (paper eq. 2.5).
+    start of the fit). elastic=False: rigid bodies, paper eq. 2.5 in closed form
+    (`_rigid_mu_R`, which `solve_normal(elastic=False)` reproduces, tested).
     """
     from .normal import DEFAULT_N, solve_normal
 
     lay = problem.layer
+    if hasattr(lay, "as_maxwell") and not hasattr(lay, "normal_modulus_Pa"):
+        lay = lay.as_maxwell() or lay
     if lay is None:
         raise FitInputError(["layer: the base scenario has no layer to fit"])
     w = check_number("normal_load_N_per_m", load_N_per_m, "N/m", low=0.0, low_open=True)
@@ -613,9 +624,14 @@ def maxwell_rolling_model(problem: Problem, load_N_per_m: float, *, elastic: boo
         C = s / (R * lam)
         mu, width = [], []
         for v in np.asarray(V, float):
-            sol = solve_normal(s / (v * eta), C, W=W, elastic=elastic, n=n)
-            mu.append(sol.mu_R)
-            width.append(2.0 * sol.D * R)
+            K = s / (v * eta)
+            if elastic:
+                sol = solve_normal(K, C, W=W, elastic=True, n=n)
+                m, D = sol.mu_R, sol.D
+            else:
+                m, D = _rigid_mu_R(K, C, W)
+            mu.append(m)
+            width.append(2.0 * D * R)
         return np.array(mu), np.array(width)
 
     def diagnose(params: dict, V, mu, width) -> list[str]:
@@ -639,6 +655,42 @@ def maxwell_rolling_model(problem: Problem, load_N_per_m: float, *, elastic: boo
 
     model.diagnose = diagnose
     return model
+
+
+def _rigid_mu_R(K: float, C: float, W: float) -> tuple[float, float]:
+    """(mu_R, D) of the rigid cylinder on the Maxwell layer (paper eq. 2.5) at load W.
+
+    With De = C/(K D), c = coth(1/De) and L = c - De (docs/model.md section 5.2),
+    P = (D/K)[c + xi - exp(xi/De)/sinh(1/De)] on xi in [-1, 1], so
+        I0 = int P dxi = 2 (D/K) L,   I1 = int xi P dxi = 2 (D/K)(1/3 - De c + De^2),
+    W = D I0 and M = D^2 (I1 + L I0) (the moment of `solve_normal`), hence
+        mu_R = M/W = D (L + (1/3 - De c + De^2)/L).
+    For De > 10 the bracket cancels; its series in x = 1/De is used there:
+    1/3 - De c + De^2 = x^2/45 - 2 x^4/945 + x^6/4725 - ... . D from W = 2 D^2 L/K by
+    brentq in ln D, bracketed below by the viscous and Winkler limits (L <= 1 and
+    L <= 1/(3 De) give D >= sqrt(K W/2) and D >= (3 C W/2)^(1/3)).
+    """
+    from scipy.optimize import brentq
+
+    from .reference import rigid_shift
+
+    def lnW(lnD):
+        D = math.exp(lnD)
+        return math.log(2.0 * D * D * rigid_shift(K, C, D) / K) - math.log(W)
+
+    lo = math.log(max(math.sqrt(K * W / 2.0), (1.5 * C * W) ** (1.0 / 3.0)))
+    hi = lo + 0.5
+    while lnW(hi) < 0:
+        hi += 0.5
+    D = math.exp(brentq(lnW, lo, hi, xtol=1e-15, rtol=1e-14))
+    De = C / (K * D)
+    L = rigid_shift(K, C, D)
+    if De > 10.0:
+        x2 = 1.0 / De**2
+        bracket = x2 / 45.0 - 2.0 * x2**2 / 945.0 + x2**3 / 4725.0
+    else:
+        bracket = 1.0 / 3.0 - De / math.tanh(1.0 / De) + De**2
+    return D * (L + bracket / L), D
 
 
 DE_LOW, DE_HIGH = 0.1, 10.0   # Deborah numbers bounding the Maxwell law's transition
