@@ -644,8 +644,8 @@ def maxwell_rolling_model(problem: Problem, load_N_per_m: float, *, elastic: boo
         if De.max() < DE_LOW:
             return [f"every speed is in the viscous regime (De = V tau/a from {De.min():.3g} to "
                     f"{De.max():.3g} < {DE_LOW:g}, tau = eta_n/lambda_n = {tau:.3g} s): mu_R "
-                    "depends on normal_viscosity_Pa_s only; measure faster, up to "
-                    f"De ~ 1 (V ~ {V[-1] / De[-1]:.3g} m/s)"]
+                    "depends on normal_viscosity_Pa_s only; measure faster, up to De ~ 1 "
+                    "(the contact shrinks as the speed rises)"]
         if De.min() > DE_HIGH:
             return [f"every speed is in the elastic regime (De = V tau/a from {De.min():.3g} to "
                     f"{De.max():.3g} > {DE_HIGH:g}, tau = eta_n/lambda_n = {tau:.3g} s): mu_R "
