@@ -8,6 +8,7 @@ nondimensionalisation (`steady.params`).
 from .params import (Elastic, Groups, Layer, Problem, Prony, ScaledProny, Shift, ViscoLayer,
                      check_number, effective_modulus)
 from . import reference
+from . import fit
 from .shear import (PressureProfile, ShearSolution, hertz_profile, rigid_profile,
                     solve_shear, solve_shear_simplified)
 from .normal import DEFAULT_N, NormalSolution, solve_normal
@@ -24,6 +25,7 @@ __all__ = [
     "check_number",
     "effective_modulus",
     "reference",
+    "fit",
     "NormalSolution",
     "solve_normal",
     "DEFAULT_N",

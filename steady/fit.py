@@ -556,7 +556,8 @@ def layer_toml(normal: Prony | None, shear: Prony | None, shift: Shift | None = 
 class RollingData:
     """A measured rolling-friction curve: speed V (n,) [m/s] increasing; mu_R (n,) [-]
     > 0, the rolling friction coefficient m/(w R) (rolling moment per length over load
-    times radius, docs/model.md section 4); contact_width_m (n,) [m] (a + b) or None."""
+    times radius, docs/model.md section 3, paper eq. 4.2); contact_width_m (n,) [m]
+    (a + b) or None."""
 
     speed_m_per_s: np.ndarray
     mu_R: np.ndarray
@@ -608,9 +609,7 @@ def maxwell_rolling_model(problem: Problem, load_N_per_m: float, *, elastic: boo
     """
     from .normal import DEFAULT_N, solve_normal
 
-    lay = problem.layer
-    if hasattr(lay, "as_maxwell") and not hasattr(lay, "normal_modulus_Pa"):
-        lay = lay.as_maxwell() or lay
+    lay = problem.layer           # a Layer or ViscoLayer: only its thickness is used
     if lay is None:
         raise FitInputError(["layer: the base scenario has no layer to fit"])
     w = check_number("normal_load_N_per_m", load_N_per_m, "N/m", low=0.0, low_open=True)
@@ -660,7 +659,8 @@ def maxwell_rolling_model(problem: Problem, load_N_per_m: float, *, elastic: boo
 def _rigid_mu_R(K: float, C: float, W: float) -> tuple[float, float]:
     """(mu_R, D) of the rigid cylinder on the Maxwell layer (paper eq. 2.5) at load W.
 
-    With De = C/(K D), c = coth(1/De) and L = c - De (docs/model.md section 5.2),
+    With De = C/(K D), c = coth(1/De) and L = c - De (paper eq. 2.5, docs/model.md
+    section 5 item 2),
     P = (D/K)[c + xi - exp(xi/De)/sinh(1/De)] on xi in [-1, 1], so
         I0 = int P dxi = 2 (D/K) L,   I1 = int xi P dxi = 2 (D/K)(1/3 - De c + De^2),
     W = D I0 and M = D^2 (I1 + L I0) (the moment of `solve_normal`), hence

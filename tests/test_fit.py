@@ -127,6 +127,14 @@ def test_toml_parses_into_the_params():
     assert lay.a_T == pytest.approx(WLF.a_T(35.0), rel=1e-3)
 
 
+def test_steady_fit_does_not_import_transient():
+    import subprocess
+    import sys
+    code = ("import sys, steady.fit; "
+            "sys.exit(1 if any(m.split('.')[0] in ('transient', 'jax') for m in sys.modules) else 0)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
 # --- CLI: DMA ------------------------------------------------------------------------------
 
 def test_cli_dma_writes_both_directions(tmp_path, capsys):
