@@ -54,6 +54,7 @@ __all__ = [
     "RollingFit",
     "read_rolling_csv",
     "maxwell_rolling_model",
+    "prony_rolling_model",
     "fit_rolling_friction",
     "layer_toml",
     "MIN_POINTS",
@@ -691,6 +692,69 @@ def _rigid_mu_R(K: float, C: float, W: float) -> tuple[float, float]:
     else:
         bracket = 1.0 / 3.0 - De / math.tanh(1.0 / De) + De**2
     return D * (L + bracket / L), D
+
+
+def prony_rolling_model(problem: Problem, load_N_per_m: float, *, elastic: bool = True,
+                        n: int | None = None) -> Model:
+    """A general (Prony) normal law as a model for `fit_rolling_friction`.
+
+    The base layer's normal law at its temperature (shift applied) keeps its shape; the
+    fit scales it: params {"shift_factor": a (every relaxation time, and the parallel
+    dashpot's viscosity, times a: time-temperature superposition, e.g. the rig's
+    unknown effective temperature), "modulus_scale": k (E_inf, every E_i and the
+    parallel viscosity times k)}. Start both at 1. Solved by the general-law steady
+    solver `steady.layer_normal.solve_layer_normal` (elastic bodies; elastic=False: the
+    rigid cylinder on the Winkler layer in closed form, `steady.reference.rigid_winkler`)
+    at V/R and W = 2 w/(pi R E*); width = 2 D R. `law_at(params)` gives the scaled
+    `Prony`. The diagnose warns when the measured mu_R is largest at an end of the
+    speed range (a solid's mu_R has a peak where the passage time meets a relaxation
+    time; on one side of it a and k act nearly as one).
+    """
+    import dataclasses
+
+    from .layer_normal import solve_layer_normal   # the general-law steady solver
+    from .reference import rigid_winkler
+    from .normal import DEFAULT_N
+    from .params import ViscoLayer
+
+    lay = problem.visco_layer()
+    if lay is None:
+        raise FitInputError(["layer: the base scenario has no layer to fit"])
+    w = check_number("normal_load_N_per_m", load_N_per_m, "N/m", low=0.0, low_open=True)
+    R = problem.radius_m
+    W = 2.0 * w / (math.pi * R * problem.E_star)
+    n = DEFAULT_N if n is None else n
+    base = lay.normal
+
+    def law_at(params: dict) -> Prony:
+        a, k = params["shift_factor"], params["modulus_scale"]
+        return Prony(base.equilibrium_modulus_Pa * k, tuple(E * k for E in base.moduli_Pa),
+                     tuple(t * a for t in base.relaxation_times_s),
+                     base.viscosity_Pa_s * k * a, name="layer.normal")
+
+    def model(params: dict, V: np.ndarray):
+        pr = dataclasses.replace(problem, layer=ViscoLayer(lay.thickness_m, law_at(params),
+                                                           lay.shear))
+        scaled = pr.scaled_layer()[0]
+        mu, width = [], []
+        for v in np.asarray(V, float):
+            sol = (solve_layer_normal(scaled, v / R, W=W, elastic=True, n=n) if elastic
+                   else rigid_winkler(scaled, v / R, W=W))
+            mu.append(sol.mu_R)
+            width.append(2.0 * sol.D * R)
+        return np.array(mu), np.array(width)
+
+    def diagnose(params: dict, V, mu, width) -> list[str]:
+        k = int(np.argmax(mu))
+        if k in (0, len(V) - 1):
+            return [f"the fitted mu_R is largest at the {'lowest' if k == 0 else 'highest'} speed "
+                    f"({V[k]:g} m/s): the speed range lies on one side of the mu_R peak, where "
+                    "shift_factor and modulus_scale act nearly as one"]
+        return []
+
+    model.diagnose = diagnose
+    model.law_at = law_at
+    return model
 
 
 DE_LOW, DE_HIGH = 0.1, 10.0   # Deborah numbers bounding the Maxwell law's transition

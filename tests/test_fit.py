@@ -364,3 +364,106 @@ def test_example_rolling_data_elastic_bodies(tmp_path, capsys):
         lo, hi = s["ci95"][k]
         assert lo < getattr(lay, k) < hi, (k, lo, hi)
     assert s["warnings"] == []
+
+
+# --- the general law (needs the general-law steady solver, steady.layer_normal) ------------
+
+RUBBER_SHEAR = Prony(1.7e6, (1.3e6, 2.7e6, 6.7e6, 2e7), (1e-2, 1e-3, 1e-4, 1e-5),
+                     name="layer.shear")
+STEEL = dict(youngs_modulus_Pa=210e9, poisson_ratio=0.3)
+RUBBER_ROLL_TOML = """
+[cylinder]
+radius_m = 0.05
+youngs_modulus_Pa = 210e9
+poisson_ratio = 0.3
+[base]
+youngs_modulus_Pa = 210e9
+poisson_ratio = 0.3
+[layer]
+thickness_m = 2e-3
+[layer.normal]
+equilibrium_modulus_Pa = 5e6
+moduli_Pa = [4e6, 8e6, 2e7, 6e7]
+relaxation_times_s = [1e-2, 1e-3, 1e-4, 1e-5]
+[layer.shear]
+equilibrium_modulus_Pa = 1.7e6
+moduli_Pa = [1.3e6, 2.7e6, 6.7e6, 2e7]
+relaxation_times_s = [1e-2, 1e-3, 1e-4, 1e-5]
+[friction]
+coefficient = 0.3
+[motion]
+time_s = [0.0, 0.01]
+normal_load_N_per_m = [1e4, 1e4]
+velocity_m_per_s = [1.0, 1.0]
+tangential_force_N_per_m = [0.0, 0.0]
+[output]
+field_interval_s = 0.01
+"""
+
+
+@pytest.fixture(scope="module")
+def rubber_roll():
+    """A steel roll (R = 0.05 m) with a 2 mm cover of the representative rubber at
+    w = 1e4 N/m, rigid bodies (the cover is ~1e3 times more compliant than the steel)."""
+    pytest.importorskip("steady.layer_normal")
+    from steady.fit import prony_rolling_model
+    from steady.params import Elastic, Problem
+
+    pr = Problem(0.05, Elastic(**STEEL, name="cylinder"), Elastic(**STEEL, name="base"),
+                 ViscoLayer(2e-3, RUBBER, RUBBER_SHEAR), 0.3)
+    return pr, prony_rolling_model(pr, 1e4, elastic=False)
+
+
+def test_prony_model_of_one_branch_is_the_maxwell_model(rig):
+    pytest.importorskip("steady.layer_normal")
+    from steady.fit import prony_rolling_model
+    import dataclasses
+    pr, w, truth, maxwell, measured = rig
+    visco = dataclasses.replace(pr, layer=pr.layer.visco())
+    model = prony_rolling_model(visco, w, elastic=False)
+    mu, wd = model(dict(shift_factor=1.0, modulus_scale=1.0), measured.speed_m_per_s)
+    assert _rel(mu, measured.mu_R) < 1e-6 and _rel(wd, measured.contact_width_m) < 1e-6
+
+
+def test_prony_rolling_fit_recovers_shift_and_scale(rubber_roll):
+    pr, model = rubber_roll
+    truth = dict(shift_factor=3.0, modulus_scale=1.2)
+    V = np.logspace(-1, 2.5, 8)                  # across the bell's peak (~1 m/s)
+    mu, wd = model(truth, V)
+    assert 0 < np.argmax(mu) < V.size - 1
+    fit = fit_rolling_friction(RollingData(V, mu), model,
+                               dict(shift_factor=1.0, modulus_scale=1.0))
+    for k, v in truth.items():
+        assert fit.values[k] == pytest.approx(v, rel=1e-6), k
+    assert fit.warnings == ()
+    V1 = np.logspace(1.5, 3, 5)                  # above the peak only
+    mu1, _ = model(truth, V1)
+    fit1 = fit_rolling_friction(RollingData(V1, mu1), model,
+                                dict(shift_factor=1.0, modulus_scale=1.0))
+    assert any("one side of the mu_R peak" in m for m in fit1.warnings)
+
+
+def test_cli_rolling_fit_of_a_prony_layer(tmp_path, capsys, rubber_roll):
+    pr, model = rubber_roll
+    try:
+        load_scenario(RUBBER_ROLL_TOML)
+    except ValueError:
+        pytest.skip("the scenario parser does not read [layer.normal] tables yet")
+    V = np.logspace(-1, 2.5, 6)
+    mu, wd = model(dict(shift_factor=0.5, modulus_scale=0.8), V)
+    csv = tmp_path / "mu.csv"
+    csv.write_text("speed_m_per_s,mu_R,contact_width_m\n"
+                   + "".join(f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(V, mu, wd)))
+    base = tmp_path / "rubber.toml"
+    base.write_text(RUBBER_ROLL_TOML)
+    out = tmp_path / "layer.toml"
+    assert main(["layer", "fit", "--rolling-friction", str(csv), "--scenario", str(base),
+                 "--rigid-bodies", "--out", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["values"]["shift_factor"] == pytest.approx(0.5, rel=1e-6)
+    assert s["values"]["modulus_scale"] == pytest.approx(0.8, rel=1e-6)
+    d = tomllib.loads(out.read_text())["layer"]
+    n = Prony(**d["normal"])
+    assert n.relaxation_times_s == pytest.approx([t * 0.5 for t in RUBBER.relaxation_times_s],
+                                                 rel=1e-6)
+    assert n.equilibrium_modulus_Pa == pytest.approx(0.8 * 5e6, rel=1e-6)

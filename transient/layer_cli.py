@@ -209,8 +209,11 @@ def _plot_dma(fit, path) -> None:
 # --- rolling friction -----------------------------------------------------------------
 
 def _fit_rolling(args, out: Path) -> int:
-    from steady.fit import fit_rolling_friction, maxwell_rolling_model, read_rolling_csv
-    from steady.params import Layer, ViscoLayer
+    """The paper's Maxwell law (lambda_n, eta_n) when the base layer is one; a general
+    law (a [layer.normal] Prony table) is scaled instead (shift_factor, modulus_scale:
+    `steady.fit.prony_rolling_model`, through the general-law steady solver)."""
+    from steady.fit import (fit_rolling_friction, layer_toml, maxwell_rolling_model,
+                            prony_rolling_model, read_rolling_csv)
     from transient.scenario import load_scenario
 
     if args.scenario is None:
@@ -219,26 +222,28 @@ def _fit_rolling(args, out: Path) -> int:
     data = read_rolling_csv(args.rolling_friction)
     scn = load_scenario(args.scenario)
     pr = scn.problem
-    lay = pr.layer
-    if isinstance(lay, ViscoLayer):
-        lay = lay.as_maxwell()
-    if not isinstance(lay, Layer):
-        raise ValueError(f"{args.scenario}: [layer] must be the paper's Maxwell law "
-                         "(normal_modulus_Pa, normal_viscosity_Pa_s ...) for this fit")
-    if math.isinf(lay.normal_viscosity_Pa_s):
-        raise ValueError(f"{args.scenario}: layer.normal_viscosity_Pa_s = inf: a purely elastic "
-                         "start has no rolling friction; give a finite start value")
+    if pr.layer is None:
+        raise ValueError(f"{args.scenario}: no [layer] to fit")
     w = args.load_N_per_m
     if w is None:
         w = float(scn.normal_load_N_per_m[-1]) or float(scn.peak_load)
-    model = maxwell_rolling_model(pr, w, elastic=not args.rigid_bodies)
-    start = dict(normal_modulus_Pa=lay.normal_modulus_Pa,
-                 normal_viscosity_Pa_s=lay.normal_viscosity_Pa_s)
+    maxwell = pr.visco_layer().as_maxwell()
+    if maxwell is not None:
+        if math.isinf(maxwell.normal_viscosity_Pa_s):
+            raise ValueError(f"{args.scenario}: layer.normal_viscosity_Pa_s = inf: a purely "
+                             "elastic start has no rolling friction; give a finite start value")
+        model = maxwell_rolling_model(pr, w, elastic=not args.rigid_bodies)
+        start = dict(normal_modulus_Pa=maxwell.normal_modulus_Pa,
+                     normal_viscosity_Pa_s=maxwell.normal_viscosity_Pa_s)
+        law_name = "the paper's Maxwell law"
+    else:
+        model = prony_rolling_model(pr, w, elastic=not args.rigid_bodies)
+        start = dict(shift_factor=1.0, modulus_scale=1.0)
+        law_name = "the base's Prony law, scaled"
     fit = fit_rolling_friction(data, model, start, use_width=not args.no_width)
-    lam, eta = fit.values["normal_modulus_Pa"], fit.values["normal_viscosity_Pa_s"]
     used_w = data.contact_width_m is not None and not args.no_width
     lines = [f"viscoroll layer fit --rolling-friction {args.rolling_friction} --scenario "
-             f"{args.scenario}: the paper's Maxwell law, {'rigid' if args.rigid_bodies else 'elastic'}"
+             f"{args.scenario}: {law_name}, {'rigid' if args.rigid_bodies else 'elastic'}"
              f" bodies, w = {w:g} N/m, {data.speed_m_per_s.size} speeds"
              + (" with contact width" if used_w else "")]
     for k in fit.names:
@@ -249,14 +254,22 @@ def _fit_rolling(args, out: Path) -> int:
                  f"{fit.condition_number:.3g}, rms residual ln(model/measured) = "
                  f"{fit.rms_residual:.3g} ({fit.dof} dof)")
     lines.append("best determined: " + " * ".join(f"{k}^{e:.3g}" for k, e in fit.determined.items()))
-    lines += [f"WARNING: {m}" for m in fit.warnings]
-    text = "\n".join(f"# {ln}" for ln in lines) + "\n[layer]\n" + "\n".join([
-        f"thickness_m = {lay.thickness_m!r}",
-        f"normal_modulus_Pa = {lam!r}",
-        f"normal_viscosity_Pa_s = {eta!r}",
-        f"shear_modulus_Pa = {lay.shear_modulus_Pa!r}      # from {args.scenario}, not fitted",
-        f"shear_viscosity_Pa_s = {lay.shear_viscosity_Pa_s!r}  # from {args.scenario}, not fitted",
-    ]) + "\n"
+    head = lines + [f"WARNING: {m}" for m in fit.warnings]
+    lay = pr.visco_layer()
+    if maxwell is not None:
+        text = "\n".join(f"# {ln}" for ln in head) + "\n[layer]\n" + "\n".join([
+            f"thickness_m = {lay.thickness_m!r}",
+            f"normal_modulus_Pa = {fit.values['normal_modulus_Pa']!r}",
+            f"normal_viscosity_Pa_s = {fit.values['normal_viscosity_Pa_s']!r}",
+            f"shear_modulus_Pa = {maxwell.shear_modulus_Pa!r}      # from {args.scenario}, not fitted",
+            f"shear_viscosity_Pa_s = {maxwell.shear_viscosity_Pa_s!r}  # from {args.scenario}, "
+            "not fitted"]) + "\n"
+    else:
+        head.append("[layer.normal]: the base law at its temperature, times shift_factor in "
+                    f"every relaxation time and modulus_scale in every modulus; [layer.shear] "
+                    f"from {args.scenario} at its temperature, not fitted")
+        text = layer_toml(model.law_at(fit.values), lay.shear, None, None, lay.thickness_m,
+                          tuple(head))
     out.write_text(text)
     if args.plot:
         _plot_rolling(data, fit, args.plot, used_w)
@@ -269,7 +282,7 @@ def _fit_rolling(args, out: Path) -> int:
                               rms_residual=fit.rms_residual, dof=fit.dof,
                               warnings=list(fit.warnings), load_N_per_m=w)))
     else:
-        print("\n".join(lines[:-len(fit.warnings)] if fit.warnings else lines))
+        print("\n".join(lines))
         print(f"wrote {out}")
     return 0
 
