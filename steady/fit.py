@@ -60,7 +60,7 @@ __all__ = [
     "MIN_POINTS",
 ]
 
-MIN_POINTS = 5       # data points per temperature (DMA) and at least this many in all
+MIN_POINTS = 5       # data points per DMA curve (per temperature)
 MIN_ROLLING_POINTS = 3
 _ZERO_C_K = 273.15
 
