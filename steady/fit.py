@@ -463,15 +463,20 @@ class DMAFit:
     def master(self):
         """(x_reduced, storage, loss) of all points on the master curve: reduced
         angular frequency w a_T [rad/s] (or reduced time t/a_T [s]), sorted."""
-        xs, st, lo = [], [], []
-        for c in self.curves:
-            la = self.log10_a_T.get(c.temperature_C, 0.0)
-            xs.append(c.log_x + (la if c.kind == "frequency" else -la))
-            st.append(c.storage)
-            lo.append(c.loss if c.loss is not None else np.full(c.x.size, np.nan))
-        x, s, l_ = (np.concatenate(v) for v in (xs, st, lo))
-        o = np.argsort(x, kind="stable")
-        return 10.0 ** x[o], s[o], l_[o]
+        return _master(self.curves, self.log10_a_T)
+
+
+def _master(curves, log10_a_T: dict):
+    """All curves' points moved onto the master curve (see `DMAFit.master`)."""
+    xs, st, lo = [], [], []
+    for c in curves:
+        la = log10_a_T.get(c.temperature_C, 0.0)
+        xs.append(c.log_x + (la if c.kind == "frequency" else -la))
+        st.append(c.storage)
+        lo.append(c.loss if c.loss is not None else np.full(c.x.size, np.nan))
+    x, s, l_ = (np.concatenate(v) for v in (xs, st, lo))
+    o = np.argsort(x, kind="stable")
+    return 10.0 ** x[o], s[o], l_[o]
 
 
 def fit_dma(curves: list[DMACurve], *, reference_temperature_C: float | None = None,
@@ -495,8 +500,7 @@ def fit_dma(curves: list[DMACurve], *, reference_temperature_C: float | None = N
             and reference_temperature_C != temps[0]:
         raise FitInputError([f"reference_temperature_C = {reference_temperature_C:g} degC: with one "
                              f"temperature ({temps[0]:g} degC) the fit is at that temperature"])
-    part = DMAFit(Prony(1.0), shift, T_ref, logs, tuple(curves), math.nan, math.nan)
-    x, st, lo = part.master()
+    x, st, lo = _master(curves, logs)
     kind = curves[0].kind
     pr = prony_from_dma(kind, x, st, lo if kind == "frequency" else None,
                         per_decade=per_decade, prune=prune, name=name)
