@@ -8,7 +8,15 @@ one-line message.
     viscoroll steady --K 1 --C 0.1 --D 0.05          # contact size instead of load
     viscoroll steady --K 1 --C 0.1 --W 0.01 --mu 0.1 --C1 0.1 --theta 0.1 \
         --beta -0.4 --T-ratio 0.8 --json             # shear (docs/shear.md)
+    viscoroll steady SCENARIO.toml [--speed-m-per-s V] [--load-N-per-m w] [--json]
+                                                     # physical inputs (scenario mode)
     viscoroll figures --out DIR [--only fig2_pressure ...]
+
+Scenario mode solves at the scenario's last constant stretch (constant load > 0 and
+speed != 0), or at the operating point given, with any layer law: the paper's Maxwell
+layer through `steady.normal` (as the groups mode), a general Prony law through
+`steady.layer_normal` (K, C are then null in the JSON). The scenario file is parsed by
+the loader that `transient.cli` passes to `register` (steady never imports transient).
 
 `--elastic off` drops the bodies' elasticity (paper eq. 2.5: rigid cylinder and
 base on the Maxwell layer; needs C > 0). All numbers are the paper's dimensionless
@@ -23,8 +31,9 @@ dict into `results` in `_run_steady`.
 from __future__ import annotations
 
 import argparse
-import os
 import json
+import math
+import os
 
 __all__ = ["register", "normal_results", "shear_results"]
 
@@ -56,11 +65,19 @@ def _on_off(text: str) -> bool:
 
 
 def _add_normal_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--K", type=float, required=True, metavar="K",
+    p.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO.toml",
+                   help="scenario file (physical inputs); instead of --K, --C, --W/--D")
+    p.add_argument("--speed-m-per-s", dest="speed", type=float, default=None, metavar="V",
+                   help="with a scenario: rolling speed V [m/s] (default: the last constant "
+                        "stretch's)")
+    p.add_argument("--load-N-per-m", dest="load", type=float, default=None, metavar="w",
+                   help="with a scenario: normal load w [N/m] (default: the last constant "
+                        "stretch's)")
+    p.add_argument("--K", type=float, default=None, metavar="K",
                    help="layer viscosity group h pi E*/(2 V eta_n), in [0, inf)")
-    p.add_argument("--C", type=float, required=True, metavar="C",
+    p.add_argument("--C", type=float, default=None, metavar="C",
                    help="layer compliance group h pi E*/(2 R lambda_n), in [0, inf)")
-    size = p.add_mutually_exclusive_group(required=True)
+    size = p.add_mutually_exclusive_group()
     size.add_argument("--W", type=float, metavar="W",
                       help="normal load 2w/(pi R E*), in (0, inf)")
     size.add_argument("--D", type=float, metavar="D",
@@ -93,6 +110,16 @@ def _emit(results: dict, meanings: dict, as_json: bool) -> None:
 def _run_steady(args) -> int:
     from .normal import DEFAULT_N, solve_normal
 
+    if args.scenario is not None:
+        return _run_scenario(args)
+    for opt, val in (("--speed-m-per-s", args.speed), ("--load-N-per-m", args.load)):
+        if val is not None:
+            raise ValueError(f"{opt} = {val:g}: only with a scenario file")
+    for opt, val in (("--K", args.K), ("--C", args.C)):
+        if val is None:
+            raise ValueError(f"{opt}: required (or give a scenario file)")
+    if args.W is None and args.D is None:
+        raise ValueError("--W or --D: one is required (or give a scenario file)")
     n = DEFAULT_N if args.n is None else args.n
     if args.W is not None:
         sol = solve_normal(args.K, args.C, W=args.W, elastic=args.elastic, n=n)
@@ -216,8 +243,116 @@ def _run_figures(args) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    """Add the `steady` and `figures` subcommands to a `viscoroll` parser."""
+# --- scenario mode: physical inputs (docs/steady.md) -------------------------------
+
+_LOADER = None     # set by register(load_scenario=...): path -> scenario object
+
+
+def operating_point(scn):
+    """(V [m/s], w [N/m], Q [N/m] or None, slip velocity [m/s] or None) on the
+    scenario's last constant stretch: the last pair of table entries between which the
+    load (> 0), the speed (!= 0) and the tangential control are all constant.
+    ValueError when there is none."""
+    T, w, V = scn.time_s, scn.normal_load_N_per_m, scn.velocity_m_per_s
+    Q, s = scn.tangential_force_N_per_m, scn.slip_velocity_m_per_s
+    for i in range(len(T) - 2, -1, -1):
+        same = w[i] == w[i + 1] and V[i] == V[i + 1]
+        for a in (Q, s):
+            if a is not None:
+                same = same and a[i] == a[i + 1]
+        if same and w[i] > 0 and V[i] != 0:
+            return (float(V[i]), float(w[i]), None if Q is None else float(Q[i]),
+                    None if s is None else float(s[i]))
+    raise ValueError(f"{scn.source}: motion has no constant stretch with load > 0 and speed "
+                     "!= 0; give --speed-m-per-s and --load-N-per-m")
+
+
+def _run_scenario(args) -> int:
+    from .layer_normal import solve_layer_normal
+    from .normal import DEFAULT_N, solve_normal
+    from .params import check_number
+
+    if _LOADER is None:
+        raise ValueError("steady SCENARIO.toml: no scenario loader registered "
+                         "(run it through the viscoroll command)")
+    given = [o for o, v in (("--K", args.K), ("--C", args.C), ("--W", args.W), ("--D", args.D),
+                            ("--mu", args.mu)) if v is not None]
+    if given:
+        raise ValueError(f"{given[0]}: not with a scenario file (its physical inputs set "
+                         "the groups)")
+    scn = _LOADER(args.scenario)
+    pr = scn.problem
+    V, w, Q, slip = None, None, None, None
+    if args.speed is None or args.load is None:
+        V, w, Q, slip = operating_point(scn)
+    if args.speed is not None:
+        V = check_number("--speed-m-per-s", args.speed, "m/s", low=0.0, low_open=True)
+    if args.load is not None:
+        w = check_number("--load-N-per-m", args.load, "N/m", low=0.0, low_open=True)
+    # rolling in -x is the mirror image: solve at |V| (the tangential force mirrors too)
+    sign = math.copysign(1.0, V)
+    V = abs(V)
+    n = DEFAULT_N if args.n is None else args.n
+    W = 2.0 * w / (math.pi * pr.radius_m * pr.E_star)
+    if pr.is_maxwell:
+        g = pr.groups(velocity_m_per_s=V, normal_load_N_per_m=w)
+        sol = solve_normal(g.K, g.C, W=W, elastic=args.elastic, n=n)
+        results = normal_results(sol)
+        law = "maxwell" if pr.layer is not None else "none"
+    else:
+        g = None
+        normal, _ = pr.scaled_layer()
+        sol = solve_layer_normal(normal, V / pr.radius_m, W=W, elastic=args.elastic, n=n)
+        results = {k: (None if k in ("K", "C") else float(getattr(sol, k))) for k, _ in NORMAL_KEYS}
+        results.update(elastic=bool(sol.elastic), n=int(sol.n))
+        law = "prony"
+    results.update(law=law, speed_m_per_s=V, load_N_per_m=w,
+                   contact_trailing_m=sol.x_trailing * pr.radius_m,
+                   contact_leading_m=sol.x_leading * pr.radius_m,
+                   rolling_resistance_N_per_m=sol.mu_R * w)
+    shear_needed = (Q is not None and Q != 0.0) or slip is not None
+    if shear_needed:
+        if g is None:
+            raise ValueError("steady: the shear problem (stick/slip zones, creepage) is solved "
+                             "for the paper's Maxwell layer only; this scenario's layer is a "
+                             "general Prony law: its normal solution and free-rolling mu_R work "
+                             "(set the tangential force to 0 on the last stretch, or give "
+                             "--speed-m-per-s and --load-N-per-m)")
+        from .shear import solve_shear
+
+        kw = dict(mu=g.mu, C1=g.C1, K1=g.K1, beta=g.beta, elastic=args.elastic)
+        if slip is not None:
+            kw["delta"] = slip * sign / V
+        else:
+            kw["T"] = 2.0 * Q / (math.pi * pr.radius_m * pr.E_star) * sign
+        s = solve_shear(sol, **kw)
+        results.update(mu=float(s.mu), C1=float(s.C1), K1=float(s.K1), beta=float(s.beta),
+                       shear="general", T=float(s.T), T_over_muW=float(s.T_over_muW),
+                       delta=float(s.delta), M=float(s.M), mu_R=float(s.mu_R),
+                       zones=[{"start": a, "end": b, "kind": k} for a, b, k in s.zones])
+    meanings = dict(NORMAL_KEYS)
+    meanings.update(SHEAR_KEYS)
+    meanings.update(law="layer law: none, maxwell (paper) or prony (general)",
+                    speed_m_per_s="rolling speed V [m/s]", load_N_per_m="normal load w [N/m]",
+                    contact_trailing_m="-a [m]", contact_leading_m="b [m]",
+                    rolling_resistance_N_per_m="mu_R w [N/m]")
+    if not args.json and "zones" in results:
+        results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"
+                                     for z in results["zones"])
+    _emit(results, meanings, args.json)
+    return 0
+
+
+def register(subparsers, load_scenario=None) -> None:
+    """Add the `steady` and `figures` subcommands to a `viscoroll` parser.
+
+    load_scenario: path -> scenario (with .problem, .time_s, .normal_load_N_per_m,
+    .velocity_m_per_s, .tangential_force_N_per_m, .slip_velocity_m_per_s, .source),
+    for `viscoroll steady SCENARIO.toml`; injected by transient.cli so that steady
+    never imports transient."""
+    global _LOADER
+    if load_scenario is not None:
+        _LOADER = load_scenario
     p = subparsers.add_parser(
         "steady", help="steady moving-frame solution (paper eqs. 2.1-2.4, 4.1-4.2)",
         description="Steady rolling in the moving frame: contact size, shift, layer "

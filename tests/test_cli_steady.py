@@ -68,8 +68,10 @@ def test_bad_input_exit_2_one_line(capsys, argv, name):
 
 
 def test_argparse_errors_exit_2(capsys):
-    for argv in (["steady", "--K", "1", "--C", "0.1"],                       # no W/D
-                 ["steady", "--K", "x", "--C", "0.1", "--W", "1e-3"],
+    # no W/D: a ValueError (the scenario mode makes them optional), exit 2 by main
+    assert main(["steady", "--K", "1", "--C", "0.1"]) == 2
+    assert "--W or --D" in capsys.readouterr().err
+    for argv in (["steady", "--K", "x", "--C", "0.1", "--W", "1e-3"],
                  ["steady", "--K", "1", "--C", "0.1", "--W", "1e-3", "--elastic", "maybe"]):
         with pytest.raises(SystemExit) as e:
             main(argv)

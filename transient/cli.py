@@ -26,7 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"viscoroll {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    steady_cli.register(sub)
+    from transient.scenario import load_scenario
+    steady_cli.register(sub, load_scenario=load_scenario)   # steady never imports transient
     from transient import plot as plot_cli
     from transient import study as study_cli
 

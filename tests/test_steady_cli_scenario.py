@@ -1,0 +1,114 @@
+"""`viscoroll steady SCENARIO.toml`: physical inputs, the last constant stretch, any
+layer law; the same JSON keys as the groups mode."""
+
+import argparse
+import json
+import math
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from steady import cli as steady_cli
+from steady.layer_normal import solve_layer_normal
+from steady.params import Elastic, Problem, Prony, ViscoLayer
+from transient.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _json(capsys, argv, rc=0):
+    assert main(argv) == rc
+    out = capsys.readouterr()
+    return json.loads(out.out.strip()) if rc == 0 else out.err
+
+
+def test_maxwell_scenario_equals_the_groups_mode(capsys):
+    from transient.scenario import load_scenario
+
+    scn = load_scenario(ROOT / "scenarios" / "start-up.toml")
+    d = _json(capsys, ["steady", str(ROOT / "scenarios" / "start-up.toml"), "--json"])
+    g = scn.problem.groups(velocity_m_per_s=0.1, normal_load_N_per_m=90623.0)
+    ref = _json(capsys, ["steady", "--K", repr(g.K), "--C", repr(g.C), "--W", repr(g.W), "--json"])
+    for k, v in ref.items():
+        assert d[k] == v, k
+    assert d["law"] == "maxwell" and d["speed_m_per_s"] == 0.1 and d["load_N_per_m"] == 90623.0
+    assert d["rolling_resistance_N_per_m"] == pytest.approx(d["mu_R"] * 90623.0, rel=1e-14)
+    assert d["contact_leading_m"] == pytest.approx(d["x_leading"] * 0.05, rel=1e-14)
+
+
+def test_operating_point_overrides(capsys):
+    f = str(ROOT / "scenarios" / "start-up.toml")
+    d = _json(capsys, ["steady", f, "--speed-m-per-s", "0.2", "--load-N-per-m", "5e4", "--json"])
+    assert d["speed_m_per_s"] == 0.2 and d["load_N_per_m"] == 5e4
+    d1 = _json(capsys, ["steady", f, "--json"])
+    assert d["K"] == pytest.approx(d1["K"] / 2, rel=1e-14)
+
+
+RUBBER_N = Prony(5e6, (4e6, 8e6, 2e7, 6e7), (1e-2, 1e-3, 1e-4, 1e-5), name="layer.normal")
+RUBBER_S = Prony(1.7e6, (1.3e6, 2.7e6, 6.7e6, 2e7), (1e-2, 1e-3, 1e-4, 1e-5), name="layer.shear")
+
+
+def _fake_scenario(Q=0.0):
+    """A scenario-like object (the loader's contract in steady.cli.register) with the
+    rubber cover: steel roll R = 0.05 m, 2 mm cover, w = 2e4 N/m at 1 m/s."""
+    steel = Elastic(210e9, 0.3)
+    pr = Problem(0.05, steel, steel, ViscoLayer(2e-3, RUBBER_N, RUBBER_S), 0.5)
+    t = np.array([0.0, 0.01, 0.02, 0.1])
+    return types.SimpleNamespace(
+        problem=pr, time_s=t, normal_load_N_per_m=np.array([0.0, 2e4, 2e4, 2e4]),
+        velocity_m_per_s=np.array([0.0, 0.0, 1.0, 1.0]),
+        tangential_force_N_per_m=np.array([0.0, 0.0, Q, Q]), slip_velocity_m_per_s=None,
+        source="fake.toml")
+
+
+def _run(capsys, scn, extra=()):
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest="command")
+    steady_cli.register(sub, load_scenario=lambda path: scn)
+    args = parser.parse_args(["steady", "fake.toml", "--json", *extra])
+    try:
+        assert args.func(args) == 0
+    finally:
+        steady_cli._LOADER = None
+    return json.loads(capsys.readouterr().out.strip())
+
+
+def test_prony_scenario_uses_the_general_solver(capsys):
+    scn = _fake_scenario()
+    d = _run(capsys, scn)
+    keys = [k for k, _ in steady_cli.NORMAL_KEYS]
+    assert all(k in d for k in keys)
+    assert d["K"] is None and d["C"] is None and d["law"] == "prony"
+    pr = scn.problem
+    W = 2 * 2e4 / (math.pi * 0.05 * pr.E_star)
+    s = solve_layer_normal(pr.scaled_layer()[0], 1.0 / 0.05, W=W)
+    for k in ("W", "D", "L", "mu_R", "delta_max"):
+        assert d[k] == pytest.approx(getattr(s, k), rel=1e-13), k
+    assert d["speed_m_per_s"] == 1.0 and d["load_N_per_m"] == 2e4
+
+
+def test_prony_with_a_tangential_force_names_what_is_missing(capsys):
+    with pytest.raises(ValueError, match="shear problem .* Maxwell layer only"):
+        _run(capsys, _fake_scenario(Q=100.0))
+
+
+def test_bad_input_exits_2(capsys):
+    f = str(ROOT / "scenarios" / "start-up.toml")
+    err = _json(capsys, ["steady", f, "--K", "1"], rc=2)
+    assert "--K" in err and "scenario" in err
+    err = _json(capsys, ["steady", f, "--speed-m-per-s", "-1", "--load-N-per-m", "1e4"], rc=2)
+    assert "--speed-m-per-s = -1 m/s" in err
+    err = _json(capsys, ["steady", "--K", "1", "--C", "0.1"], rc=2)
+    assert "--W or --D" in err
+    err = _json(capsys, ["steady", "--K", "1", "--C", "0.1", "--W", "1e-3",
+                         "--speed-m-per-s", "1"], rc=2)
+    assert "only with a scenario" in err
+
+
+def test_no_constant_stretch():
+    scn = _fake_scenario()
+    scn.velocity_m_per_s = np.array([0.0, 0.0, 1.0, 2.0])
+    with pytest.raises(ValueError, match="no constant stretch"):
+        steady_cli.operating_point(scn)
