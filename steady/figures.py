@@ -16,6 +16,12 @@ draws them. All quantities are the paper's dimensionless groups (MODEL.md 3).
 - fig4a_shear: q/(mu P0) against xi for the five shear curves of Fig. 4 (C = 0.1,
   K = 1, W = 0.01, mu = 0.1, C1 = 0.1), stick zones as bars (steady.shear).
 - fig4b_rolling_friction: mu_R = M/W against C/K, W = 0.001, T = 0, same C values.
+- mu_R_vs_speed_layers (issue 9, docs/layers.md): rolling friction against speed for
+  a Maxwell layer, a standard linear solid and the representative rubber cover at
+  20 and 50 degC (WLF), physical inputs (`LAYERS_CASE`): lines from the closed form
+  for the rigid roll on the Winkler layer (`reference.rigid_winkler`), markers from
+  the solver with the steel bodies' elasticity (`layer_normal`). The solids' bell
+  curves against the fluid's monotonic fall.
 """
 
 from __future__ import annotations
@@ -31,7 +37,8 @@ from . import reference as ref
 from .normal import solve_normal
 
 __all__ = ["FIGURES", "write_all", "fig2_pressure", "fig3_contact",
-           "fig4a_shear", "fig4b_rolling_friction", "fig2_elasticity_difference"]
+           "fig4a_shear", "fig4b_rolling_friction", "fig2_elasticity_difference",
+           "mu_R_vs_speed_layers", "layer_laws", "LAYERS_CASE"]
 
 FIG2_C, FIG2_D, FIG2_K = 0.1, 0.1, (0.1, 1.0, 10.0)
 FIG3_W, FIG3_C = 1e-3, (1.0, 0.1)
@@ -202,12 +209,101 @@ def fig4a_shear(out: Path) -> list[Path]:
     return [png, _write_csv(out / "fig4a_shear.csv", header, cols)]
 
 
+# --- issue 9: rolling friction against speed for several layer laws ---------------------
+
+#: Geometry of the figure (that of scenarios/rubber-roll.toml): steel roll R = 50 mm on a
+#: steel base with a 1 mm cover, w = 2000 N/m. The laws share the rubber's equilibrium
+#: (5 MPa, solids) and instantaneous (97 MPa) normal moduli.
+LAYERS_CASE = dict(radius_m=0.05, thickness_m=1e-3, load_N_per_m=2000.0, steel_E_Pa=210e9,
+                   steel_nu=0.3)
+LAYERS_SPEEDS = np.logspace(-3, 4, 36)            # V [m/s]
+LAYERS_ELASTIC_SPEEDS = np.logspace(-2, 3, 5)     # markers: elastic bodies
+
+
+def layer_laws():
+    """(label, steady.params.Prony normal law at its temperature) for the figure: the
+    shared representative rubber (20 degC reference, WLF C1 = 8.86, C2 = 101.6 K; not a
+    measured material) at 20 and 50 degC, an SLS (5 MPa + 92 MPa, tau = 1 ms) and a
+    Maxwell layer (lambda = 97 MPa, tau = 1 ms)."""
+    from .params import Prony, Shift
+
+    rubber = Prony(5e6, (4e6, 8e6, 2e7, 6e7), (1e-2, 1e-3, 1e-4, 1e-5))
+    wlf = Shift("WLF", 20.0, C1=8.86, C2=101.6)
+    return [("rubber, 20 degC", rubber),
+            ("rubber, 50 degC", rubber.shifted(wlf.a_T(50.0))),
+            ("SLS (5 + 92 MPa, 1 ms)", Prony(5e6, (9.2e7,), (1e-3,))),
+            ("Maxwell (97 MPa, 1 ms)", Prony.maxwell(9.7e7, 9.7e7 * 1e-3))]
+
+
+def _layers_problem(law):
+    from .params import Elastic, Problem, Prony, ViscoLayer
+
+    c = LAYERS_CASE
+    steel = Elastic(c["steel_E_Pa"], c["steel_nu"])
+    shear = Prony(1.0e6)       # unused by the normal problem
+    return Problem(c["radius_m"], steel, steel, ViscoLayer(c["thickness_m"], law, shear), 0.5)
+
+
+def mu_R_vs_speed_layers(out: Path) -> list[Path]:
+    """Rolling friction mu_R = m/(w R) against speed for four layer laws (issue 9).
+
+    CSV rows: law, bodies (rigid: closed form; elastic: solver), V [m/s], mu_R, D, L.
+    Points with D = (a+b)/(2R) > 0.1 (beyond the small-contact model: the Maxwell fluid
+    at low speed) are left out."""
+    from .layer_normal import solve_layer_normal
+
+    plt = _pyplot()
+    out = Path(out)
+    c = LAYERS_CASE
+    fig, ax = plt.subplots(figsize=(6.8, 4.6))
+    rows = []
+    for (label, law), color in zip(layer_laws(), ("C0", "C1", "C2", "C3")):
+        pr = _layers_problem(law)
+        normal, _ = pr.scaled_layer()
+        W = 2.0 * c["load_N_per_m"] / (math.pi * c["radius_m"] * pr.E_star)
+        pts = []
+        for V in LAYERS_SPEEDS:
+            r = ref.rigid_winkler(normal, V / c["radius_m"], W=W)
+            if r.D <= 0.1:
+                pts.append((V, r.mu_R))
+                rows.append((label, "rigid", V, r.mu_R, r.D, r.L))
+        ax.loglog(*np.array(pts).T, color=color, label=label)
+        pts = []
+        for V in LAYERS_ELASTIC_SPEEDS:
+            if ref.rigid_winkler(normal, V / c["radius_m"], W=W).D > 0.1:
+                continue
+            e = solve_layer_normal(normal, V / c["radius_m"], W=W)
+            pts.append((V, e.mu_R))
+            rows.append((label, "elastic", V, e.mu_R, e.D, e.L))
+        if pts:
+            ax.loglog(*np.array(pts).T, "o", color=color, mfc="none")
+    ax.plot([], [], "ko", mfc="none", label="markers: with the steel bodies' elasticity")
+    ax.set_xlabel("rolling speed V [m/s]")
+    ax.set_ylabel(r"rolling friction $\mu_R = m/(w R)$")
+    ax.set_title("steel roll R = 50 mm, 1 mm cover, w = 2000 N/m; lines: rigid roll "
+                 "(closed form)", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    png = out / "mu_R_vs_speed_layers.png"
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    path = out / "mu_R_vs_speed_layers.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["law", "bodies", "V_m_per_s", "mu_R", "D", "L"])
+        for lab, kind, V, mu, D, L in rows:
+            w.writerow([lab, kind] + [f"{v:.12g}" for v in (V, mu, D, L)])
+    return [png, path]
+
+
 #: name -> function(out) -> written paths, in drawing order.
 FIGURES = {
     "fig2_pressure": fig2_pressure,
     "fig3_contact": fig3_contact,
     "fig4a_shear": fig4a_shear,
     "fig4b_rolling_friction": fig4b_rolling_friction,
+    "mu_R_vs_speed_layers": mu_R_vs_speed_layers,
 }
 
 

@@ -56,42 +56,46 @@ _T, _GW = np.polynomial.legendre.leggauss(48)
 
 def _incomplete_moments(t0, beta, nm):
     """G_m(t0) = int_{t0}^1 exp(-beta (t - t0)) P_m(t) dt, m < nm, for t0 (k,) in
-    [-1, 1], beta >= 0: Gauss rules on [0, 20/beta] and [20/beta, 45/beta] clipped to
-    the interval (the rest is below exp(-45)). Returns (k, nm)."""
-    t0 = np.asarray(t0, float)
+    [-1, 1] and beta (p,) > 0: Gauss rules on [0, 20/beta] and [20/beta, 45/beta]
+    clipped to the interval (the rest is below exp(-45)). Returns (p, k, nm)."""
+    t0 = np.asarray(t0, float)[None, :]
+    beta = np.asarray(beta, float)[:, None]
     span = 1.0 - t0
-    c1 = np.minimum(span, 20.0 / beta) if beta > 0 else span
-    c2 = np.minimum(span, 45.0 / beta) if beta > 0 else span
-    out = np.zeros((t0.size, nm))
+    c1 = np.minimum(span, 20.0 / beta)
+    c2 = np.minimum(span, 45.0 / beta)
+    out = 0.0
     for lo, hi in ((np.zeros_like(c1), c1), (c1, c2)):
         half = 0.5 * (hi - lo)
-        y = 0.5 * (hi + lo)[:, None] + half[:, None] * _T[None, :]          # (k, q)
-        Pm = _legendre_table(t0[:, None] + y, nm - 1)                        # (nm, k, q)
-        wgt = half[:, None] * _GW[None, :] * np.exp(-beta * y)
-        out += np.einsum("mkq,kq->km", Pm, wgt)
+        y = (0.5 * (hi + lo))[..., None] + half[..., None] * _T                 # (p, k, q)
+        Pm = _legendre_table(t0[..., None] + y, nm - 1)                          # (nm, p, k, q)
+        wgt = half[..., None] * _GW * np.exp(-beta[..., None] * y)
+        out = out + np.einsum("mpkq,pkq->pkm", Pm, wgt)
     return out
 
 
 def _exp_volterra(ops, c):
     """Matrix E (N, N) and row e_left (N,) with (E theta)_k = int_{xi_k}^1
     exp(-c (s - xi_k)) theta(s) ds and e_left . theta the same at xi = -1, for theta
-    given at the nodes (panel-wise Legendre interpolant). c = D/l > 0."""
+    given at the nodes (panel-wise Legendre interpolant). c = D/l > 0.
+
+    On panel p (half-width h_p, t in [-1, 1]) with beta = c h_p:
+    (E theta)(t_k) = h_p sum_m G_m(t_k) c_m + exp(-beta (1 - t_k)) (E theta)(right end),
+    recursively from the leading edge, where E theta = 0."""
     n = ops.n
     br = ops.breaks
     npan = br.size - 1
     half = 0.5 * (br[1:] - br[:-1])
-    t = np.polynomial.legendre.leggauss(n)[0]
+    t = np.append(np.polynomial.legendre.leggauss(n)[0], -1.0)
     N = ops.xi.size
+    beta = c * half
+    blk = half[:, None, None] * (_incomplete_moments(t, beta, n) @ ops.to_leg)   # (p, n+1, n)
+    decay = np.exp(-beta[:, None] * (1.0 - t[None, :]))                          # (p, n+1)
     E = np.zeros((N, N))
     R = np.zeros(N)                    # (E theta) at the right end of the current panel
     for p in range(npan - 1, -1, -1):
-        beta = c * half[p]
-        G = _incomplete_moments(np.append(t, -1.0), beta, n)                 # (n+1, n)
-        blk = half[p] * G @ ops.to_leg                                       # (n+1, n)
         sl = slice(p * n, (p + 1) * n)
-        decay = np.exp(-beta * (1.0 - np.append(t, -1.0)))                   # to the right end
-        rows = decay[:, None] * R[None, :]
-        rows[:, sl] += blk
+        rows = decay[p][:, None] * R[None, :]
+        rows[:, sl] += blk[p]
         E[sl] = rows[:n]
         R = rows[n]
     return E, R
@@ -213,8 +217,6 @@ def solve_layer_normal(law: ScaledProny, V_over_R_per_s: float, W: float | None 
     `steady.reference.rigid_winkler` in closed form); n: Gauss nodes per panel (4..40).
     A parallel dashpot (law.visc > 0) needs elastic=False (see the module docstring).
     """
-    from scipy.optimize import brentq
-
     if not isinstance(law, ScaledProny):
         raise ValueError(f"law = {law!r}: must be a steady.params.ScaledProny")
     vr = check_number("V_over_R_per_s", V_over_R_per_s, "1/s", low=0.0, low_open=True)
@@ -245,20 +247,35 @@ def solve_layer_normal(law: ScaledProny, V_over_R_per_s: float, W: float | None 
         guess = rigid_winkler(law, vr, W=W).D
         if elastic:
             guess = max(guess, math.sqrt(2.0 * W))
-        f = lambda s: math.log(at(math.exp(s))[5] / W)
-        lo, hi = math.log(0.7 * guess), math.log(1.6 * guess)
-        flo, fhi = f(lo), f(hi)
-        while flo > 0:
-            lo -= 0.5
-            flo = f(lo)
-        while fhi < 0:
-            hi += 0.5
-            fhi = f(hi)
-        s = brentq(f, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=100)
-        D = math.exp(s)
+        D = _find_D(lambda Dv: at(Dv)[5], W, guess, rtol)
         out = at(D)
     F, L, theta, Es, Vr, Wv = out
     return _package(ops, law, vr, Wv, D, F, L, theta, Es, Vr, elastic)
+
+
+def _find_D(load, W, guess, rtol):
+    """D with load(D) = W: secant steps on ln W(ln D) from the guess, slope first 2.5
+    (W ~ D^2 for Hertz, D^3 for Winkler), kept in [1, 4]; brentq on a bracket if the
+    secant does not converge in 30 steps."""
+    from scipy.optimize import brentq
+
+    x0 = math.log(guess)
+    f0 = math.log(load(guess) / W)
+    x1 = x0 - f0 / 2.5
+    for _ in range(30):
+        f1 = math.log(load(math.exp(x1)) / W)
+        if abs(f1) < rtol:
+            return math.exp(x1)
+        slope = (f1 - f0) / (x1 - x0) if x1 != x0 else 2.5
+        slope = min(max(slope, 1.0), 4.0)
+        x0, f0, x1 = x1, f1, x1 - f1 / slope
+    f = lambda x: math.log(load(math.exp(x)) / W)
+    lo, hi = x1 - 1.0, x1 + 1.0
+    while f(lo) > 0:
+        lo -= 1.0
+    while f(hi) < 0:
+        hi += 1.0
+    return math.exp(brentq(f, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=100))
 
 
 def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, elastic):
