@@ -267,6 +267,27 @@ def operating_point(scn):
                      "!= 0; give --speed-m-per-s and --load-N-per-m")
 
 
+def _shear_groups(pr, g, V):
+    """(C1, K1) of the shear layer (eq. 3.3) at speed V [m/s]: from the paper's groups
+    for a Maxwell layer, or from a shear law that is one Maxwell branch or one spring.
+    Any other shear law: ValueError naming what is missing (docs/layers.md section 8)."""
+    if g is not None:
+        return g.C1, g.K1
+    _, sh = pr.scaled_layer()
+    if sh.visc == 0 and sh.e_inf == 0 and len(sh.e) == 1:
+        C1 = 1.0 / sh.e[0]
+        return C1, C1 * pr.radius_m / (V * sh.tau[0])       # K1 = C1/l, l = V tau/R
+    if sh.visc == 0 and not sh.e:
+        return 1.0 / sh.e_inf, 0.0
+    raise ValueError("layer.shear: the shear problem (stick/slip zones, creepage) is solved "
+                     "for a Maxwell shear law only (one branch, or one spring); this shear law "
+                     f"has equilibrium_modulus_Pa > 0 with {len(sh.e)} branch(es) or a parallel "
+                     "dashpot, and its creep-compliance (Volterra) terms in the stick condition "
+                     "(paper eq. 3.1 generalised) are not implemented. The normal solution and "
+                     "the free-rolling mu_R work: set the tangential load of the last stretch "
+                     "to 0, or give --speed-m-per-s and --load-N-per-m")
+
+
 def _run_scenario(args) -> int:
     from .layer_normal import solve_layer_normal
     from .normal import DEFAULT_N, solve_normal
@@ -312,15 +333,10 @@ def _run_scenario(args) -> int:
                    rolling_resistance_N_per_m=sol.mu_R * w)
     shear_needed = (Q is not None and Q != 0.0) or slip is not None
     if shear_needed:
-        if g is None:
-            raise ValueError("steady: the shear problem (stick/slip zones, creepage) is solved "
-                             "for the paper's Maxwell layer only; this scenario's layer is a "
-                             "general Prony law: its normal solution and free-rolling mu_R work "
-                             "(set the tangential force to 0 on the last stretch, or give "
-                             "--speed-m-per-s and --load-N-per-m)")
         from .shear import solve_shear
 
-        kw = dict(mu=g.mu, C1=g.C1, K1=g.K1, beta=g.beta, elastic=args.elastic)
+        C1, K1 = _shear_groups(pr, g, V)
+        kw = dict(mu=pr.friction_coefficient, C1=C1, K1=K1, beta=pr.beta, elastic=args.elastic)
         if slip is not None:
             kw["delta"] = slip * sign / V
         else:

@@ -133,6 +133,7 @@ class LayerNormalSolution:
     u: np.ndarray = field(repr=False)
     S: np.ndarray = field(repr=False)
     _P: object = field(repr=False, compare=False)
+    _F: object = field(repr=False, compare=False)
 
     @property
     def D0(self) -> float:
@@ -153,6 +154,11 @@ class LayerNormalSolution:
     def pressure(self, xi):
         """P(xi), vectorised; 0 outside [-1, 1]."""
         return self._P(xi)
+
+    def dpressure(self, xi):
+        """dP/dxi, vectorised; 0 outside [-1, 1] (so that `steady.shear.solve_shear`
+        takes this solution as its pressure profile)."""
+        return self._F(xi)
 
 
 def _branches(law, vr):
@@ -295,7 +301,8 @@ def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, elastic):
     pscale = float(np.max(np.abs(P))) if P.size else 1.0
     wake = wake_dissipation(law, vr, u_exit, S_exit, stress_scale=pscale) if (e.size or kappa) else 0.0
     Fc = F.reshape(npan, n) @ ops.to_leg.T
-    Pp = _Piecewise(ops.breaks, Fc).antiderivative()
+    Fp = _Piecewise(ops.breaks, Fc)
+    Pp = Fp.antiderivative()
     # Delta_max: u is stationary where theta = 0; nodes, then roots of theta's panel series
     th = _Piecewise(ops.breaks, theta.reshape(npan, n) @ ops.to_leg.T)
     Th = th.antiderivative()
@@ -318,4 +325,4 @@ def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, elastic):
         law=law, V_over_R_per_s=vr, W=W, D=D, L=L, delta_max=best, xi_delta_max=best_x,
         M=M, mu_R=M / W, elastic=bool(elastic), n=n,
         dissipation=dict(contact=contact, wake=wake, total=contact + wake),
-        xi=ops.xi, wq=ops.wq, P=P, F=F, theta=theta, u=u, S=S, _P=Pp)
+        xi=ops.xi, wq=ops.wq, P=P, F=F, theta=theta, u=u, S=S, _P=Pp, _F=Fp)

@@ -90,8 +90,30 @@ def test_prony_scenario_uses_the_general_solver(capsys):
 
 
 def test_prony_with_a_tangential_force_names_what_is_missing(capsys):
-    with pytest.raises(ValueError, match="shear problem .* Maxwell layer only"):
+    with pytest.raises(ValueError, match=r"layer\.shear: the shear problem .* Maxwell shear law "
+                                         r"only .* 4 branch\(es\)"):
         _run(capsys, _fake_scenario(Q=100.0))
+
+
+def test_prony_normal_with_a_maxwell_shear_law_solves_the_shear(capsys):
+    """A general normal law with a Maxwell shear law: the shear solver (paper eqs.
+    3.2-3.5) runs on the general-law pressure."""
+    from steady.shear import solve_shear
+
+    scn = _fake_scenario(Q=200.0)
+    shear = Prony.maxwell(3e7, 3e7 * 1e-3, "layer.shear")
+    steel = Elastic(210e9, 0.3)
+    scn.problem = Problem(0.05, steel, steel, ViscoLayer(2e-3, RUBBER_N, shear), 0.5)
+    d = _run(capsys, scn)
+    pr = scn.problem
+    W = 2 * 2e4 / (math.pi * 0.05 * pr.E_star)
+    s = solve_layer_normal(pr.scaled_layer()[0], 1.0 / 0.05, W=W)
+    C1 = 1 / pr.scaled_layer()[1].e[0]
+    sh = solve_shear(s, mu=0.5, C1=C1, K1=C1 * 0.05 / (1.0 * 1e-3), beta=0.0,
+                     T=2 * 200.0 / (math.pi * 0.05 * pr.E_star))
+    assert d["T_over_muW"] == pytest.approx(200.0 / (0.5 * 2e4), rel=1e-12)
+    assert d["delta"] == pytest.approx(sh.delta, rel=1e-12)
+    assert d["delta"] > 0 and d["zones"]
 
 
 def test_bad_input_exits_2(capsys):

@@ -46,11 +46,12 @@ def test_figure_files(tmp_path):
     assert png.stat().st_size > 10_000
     rows = list(csv.DictReader(open(path)))
     assert {r["law"] for r in rows} == {lab for lab, _ in figures.layer_laws()}
-    # the steel bodies change mu_R of the rubber cover by less than 15 % (D/D0 ~ 100)
+    # the steel bodies change mu_R of the rubber cover by 1e-4 .. 4e-4 (D/D0 ~ 90)
     rig = {(r["law"], float(r["V_m_per_s"])): float(r["mu_R"]) for r in rows if r["bodies"] == "rigid"}
     for r in rows:
         if r["bodies"] == "elastic" and r["law"].startswith("rubber"):
             V = float(r["V_m_per_s"])
             key = min((k for k in rig if k[0] == r["law"]), key=lambda k: abs(math.log(k[1] / V)))
             if abs(math.log(key[1] / V)) < 1e-9:
-                assert float(r["mu_R"]) == pytest.approx(rig[key], rel=0.15)
+                assert float(r["mu_R"]) == pytest.approx(rig[key], rel=1e-3)
+                assert float(r["mu_R"]) != rig[key]
