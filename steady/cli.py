@@ -267,27 +267,6 @@ def operating_point(scn):
                      "!= 0; give --speed-m-per-s and --load-N-per-m")
 
 
-def _shear_groups(pr, g, V):
-    """(C1, K1) of the shear layer (eq. 3.3) at speed V [m/s]: from the paper's groups
-    for a Maxwell layer, or from a shear law that is one Maxwell branch or one spring.
-    Any other shear law: ValueError naming what is missing (docs/layers.md section 8)."""
-    if g is not None:
-        return g.C1, g.K1
-    _, sh = pr.scaled_layer()
-    if sh.visc == 0 and sh.e_inf == 0 and len(sh.e) == 1:
-        C1 = 1.0 / sh.e[0]
-        return C1, C1 * pr.radius_m / (V * sh.tau[0])       # K1 = C1/l, l = V tau/R
-    if sh.visc == 0 and not sh.e:
-        return 1.0 / sh.e_inf, 0.0
-    raise ValueError("layer.shear: the shear problem (stick/slip zones, creepage) is solved "
-                     "for a Maxwell shear law only (one branch, or one spring); this shear law "
-                     f"has equilibrium_modulus_Pa > 0 with {len(sh.e)} branch(es) or a parallel "
-                     "dashpot, and its creep-compliance (Volterra) terms in the stick condition "
-                     "(paper eq. 3.1 generalised) are not implemented. The normal solution and "
-                     "the free-rolling mu_R work: set the tangential load of the last stretch "
-                     "to 0, or give --speed-m-per-s and --load-N-per-m")
-
-
 def _run_scenario(args) -> int:
     from .layer_normal import solve_layer_normal
     from .normal import DEFAULT_N, solve_normal
@@ -335,8 +314,11 @@ def _run_scenario(args) -> int:
     if shear_needed:
         from .shear import solve_shear
 
-        C1, K1 = _shear_groups(pr, g, V)
-        kw = dict(mu=pr.friction_coefficient, C1=C1, K1=K1, beta=pr.beta, elastic=args.elastic)
+        kw = dict(mu=pr.friction_coefficient, beta=pr.beta, elastic=args.elastic)
+        if g is not None:                  # the paper's Maxwell layer: its groups
+            kw.update(C1=g.C1, K1=g.K1)
+        else:                              # a general shear law: its creep compliance
+            kw.update(law=pr.scaled_layer()[1], V_over_R_per_s=V / pr.radius_m)
         if slip is not None:
             kw["delta"] = slip * sign / V
         else:

@@ -33,6 +33,7 @@ __all__ = [
     "rigid_winkler",
     "wake_dissipation",
     "creep_compliance",
+    "creep_spectrum",
     "rest_creep_half_width",
 ]
 
@@ -414,22 +415,22 @@ def wake_dissipation(law, V_over_R_per_s: float, u_exit: float, S_exit, *,
 
 # --- 5.3b Creep at rest: rigid cylinder pressed into the layer by a constant load --------
 
-def creep_compliance(law, t_s):
-    """Creep compliance J(t) of the scaled law (`ScaledProny`) at times t >= 0 [s]:
-    the compression u (= v3/R) under a unit step of P at t = 0 (docs/layers.md 5).
+def creep_spectrum(law) -> dict:
+    """The creep compliance of the scaled law (`ScaledProny`) as a sum of exponentials:
+    J(t) = J_inf + rate t - sum_k j_k exp(-t/lam_k)  (t >= 0),
+    returned as dict(J_inf, rate, j (k,), lam (k,)); J(0) = J_inf - sum j_k.
 
     Laplace: J(s) = 1/(s Q(s)), Q(s) = e_inf + sum_i e_i s/(s + 1/tau_i) + visc s.
-    Solid (e_inf > 0): J = 1/e_inf + sum_k exp(s_k t)/(s_k Q'(s_k)) over the roots
-    s_k < 0 of Q (one between each pair of poles -1/tau_i, one between the slowest pole
-    and 0, one below the fastest pole with a parallel dashpot: "a small root solve").
-    Fluid (e_inf = 0): Q = s R(s), J = t/eta_0 + sum_i e_i tau_i^2/eta_0^2 +
-    sum_k exp(s_k t)/(s_k^2 R'(s_k)), eta_0 = R(0) = sum e_i tau_i + visc.
-    J(0) = 1/(e_inf + sum e_i) without a parallel dashpot (glassy), 0 with one.
+    Solid (e_inf > 0): J_inf = 1/e_inf, rate = 0, a term per root s_k < 0 of Q (one
+    between each pair of poles -1/tau_i, one between the slowest pole and 0, one below
+    the fastest pole with a parallel dashpot: "a small root solve"), lam_k = -1/s_k,
+    j_k = -1/(s_k Q'(s_k)). Fluid (e_inf = 0): Q = s R(s), rate = 1/eta_0 with
+    eta_0 = R(0) = sum e_i tau_i + visc, J_inf = sum e_i tau_i^2/eta_0^2 and a term per
+    root of R, j_k = -1/(s_k^2 R'(s_k)). Kelvin-Voigt: J = (1 - exp(-e t/visc))/e.
     """
     from scipy.optimize import brentq
 
     e_inf, e, tau, visc = _law_arrays(law)
-    t = np.asarray(t_s, dtype=float)
     poles = np.sort(-1.0 / tau)                         # most negative first
     fluid = e_inf == 0.0
     if fluid:
@@ -438,10 +439,15 @@ def creep_compliance(law, t_s):
     else:
         f = lambda s: e_inf + float(np.sum(e * s / (s + 1.0 / tau))) + visc * s  # Q(s)
         fp = lambda s: float(np.sum(e * (1.0 / tau) / (s + 1.0 / tau) ** 2)) + visc
+    if not fluid and e.size == 0:
+        if visc == 0:
+            return dict(J_inf=1.0 / e_inf, rate=0.0, j=np.zeros(0), lam=np.zeros(0))
+        return dict(J_inf=1.0 / e_inf, rate=0.0, j=np.array([1.0 / e_inf]),
+                    lam=np.array([visc / e_inf]))
     brackets = [(poles[i], poles[i + 1]) for i in range(poles.size - 1)]
-    if not fluid and poles.size:
+    if not fluid:
         brackets.append((poles[-1], 0.0))
-    if visc > 0 and poles.size:
+    if visc > 0:
         lo = poles[0] * 2.0
         while np.sign(f(lo)) == np.sign(f(poles[0] * (1 + 1e-12))):
             lo *= 10.0
@@ -449,21 +455,28 @@ def creep_compliance(law, t_s):
     roots = []
     for lo, hi in brackets:
         w = hi - lo
-        lo_, hi_ = lo + 1e-13 * abs(w) if lo != 0 else lo, hi - 1e-13 * abs(w)
-        if lo_ == lo and lo != 0:
-            lo_ = lo + 1e-13 * abs(lo)
-        roots.append(brentq(f, lo_, hi_, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500))
+        roots.append(brentq(f, lo + 1e-13 * abs(w), hi - 1e-13 * abs(w), xtol=1e-300,
+                            rtol=4 * np.finfo(float).eps, maxiter=500))
+    roots = np.array(roots)
     if fluid:
         eta0 = float(np.sum(e * tau)) + visc
-        J = t / eta0 + float(np.sum(e * tau**2)) / eta0**2
-        for s in roots:
-            J = J + np.exp(s * t) / (s**2 * fp(s))
-    else:
-        if e.size == 0 and visc > 0:              # Kelvin-Voigt
-            return (1.0 - np.exp(-e_inf * t / visc)) / e_inf
-        J = np.full_like(t, 1.0 / e_inf)
-        for s in roots:
-            J = J + np.exp(s * t) / (s * fp(s))
+        j = np.array([-1.0 / (s**2 * fp(s)) for s in roots])
+        return dict(J_inf=float(np.sum(e * tau**2)) / eta0**2, rate=1.0 / eta0, j=j,
+                    lam=-1.0 / roots)
+    j = np.array([-1.0 / (s * fp(s)) for s in roots])
+    return dict(J_inf=1.0 / e_inf, rate=0.0, j=j, lam=-1.0 / roots)
+
+
+def creep_compliance(law, t_s):
+    """Creep compliance J(t) of the scaled law (`ScaledProny`) at times t >= 0 [s]:
+    the compression u (= v3/R) under a unit step of P at t = 0 (docs/layers.md 3),
+    from `creep_spectrum`. J(0) = 1/(e_inf + sum e_i) without a parallel dashpot
+    (glassy), 0 with one; J(inf) = 1/e_inf for a solid."""
+    sp = creep_spectrum(law)
+    t = np.asarray(t_s, dtype=float)
+    J = sp["J_inf"] + sp["rate"] * t
+    for jk, lk in zip(sp["j"], sp["lam"]):
+        J = J - jk * np.exp(-t / lk)
     return J
 
 

@@ -294,9 +294,59 @@ def _cauchy_matrix(xn: np.ndarray, xm: np.ndarray) -> np.ndarray:
     return H
 
 
-def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | None = None,
-                beta: float = 0.0, mu: float, T: float | None = None, delta: float | None = None,
-                n: int = N_DEFAULT, elastic: bool = True, max_iter: int = 200) -> ShearSolution:
+def _exp_volterra_linear(xn, xm, c):
+    """E (n, n+1): (E q)_i = int_{xm_i}^1 exp(-c (s - xm_i)) q(s) ds for q piecewise
+    linear on the nodes xn, exactly: on a cell [t_l, t_l + h],
+    int exp(-c (s - t_l)) q = h [q_l phi2(-c h) + q_r (phi1 - phi2)(-c h)]."""
+    from .reference import _phi
+
+    h = np.diff(xn)
+    n = h.size
+    z = -c * h
+    p1, p2 = _phi(1, z), _phi(2, z)
+    cell = np.zeros((n, n + 1))                         # full-cell integrals from t_l
+    cell[np.arange(n), np.arange(n)] = h * p2
+    cell[np.arange(n), np.arange(n) + 1] = h * (p1 - p2)
+    hz = -c * h / 2                                     # the half cell [xm_i, t_r]
+    q1, q2 = _phi(1, hz), _phi(2, hz)
+    E = np.zeros((n, n + 1))
+    i = np.arange(n)
+    # q(xm) = (q_l + q_r)/2 on [xm, t_r] of length h/2
+    E[i, i] += 0.5 * h / 2 * q2
+    E[i, i + 1] += 0.5 * h / 2 * q2 + h / 2 * (q1 - q2)
+    dist = xn[None, :-1] - xm[:, None]                  # t_l of cell j minus xm_i
+    fac = np.where(dist > 0, np.exp(-c * np.clip(dist, 0.0, None)), 0.0)   # (n, n)
+    E += fac @ cell
+    return E
+
+
+def shear_layer_operator(law, V_over_R_per_s: float, D: float):
+    """The shear layer's term of the slip velocity, du3/dx (scaled, moving frame), for a
+    general law (`ScaledProny`), from its creep compliance J(t) = J_inf + rate t -
+    sum_k j_k exp(-t/lam_k) (`reference.creep_spectrum`; docs/layers.md section 4b):
+
+        du3/dx_hat = (J(0)/D) dq/dxi - [rate/Vh + sum_k j_k/m_k] q
+                     + sum_k (j_k D/m_k^2) int_xi^1 exp(-D (s - xi)/m_k) q(s) ds,
+
+    Vh = V/R, m_k = Vh lam_k. Returns (C1_eff = J(0), K1_eff = rate/Vh + sum j_k/m_k,
+    [(weight_k, c_k = D/m_k)]). A Maxwell law gives C1_eff = C1, K1_eff = K1 and no
+    Volterra term: eq. 3.3's layer part."""
+    from .reference import creep_spectrum
+
+    vr = check_number("V_over_R_per_s", V_over_R_per_s, "1/s", low=0.0, low_open=True)
+    sp = creep_spectrum(law)
+    m = vr * sp["lam"]
+    J0 = sp["J_inf"] - float(np.sum(sp["j"]))
+    K1 = sp["rate"] / vr + float(np.sum(sp["j"] / m))
+    terms = [(jk * D / mk**2, D / mk) for jk, mk in zip(sp["j"], m)]
+    return max(J0, 0.0), K1, terms
+
+
+def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
+                theta: float | None = None, beta: float = 0.0, mu: float,
+                T: float | None = None, delta: float | None = None,
+                n: int = N_DEFAULT, elastic: bool = True, max_iter: int = 200,
+                law=None, V_over_R_per_s: float | None = None) -> ShearSolution:
     """The general steady shear problem (paper eqs. 3.2-3.5, 4.1-4.2), moving frame.
 
     Arguments:
@@ -304,6 +354,10 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
       C1 = h pi E*/(2 R lambda_tau) >= 0 and K1 = h pi E*/(2 V eta_tau) >= 0 (eq. 3.3),
         or theta = C1 K/(C K1) > 0 instead of K1 (needs pressure.K, pressure.C);
         C1 = K1 = 0 is no layer.
+      law, V_over_R_per_s: instead of C1/K1/theta, a general shear law (`ScaledProny`,
+        `Problem.scaled_layer()[1]`) at V/R [1/s]: its creep compliance replaces the
+        Maxwell term (`shear_layer_operator`); the solution's C1, K1 are then J(0) and
+        the local rate coefficient.
       beta: pi E* (k1 - k2)/2 (eq. 3.1). mu >= 0.
       T (|T| <= mu W) or delta (any finite creepage; beyond the full-sliding creepage the
         contact slides fully): exactly one.
@@ -321,7 +375,17 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     the slip velocity (upstream edges).
     """
     _check_pressure(pressure)
-    C1, K1 = _layer_groups(pressure, C1, K1, theta)
+    terms = []
+    if law is not None:
+        if C1 is not None or K1 is not None or theta is not None:
+            raise ValueError("give the shear law (law=) or C1 with K1/theta, not both")
+        if V_over_R_per_s is None:
+            raise ValueError("V_over_R_per_s: required with law= (the speed sets l = V tau/R)")
+        C1, K1, terms = shear_layer_operator(law, V_over_R_per_s, pressure.D)
+    else:
+        if C1 is None:
+            raise ValueError("C1: required (or give law= and V_over_R_per_s=)")
+        C1, K1 = _layer_groups(pressure, C1, K1, theta)
     beta = check_number("beta", beta, "")
     mu, T, delta = _force_or_creepage(pressure, mu, T, delta)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 8:
@@ -342,6 +406,8 @@ def solve_shear(pressure, *, C1: float, K1: float | None = None, theta: float | 
     i = np.arange(n)
     G[i, i] += -0.5 * K1 - C1 / (D * h)
     G[i, i + 1] += -0.5 * K1 + C1 / (D * h)
+    for wk, ck in terms:              # a general shear law's retardation terms
+        G += wk * _exp_volterra_linear(xn, xm, ck)
     if elastic:
         G -= _cauchy_matrix(xn, xm)
     c0 = beta * Pm

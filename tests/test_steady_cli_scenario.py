@@ -89,10 +89,18 @@ def test_prony_scenario_uses_the_general_solver(capsys):
     assert d["speed_m_per_s"] == 1.0 and d["load_N_per_m"] == 2e4
 
 
-def test_prony_with_a_tangential_force_names_what_is_missing(capsys):
-    with pytest.raises(ValueError, match=r"layer\.shear: the shear problem .* Maxwell shear law "
-                                         r"only .* 4 branch\(es\)"):
-        _run(capsys, _fake_scenario(Q=100.0))
+def test_prony_with_a_tangential_force_solves_the_general_shear(capsys):
+    from steady.shear import solve_shear
+
+    scn = _fake_scenario(Q=200.0)
+    d = _run(capsys, scn)
+    pr = scn.problem
+    W = 2 * 2e4 / (math.pi * 0.05 * pr.E_star)
+    s = solve_layer_normal(pr.scaled_layer()[0], 1.0 / 0.05, W=W)
+    sh = solve_shear(s, law=pr.scaled_layer()[1], V_over_R_per_s=20.0, mu=0.5, beta=0.0,
+                     T=2 * 200.0 / (math.pi * 0.05 * pr.E_star))
+    assert d["delta"] == pytest.approx(sh.delta, rel=1e-12) and d["delta"] > 0
+    assert [z["kind"] for z in d["zones"]] == sh.kinds
 
 
 def test_prony_normal_with_a_maxwell_shear_law_solves_the_shear(capsys):
