@@ -33,10 +33,12 @@ panels of `steady.normal` is exact for the panel interpolant up to a 48-point Ga
 on the exponential (graded to 20 l_i/D), so branches of any speed, far faster than the
 passage included, are resolved.
 
-The parallel dashpot (visc > 0) is solved in the rigid mode only (elastic=False): there
-the pressure jumps to kappa theta(1) at the inlet, kappa = V visc/R. With elastic bodies
-its edges are power-law singular (as for C = 0 in `steady.normal`): not implemented,
-a ValueError says so.
+The parallel dashpot (visc > 0, kappa = V visc/R) is solved in the integrated form
+P = e_inf u + sum S_i + kappa theta at the nodes: with elastic bodies a dominant
+(Carleman-type) equation whose bounded solution has P(+-1) = 0 with power-law edges
+(as C = 0 in `steady.normal`, which a pure dashpot reproduces); in the rigid mode the
+pressure jumps to kappa theta(1) at the inlet, the extra equation there. Convergence in
+n is slower than without the dashpot (about a factor 10 per two nodes, docs/layers.md).
 """
 
 from __future__ import annotations
@@ -161,6 +163,29 @@ class LayerNormalSolution:
         return self._F(xi)
 
 
+def _log_row(ops, x):
+    """Row r (N,) with r . F = int F(s) ln|x - s| ds for F the panel interpolant, at a
+    point x in [-1, 1] (as `steady.normal._operators` builds logk at the nodes)."""
+    from .normal import _log_moments
+
+    n = ops.n
+    br = ops.breaks
+    mid = 0.5 * (br[1:] + br[:-1])
+    half = 0.5 * (br[1:] - br[:-1])
+    gw = np.polynomial.legendre.leggauss(n)[1]
+    tau = (x - mid) / half
+    near = np.abs(tau) <= 1.5
+    I = np.empty((n, mid.size))
+    I[:, near] = _log_moments(tau[near], n - 1)
+    T, GW = np.polynomial.legendre.leggauss(4 * n)
+    PT = _legendre_table(T, n - 1)
+    I[:, ~near] = np.einsum("mq,pq->mp", PT * GW[None, :],
+                            np.log(np.abs(tau[~near][:, None] - T[None, :])))
+    w = np.einsum("mp,mk->pk", I, ops.to_leg)
+    w = half[:, None] * (w + np.log(half)[:, None] * gw[None, :])
+    return w.ravel()
+
+
 def _branches(law, vr):
     e_inf = float(law.e_inf)
     e = np.asarray(law.e, float)
@@ -179,17 +204,21 @@ def _system(ops, law, vr, D, elastic):
     rhs = np.zeros(N + 1)
     one = np.ones(N)
     if kappa > 0:
-        # integrated form P = e_inf u + sum S_i + kappa theta (rigid mode only)
+        # integrated form P = e_inf u + sum S_i + kappa theta; with elastic bodies a
+        # dominant (Carleman-type) equation, power-law edges as C = 0 in steady.normal
         Q = e_inf * D * Vr + kappa * np.eye(N)
         for ei, (Ei, _) in zip(e, Es):
             Q = Q + ei * D * Ei
         A[:N, :N] = ops.volt - Q @ Tm
         A[:N, N] = -D * (Q @ one)
         rhs[:N] = D * (Q @ ops.xi)
-        # at xi = 1: P(1) = int F = kappa theta(1) = kappa D (L + 1) (the inlet jump)
         A[N, :N] = ops.wq
-        A[N, N] = -kappa * D
-        rhs[N] = kappa * D
+        if not elastic:
+            # rigid: P(1) = int F = kappa theta(1) = kappa D (L + 1), the inlet jump
+            A[N, N] = -kappa * D
+            rhs[N] = kappa * D
+        # elastic bodies: a jump would make theta log-singular at the inlet, so the
+        # bounded solution has P(1) = int F = 0 (as for C = 0 in steady.normal)
     else:
         eg = e_inf + e.sum()
         Q = -np.eye(N)
@@ -221,17 +250,12 @@ def solve_layer_normal(law: ScaledProny, V_over_R_per_s: float, W: float | None 
     V/R > 0 [1/s]; W (scaled load > 0) or, keyword-only, D ((a+b)/(2R) > 0);
     elastic: False drops the bodies' elasticity (rigid cylinder on the Winkler layer:
     `steady.reference.rigid_winkler` in closed form); n: Gauss nodes per panel (4..40).
-    A parallel dashpot (law.visc > 0) needs elastic=False (see the module docstring).
     """
     if not isinstance(law, ScaledProny):
         raise ValueError(f"law = {law!r}: must be a steady.params.ScaledProny")
     vr = check_number("V_over_R_per_s", V_over_R_per_s, "1/s", low=0.0, low_open=True)
     if not isinstance(elastic, (bool, np.bool_)):
         raise ValueError(f"elastic = {elastic!r}: must be True or False")
-    if law.visc > 0 and elastic:
-        raise ValueError(f"layer.normal.viscosity_Pa_s: a parallel dashpot (visc = {law.visc:g} s "
-                         "scaled) with elastic bodies is not implemented in the steady solver "
-                         "(power-law edge singularities); use elastic=False or no parallel dashpot")
     if law.e_inf == 0 and not law.e and law.visc == 0:
         raise ValueError("law: no stiffness (e_inf = 0, no branches, visc = 0)")
     n = _check_n(n)

@@ -395,13 +395,15 @@ def wake_dissipation(law, V_over_R_per_s: float, u_exit: float, S_exit, *,
     c = np.linalg.solve(Vec, y0.astype(complex))
     keep = np.abs(lam) > 1e-12 * np.max(np.abs(lam))
     # y(d) = sum_k c_k v_k exp(-lam_k d): the zero mode (if any) must not be excited
-    scale = float(np.max(np.abs(y0))) if stress_scale is None else float(stress_scale)
-    if np.any(~keep) and np.max(np.abs(c[~keep])) > 1e-8 * max(scale, 1e-300):
+    off = 1 if has_u else 0
+    scale = float(np.max(np.abs(y0[off:]), initial=0.0)) if stress_scale is None else float(stress_scale)
+    # a non-decaying mode may carry a frozen dent (u) but no branch stress
+    frozen_S = np.abs(Vec[off:, ~keep] @ c[~keep]) if np.any(~keep) else np.zeros(0)
+    if frozen_S.size and np.max(frozen_S, initial=0.0) > 1e-8 * max(scale, 1e-300):
         raise ValueError("wake_dissipation: the exit state excites a non-decaying wake mode "
                          "(a fluid layer leaving the contact under stress)")
     lam, Vec, c = lam[keep], Vec[:, keep], c[keep]
     G = 1.0 / (lam[:, None] + lam[None, :])                  # int_0^inf e^{-(lk+lm) d} dd
-    off = 1 if has_u else 0
     total = 0.0
     for i in range(e.size):
         r = Vec[off + i, :] * c                              # S_i = sum_k r_k e^{-lam_k d}

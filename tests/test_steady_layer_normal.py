@@ -97,9 +97,31 @@ def test_slow_branch_is_a_spring_fast_branch_a_dashpot_limit():
     assert 0 < fast.mu_R < 1e-5
 
 
+@pytest.mark.parametrize("K", [3.0, 30.0])
+def test_pure_parallel_dashpot_is_the_maxwell_layer_without_spring(K):
+    """P = visc du/dt alone is the Maxwell layer with C = 0 and K = 1/visc at V/R = 1
+    (steady.normal: graded mesh for K = 3, Carleman's closed form for K = 30)."""
+    a = solve_normal(K, 0.0, W=1e-3)
+    b = solve_layer_normal(ScaledProny(0.0, (), (), 1.0 / K), 1.0, W=1e-3, n=12)
+    for key in ("D", "L", "mu_R"):
+        assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-8, abs=1e-10), key
+
+
+def test_kelvin_voigt_with_branches_and_elastic_bodies():
+    law = ScaledProny(5.0, (20.0,), (1e-3,), 1e-3)
+    s8 = solve_layer_normal(law, 30.0, W=1e-4, n=8)
+    s12 = solve_layer_normal(law, 30.0, W=1e-4, n=12)
+    # measured: energy identity 3.4e-7 (n = 8), 2.9e-9 (n = 12); mu_R n = 8 vs 12: 3e-8
+    assert s8.dissipation["total"] == pytest.approx(s8.M, rel=2e-6)
+    assert s12.dissipation["total"] == pytest.approx(s12.M, rel=2e-8)
+    assert s8.mu_R == pytest.approx(s12.mu_R, rel=1e-6)
+    assert s12.dissipation["wake"] > 0
+    # the dashpot raises the friction over the same law without it
+    assert s12.mu_R > solve_layer_normal(ScaledProny(5.0, (20.0,), (1e-3,), 0.0), 30.0,
+                                         W=1e-4).mu_R
+
+
 def test_bad_input():
-    with pytest.raises(ValueError, match="viscosity_Pa_s"):
-        solve_layer_normal(ScaledProny(5.0, (), (), 1e-3), 1.0, W=1e-4)
     with pytest.raises(ValueError, match="V_over_R_per_s"):
         solve_layer_normal(SLS, -1.0, W=1e-4)
     with pytest.raises(ValueError, match="ScaledProny"):
