@@ -217,7 +217,7 @@ def fig4a_shear(out: Path) -> list[Path]:
 LAYERS_CASE = dict(radius_m=0.05, thickness_m=1e-3, load_N_per_m=2000.0, steel_E_Pa=210e9,
                    steel_nu=0.3)
 LAYERS_SPEEDS = np.logspace(-3, 4, 36)            # V [m/s]
-LAYERS_ELASTIC_SPEEDS = np.logspace(-2, 3, 5)     # markers: elastic bodies
+LAYERS_ELASTIC_SPEEDS = np.logspace(-2, 3, 4)     # markers: elastic bodies (n = 6: 4e-8)
 
 
 def layer_laws():
@@ -272,7 +272,7 @@ def mu_R_vs_speed_layers(out: Path) -> list[Path]:
         for V in LAYERS_ELASTIC_SPEEDS:
             if ref.rigid_winkler(normal, V / c["radius_m"], W=W).D > 0.1:
                 continue
-            e = solve_layer_normal(normal, V / c["radius_m"], W=W)
+            e = solve_layer_normal(normal, V / c["radius_m"], W=W, n=6)
             pts.append((V, e.mu_R))
             rows.append((label, "elastic", V, e.mu_R, e.D, e.L))
         if pts:

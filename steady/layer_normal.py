@@ -163,29 +163,6 @@ class LayerNormalSolution:
         return self._F(xi)
 
 
-def _log_row(ops, x):
-    """Row r (N,) with r . F = int F(s) ln|x - s| ds for F the panel interpolant, at a
-    point x in [-1, 1] (as `steady.normal._operators` builds logk at the nodes)."""
-    from .normal import _log_moments
-
-    n = ops.n
-    br = ops.breaks
-    mid = 0.5 * (br[1:] + br[:-1])
-    half = 0.5 * (br[1:] - br[:-1])
-    gw = np.polynomial.legendre.leggauss(n)[1]
-    tau = (x - mid) / half
-    near = np.abs(tau) <= 1.5
-    I = np.empty((n, mid.size))
-    I[:, near] = _log_moments(tau[near], n - 1)
-    T, GW = np.polynomial.legendre.leggauss(4 * n)
-    PT = _legendre_table(T, n - 1)
-    I[:, ~near] = np.einsum("mq,pq->mp", PT * GW[None, :],
-                            np.log(np.abs(tau[~near][:, None] - T[None, :])))
-    w = np.einsum("mp,mk->pk", I, ops.to_leg)
-    w = half[:, None] * (w + np.log(half)[:, None] * gw[None, :])
-    return w.ravel()
-
-
 def _branches(law, vr):
     e_inf = float(law.e_inf)
     e = np.asarray(law.e, float)

@@ -259,7 +259,7 @@ class RigidWinkler:
 
     def dissipation(self) -> dict:
         """Power dissipated per unit length, in units of the rolling moment's power
-        (M V/R in scaled form, docs/layers.md section 4):
+        (M V/R in scaled form, docs/layers.md section 5):
         contact = sum_i int S_i^2/(e_i l_i) dx + kappa int (du/dx)^2 dx over [-a, b],
         wake = the same behind the contact (`wake_dissipation`). Their sum equals M.
         The contact part by Gauss quadrature on panels graded towards the inlet
@@ -486,7 +486,7 @@ def rest_creep_half_width(law, W: float, t_s):
     """Half-width a(t)/R of a rigid cylinder pressed into the Winkler layer by a load W
     (scaled) applied as a step at t = 0 and held: a(t) = (3 J(t) W / 2)^(1/3).
 
-    Derivation (docs/layers.md 5): the contact only grows, so each point's compression
+    Derivation (docs/layers.md section 3): the contact only grows, so each point's compression
     is u(x, s) = (g(s) - x^2/2)_+ since it entered, and W(t) = int_0^t E(t-s)
     d/ds[int u dx] ds with int u dx = (2/3) a^3 (Lee-Radok, pointwise for Winkler);
     inverting with the creep compliance, (2/3) a(t)^3 = J(t) W. A solid saturates at

@@ -97,7 +97,7 @@ def test_load_moment_and_energy_identity(name, vr):
               epsabs=0, epsrel=1e-11)[0]
     assert Wq == pytest.approx(1e-4, rel=1e-8)
     assert Mq == pytest.approx(r.M, rel=1e-7)
-    # M V/R = dissipation in the contact + in the wake (docs/layers.md section 4)
+    # M V/R = dissipation in the contact + in the wake (docs/layers.md section 5)
     d = r.dissipation()
     assert d["total"] == pytest.approx(r.M, rel=1e-9)
     if law.e_inf > 0 and (law.e or law.visc):
