@@ -276,7 +276,11 @@ def _run_scenario(args) -> int:
         raise ValueError("steady SCENARIO.toml: no scenario loader registered "
                          "(run it through the viscoroll command)")
     given = [o for o, v in (("--K", args.K), ("--C", args.C), ("--W", args.W), ("--D", args.D),
-                            ("--mu", args.mu)) if v is not None]
+                            ("--mu", args.mu), ("--K1", args.K1), ("--theta", args.theta),
+                            ("--T-ratio", args.T_ratio), ("--delta", args.delta),
+                            ("--C1", args.C1 or None), ("--beta", args.beta or None),
+                            ("--shear", None if args.shear == "general" else args.shear))
+             if v is not None]
     if given:
         raise ValueError(f"{given[0]}: not with a scenario file (its physical inputs set "
                          "the groups)")
@@ -308,8 +312,7 @@ def _run_scenario(args) -> int:
         law = "prony"
     results.update(law=law, speed_m_per_s=V, load_N_per_m=w,
                    contact_trailing_m=sol.x_trailing * pr.radius_m,
-                   contact_leading_m=sol.x_leading * pr.radius_m,
-                   rolling_resistance_N_per_m=sol.mu_R * w)
+                   contact_leading_m=sol.x_leading * pr.radius_m)
     shear_needed = (Q is not None and Q != 0.0) or slip is not None
     if shear_needed:
         from .shear import solve_shear
@@ -323,11 +326,14 @@ def _run_scenario(args) -> int:
             kw["delta"] = slip * sign / V
         else:
             kw["T"] = 2.0 * Q / (math.pi * pr.radius_m * pr.E_star) * sign
-        s = solve_shear(sol, **kw)
+        from .shear import N_DEFAULT
+
+        s = solve_shear(sol, n=N_DEFAULT if args.shear_n is None else args.shear_n, **kw)
         results.update(mu=float(s.mu), C1=float(s.C1), K1=float(s.K1), beta=float(s.beta),
                        shear="general", T=float(s.T), T_over_muW=float(s.T_over_muW),
                        delta=float(s.delta), M=float(s.M), mu_R=float(s.mu_R),
                        zones=[{"start": a, "end": b, "kind": k} for a, b, k in s.zones])
+    results["rolling_resistance_N_per_m"] = results["mu_R"] * w    # with T when sheared
     meanings = dict(NORMAL_KEYS)
     meanings.update(SHEAR_KEYS)
     meanings.update(law="layer law: none, maxwell (paper) or prony (general)",

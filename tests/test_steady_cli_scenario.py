@@ -101,6 +101,8 @@ def test_prony_with_a_tangential_force_solves_the_general_shear(capsys):
                      T=2 * 200.0 / (math.pi * 0.05 * pr.E_star))
     assert d["delta"] == pytest.approx(sh.delta, rel=1e-12) and d["delta"] > 0
     assert [z["kind"] for z in d["zones"]] == sh.kinds
+    assert d["mu_R"] == pytest.approx(sh.mu_R, rel=1e-12)
+    assert d["rolling_resistance_N_per_m"] == pytest.approx(sh.mu_R * 2e4, rel=1e-12)
 
 
 def test_prony_normal_with_a_maxwell_shear_law_solves_the_shear(capsys):
@@ -128,6 +130,8 @@ def test_bad_input_exits_2(capsys):
     f = str(ROOT / "scenarios" / "start-up.toml")
     err = _json(capsys, ["steady", f, "--K", "1"], rc=2)
     assert "--K" in err and "scenario" in err
+    err = _json(capsys, ["steady", f, "--beta", "0.2"], rc=2)
+    assert "--beta: not with a scenario file" in err
     err = _json(capsys, ["steady", f, "--speed-m-per-s", "-1", "--load-N-per-m", "1e4"], rc=2)
     assert "--speed-m-per-s = -1 m/s" in err
     err = _json(capsys, ["steady", "--K", "1", "--C", "0.1"], rc=2)
