@@ -69,3 +69,55 @@ def test_bad_input(rubber_pressure):
                     T=0.0)
     with pytest.raises(ValueError, match="V_over_R_per_s"):
         solve_shear(rubber_pressure, law=RUBBER_S, mu=0.5, T=0.0)
+
+
+def _shear_energy(law, vr, n):
+    """(T delta, friction power, layer power from the creep form, the same from the
+    relaxation form: contact + wake), all in units of M V/R (docs/layers.md 4b).
+
+    rho q integrated (beta = 0; the Cauchy operator is antisymmetric):
+    T delta = D int q rho + (-D int q du3/dx dxi). The layer's power is recomputed
+    independently: u3 integrated from the leading edge, the branch stresses forward
+    through the law's relaxation form (exact exponential update, u3 linear per cell),
+    dissipation sum int S_i^2/(g_i l_i) over the contact plus the wake's."""
+    from steady.reference import wake_dissipation
+    from steady.shear import _exp_volterra_linear, shear_layer_operator
+
+    p = solve_layer_normal(RUBBER_N, vr, W=1e-4)
+    s = solve_shear(p, law=law, V_over_R_per_s=vr, mu=0.5, T=0.5 * 0.5 * p.W, n=n)
+    xn, xm, h, D = s.xi, s.xi_mid, np.diff(s.xi), p.D
+    C1, K1, terms = shear_layer_operator(law, vr, D)
+    Gl = np.zeros((h.size, xn.size))
+    i = np.arange(h.size)
+    Gl[i, i] += -0.5 * K1 - C1 / (D * h)
+    Gl[i, i + 1] += -0.5 * K1 + C1 / (D * h)
+    for wk, ck in terms:
+        Gl += wk * _exp_volterra_linear(xn, xm, ck)
+    qm = 0.5 * (s.q[1:] + s.q[:-1])
+    dw = Gl @ s.q                                  # du3/dx_hat / R at the midpoints
+    layer = -D * np.sum(h * qm * dw)
+    fric = D * np.sum(h * qm * s.rho)
+    w = np.zeros(xn.size)
+    w[:-1] = -D * np.cumsum((h * dw)[::-1])[::-1]
+    g, l = np.array(law.e), vr * np.array(law.tau)
+    S = np.zeros((g.size, xn.size))
+    for j in range(xn.size - 2, -1, -1):
+        dl = D * h[j]
+        S[:, j] = np.exp(-dl / l) * S[:, j + 1] + g * (w[j] - w[j + 1]) * (l / dl) * -np.expm1(-dl / l)
+    contact = sum(D * np.sum(h * 0.5 * (S[k, 1:] ** 2 + S[k, :-1] ** 2)) / (g[k] * l[k])
+                  for k in range(g.size))
+    wake = wake_dissipation(law, vr, w[0], S[:, 0])
+    return s.T * s.delta, fric, layer, contact, wake
+
+
+@pytest.mark.parametrize("vr", [10.0, 1000.0])
+def test_shear_energy_identity_with_the_wake(vr):
+    Td, fric, layer, contact, wake = _shear_energy(RUBBER_S, vr, 800)
+    assert fric > 0 and layer > 0
+    assert fric + layer == pytest.approx(Td, rel=1e-5)          # measured 2.6e-6, 2.2e-6
+    # creep form (the solver) against relaxation form (forward): measured 1.8e-5, 8.6e-6
+    assert contact + wake == pytest.approx(layer, rel=5e-5)
+    assert wake > 0.2 * layer                                   # the wake: 24-27 % here
+    # second order: halving the cells divides the mismatch by about 4
+    _, _, layer4, contact4, wake4 = _shear_energy(RUBBER_S, vr, 400)
+    assert abs((contact4 + wake4) / layer4 - 1) > 3 * abs((contact + wake) / layer - 1)
