@@ -361,7 +361,8 @@ def register(subparsers, load_scenario=None) -> None:
         "steady", help="steady moving-frame solution (paper eqs. 2.1-2.4, 4.1-4.2)",
         description="Steady rolling in the moving frame: contact size, shift, layer "
         "penetration and rolling friction (free rolling, T = 0), in the paper's "
-        "dimensionless groups.")
+        "dimensionless groups; or from a scenario file (physical inputs, any layer law: "
+        "docs/steady.md, docs/layers.md).")
     _add_normal_arguments(p)
     _add_shear_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
