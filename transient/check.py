@@ -19,26 +19,108 @@ import numpy as np
 
 from steady import solve_normal, solve_shear
 
-__all__ = ["check_run", "check_result", "CheckReport", "last_steady_stretch"]
+__all__ = ["check_run", "check_result", "CheckReport", "last_steady_stretch", "TOLERANCES"]
+
+
+#: Tolerances of the judged errors (this project's choices, for the default resolution
+#: numerics.cells_per_contact = 64 at the end of a stretch of >= 5 contact widths):
+#: quantity -> (tolerance, natural scale). The error of a quantity is
+#: |transient - steady| / max(|steady|, scale): relative where the steady value is
+#: not small against the scale, absolute in units of the scale where it is (about
+#: zero: e.g. mu_R of an elastic layer or of bare bodies, T of free rolling). Scales
+#: (scaled units, docs/model.md section 3): L is a fraction of the half-width (scale
+#: 1); Delta_max has the rigid approach of the contact D^2/2; mu_R = M/W is a moment
+#: arm over R, scale D; T has the friction bound mu W (W without friction); the
+#: creepage has Carter's full-sliding creepage mu D. D and the pressure profile's
+#: L2 difference are relative (scale 0).
+TOLERANCES = {
+    "D": 0.005,
+    "L": 0.005,
+    "delta_max": 0.01,
+    "mu_R": 0.01,
+    "pressure_L2": 0.02,
+    "T": 0.02,
+    "creepage": 0.02,
+}
+
+#: Table labels: Delta_max (layer penetration) and the creepage are both "delta" in
+#: the paper; the labels keep them apart.
+LABELS = {
+    "D": "D, contact half-length (a+b)/2R",
+    "L": "L, contact shift (b-a)/(a+b)",
+    "delta_max": "Delta_max, layer penetration v3/R",
+    "mu_R": "mu_R, rolling friction M/W",
+    "pressure_L2": "pressure profile, L2 rel. diff.",
+    "T": "T, tangential force Q/(pi R E*/2)",
+    "creepage": "creepage (V - omega R)/V",
+}
 
 
 @dataclass(frozen=True)
 class CheckReport:
-    """Relative differences transient vs steady at the end of the last steady stretch.
+    """Transient vs steady at the end of the last steady stretch, with a tolerance and
+    a pass/fail per figure (`TOLERANCES`).
 
-    values: dict of the compared quantities, both sides (``<name>_transient``,
-    ``<name>_steady``) and differences (``D_rel``, ``L_abs``, ``delta_max_rel``,
-    ``mu_R_rel``, ``pressure_L2_rel``, and ``T_rel`` or ``delta_abs`` when the
-    shear is compared). ``notes``: what was skipped and why.
+    values: dict of the compared quantities q, both sides (``<q>_transient``,
+    ``<q>_steady``), the judged error ``<q>_err`` (module `TOLERANCES`: relative, or
+    absolute in units of the natural scale where the steady value is about zero), its
+    tolerance ``<q>_tol`` and ``<q>_pass`` (bool); ``passed`` (all figures pass).
+    Kept for the tools that read them: ``D_rel``, ``L_abs``, ``delta_max_rel``,
+    ``mu_R_rel``, ``pressure_L2_rel`` and ``T_rel`` (the plain relative differences;
+    None where the steady value is about zero, < 1e-9 of its scale), ``mu_R_abs``,
+    ``T_abs``, and, deprecated (use ``creepage_*``), ``delta_transient``,
+    ``delta_steady``, ``delta_abs``: the creepage, not Delta_max. q is one of D, L,
+    delta_max, mu_R, pressure_L2 and T (creepage control) or creepage (force
+    control). ``notes``: what was skipped and why.
     """
 
     values: dict
     notes: tuple
 
+    @property
+    def figures(self) -> list[str]:
+        """The judged quantities, in table order."""
+        return [q for q in TOLERANCES if f"{q}_pass" in self.values]
+
+    @property
+    def passed(self) -> bool:
+        """Whether every judged figure is within its tolerance."""
+        return bool(self.values.get("passed", True))
+
+    def to_json(self) -> dict:
+        """The values (NaN as None) and the notes, for `json.dumps`."""
+        clean = lambda v: None if isinstance(v, float) and not math.isfinite(v) else v
+        return {**{k: clean(v) for k, v in self.values.items()}, "notes": list(self.notes)}
+
     def table(self) -> str:
-        """Readable text table."""
-        rows = [f"{k:>24s}  {v: .6g}" for k, v in self.values.items()]
+        """Readable text table: one row per figure, then the verdict and the notes."""
+        v = self.values
+        rows = [f"{'':34s} {'transient':>12s} {'steady':>12s} {'error':>9s} {'tol':>7s}  result"]
+        for q in self.figures:
+            t = v.get(f"{q}_transient", math.nan)
+            st = v.get(f"{q}_steady", 0.0 if q == "pressure_L2" else math.nan)
+            ok = "pass" if v[f"{q}_pass"] else "FAIL"
+            rows.append(f"{LABELS[q]:34s} {t: 12.6g} {st: 12.6g} {v[f'{q}_err']:9.2e} "
+                        f"{v[f'{q}_tol']:7.2g}  {ok}")
+        failed = [q for q in self.figures if not v[f"{q}_pass"]]
+        rows.append("all figures within tolerance" if not failed
+                    else f"FAILED: {', '.join(failed)} beyond tolerance")
+        rows.append("  error = |transient - steady| / max(|steady|, scale) (docs/formats.md)")
         return "\n".join(rows + [f"  note: {n}" for n in self.notes])
+
+
+def _judge(vals: dict, q: str, t: float, s: float, scale: float) -> None:
+    """Add the figure q: both sides, the error relative to max(|s|, scale), tolerance
+    and pass (a NaN error fails)."""
+    err = abs(t - s) / max(abs(s), scale) if max(abs(s), scale) > 0 else abs(t - s)
+    vals[f"{q}_transient"], vals[f"{q}_steady"] = t, s
+    vals[f"{q}_err"], vals[f"{q}_tol"] = float(err), TOLERANCES[q]
+    vals[f"{q}_pass"] = bool(err <= TOLERANCES[q])
+
+
+def _rel(t: float, s: float, scale: float):
+    """t/s - 1, or None where s is about zero (|s| <= 1e-9 scale, or s = 0)."""
+    return t / s - 1.0 if abs(s) > 1e-9 * scale and s != 0 else None
 
 
 def last_steady_stretch(scenario) -> tuple[float, float]:
@@ -96,8 +178,10 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
     if np.any(scenario.velocity_m_per_s[1:] * scenario.velocity_m_per_s[:-1] < 0):
         notes.append("the run reverses: earlier passes' dents are in the layer, which the "
                      "steady solution (virgin layer) does not have")
-    vals = dict(D_transient=D, D_steady=sol.D, D_rel=D / sol.D - 1.0,
-                L_transient=L, L_steady=sol.L, L_abs=L - sol.L)
+    vals = {}
+    _judge(vals, "D", D, sol.D, 0.0)
+    _judge(vals, "L", L, sol.L, 1.0)
+    vals.update(D_rel=D / sol.D - 1.0, L_abs=L - sol.L)
     T_s = None  # the steady tangential force, once known (for M, eq. 4.1)
     # profile and layer penetration from the last field snapshot of the stretch
     P = fields["pressure_Pa"][fi] / Ss
@@ -105,12 +189,15 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
     x = x_m / R
     xi = sgn * (x - xc) / sol.D - sol.L
     Ps = sol.pressure(xi)
-    vals["pressure_L2_rel"] = float(np.linalg.norm(P - Ps) / np.linalg.norm(Ps))
+    l2 = float(np.linalg.norm(P - Ps) / np.linalg.norm(Ps))
+    vals["pressure_L2_rel"] = l2
+    _judge(vals, "pressure_L2", l2, 0.0, 1.0)
+    vals.pop("pressure_L2_steady")
     rates = p.rates()
     v3 = rates["C"] * P + fields["dashpot_normal_m"][fi] / R
     dmax = float(np.max(np.where(P > 0, v3, -np.inf)))
-    vals.update(delta_max_transient=dmax, delta_max_steady=sol.delta_max,
-                delta_max_rel=dmax / sol.delta_max - 1.0 if sol.delta_max > 0 else math.nan)
+    _judge(vals, "delta_max", dmax, sol.delta_max, 0.5 * sol.D ** 2)
+    vals["delta_max_rel"] = _rel(dmax, sol.delta_max, 0.5 * sol.D ** 2)
     # shear
     if t_field < t1 * (1 - 1e-9):
         notes.append(f"profile and Delta_max from the snapshot at t = {t_field:.6g} s "
@@ -122,7 +209,9 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
                 if abs(T) < p.friction_coefficient * g.W:
                     sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, T=T)
                     delta_t = avg("slip_velocity_m_per_s") / V  # (V - omega R)/V: mirror-invariant
-                    vals.update(delta_transient=delta_t, delta_steady=sh.delta,
+                    _judge(vals, "creepage", delta_t, sh.delta, g.mu * sol.D)
+                    vals.update(creepage_abs=delta_t - sh.delta,  # deprecated names:
+                                delta_transient=delta_t, delta_steady=sh.delta,
                                 delta_abs=delta_t - sh.delta)
                     T_s = sh.T
                 else:
@@ -136,14 +225,16 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
                     notes.append("full sliding (|delta| >= 1): T = mu W compared")
                 else:
                     T_s = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, delta=delta).T
-                vals.update(T_transient=T_t, T_steady=T_s,
-                            T_rel=T_t / T_s - 1.0 if T_s != 0 else T_t - T_s)
+                T_scale = g.mu * g.W if g.mu > 0 else g.W
+                _judge(vals, "T", T_t, T_s, T_scale)
+                vals.update(T_rel=_rel(T_t, T_s, T_scale), T_abs=T_t - T_s)
         except ValueError as exc:
             notes.append(f"shear not compared: {exc}")
     # steady moment with the tangential force: M = D^2 int (xi + L) P dxi - T (eq. 4.1)
     mu_R_s = (sol.M - (T_s or 0.0)) / g.W
-    vals.update(mu_R_transient=mu_R, mu_R_steady=mu_R_s,
-                mu_R_rel=mu_R / mu_R_s - 1.0 if mu_R_s != 0 else mu_R - mu_R_s)
+    _judge(vals, "mu_R", mu_R, mu_R_s, sol.D)
+    vals.update(mu_R_rel=_rel(mu_R, mu_R_s, sol.D), mu_R_abs=mu_R - mu_R_s)
+    vals["passed"] = all(vals[f"{q}_pass"] for q in TOLERANCES if f"{q}_pass" in vals)
     return CheckReport(values=vals, notes=tuple(notes))
 
 

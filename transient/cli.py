@@ -46,9 +46,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
 
-    c = sub.add_parser("check", help="compare a run's steady end state with the steady solution")
+    c = sub.add_parser(
+        "check", help="compare a run's steady end state with the steady solution",
+        description="Compare the end of a run's last stretch of constant speed, load and "
+        "tangential control with `steady` (the moving-frame solution): contact size D, "
+        "shift L, layer penetration Delta_max, rolling friction mu_R, the pressure profile "
+        "and the creepage or tangential force. Each figure has a tolerance and passes or "
+        "fails (docs/formats.md); exit status 0 when all pass, 1 when one fails, 2 on bad "
+        "input.")
     c.add_argument("run", help="HDF5 run file")
-    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.add_argument("--json", action="store_true",
+                   help="print one JSON object (the figures, <key>_tol, <key>_pass, passed)")
     c.set_defaults(func=_cmd_check)
     return parser
 
@@ -88,6 +96,8 @@ def _cmd_run(args) -> int:
 
     if args.out is None and not args.dry_run:
         raise ValueError("--out: required (the output HDF5 file) unless --dry-run")
+    if not args.dry_run:
+        prepare_output_file(args.out)
     scn = load_scenario(args.scenario)
     scaled_warnings = check_scaled(scn)
     check_size(scn)
@@ -109,8 +119,11 @@ def _cmd_run(args) -> int:
 
     resume = None
     if args.resume:
-        writer, state, step, _t = RunWriter.resume(args.out, scenario_text=scn.text)
+        writer, state, step, t = RunWriter.resume(
+            args.out, scenario_text=_stored_text_if_same(args.out, scn))
         resume = (state, step)
+        print(f"resuming {args.out} at step {step} of {disc.n_steps} (t = {t:.6g} s)",
+              file=sys.stderr)
     else:
         writer = RunWriter(args.out, scenario_text=scn.text, version=__version__,
                            groups=_reference_groups(scn), x_m=model.x_grid * scn.problem.radius_m,
@@ -129,7 +142,9 @@ def _cmd_run(args) -> int:
         hint = ("resume with --resume" if writer.has_checkpoint
                 else "no checkpoint was written yet: start again with --overwrite")
         writer.close(complete=False)
-        print(f"viscoroll run: interrupted; {hint} (data in {args.out})", file=sys.stderr)
+        # on a line of its own: the progress bar's line has no newline yet
+        print(f"{'' if args.quiet else chr(10)}viscoroll run: interrupted; {hint} "
+              f"(data in {args.out})", file=sys.stderr)
         return 130
     writer.close(complete=True)
     print(f"wrote {args.out}: {result.disc.n_steps} steps of {result.disc.dt_s:.4g} s, "
@@ -154,10 +169,73 @@ def _cmd_check(args) -> int:
 
     rep = check_run(args.run)
     if args.json:
-        print(json.dumps({**rep.values, "notes": list(rep.notes)}))
+        print(json.dumps(rep.to_json()))
     else:
         print(rep.table())
-    return 0
+    return 0 if rep.passed else 1
+
+
+def prepare_output_file(path) -> None:
+    """Make the folder of an output file (created when missing, as `plot`, `figures` and
+    `study` create their --out folders) and check that a file can be created there;
+    raise ValueError naming the path and why (exit 2) before any work is done."""
+    import os
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"--out {path}: is a folder; --out names the run file to write "
+                         f"(e.g. {p / 'run.h5'})")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {path}: cannot create the folder {p.parent}: "
+                         f"{exc.strerror or exc}") from None
+    if not os.access(p.parent, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {path}: cannot write into the folder {p.parent}: "
+                         "permission denied")
+
+
+def _stored_text_if_same(path, scn) -> str:
+    """The scenario text stored in the run file `path` when it parses to the same TOML
+    document as the given scenario's (comments and layout do not matter), so that
+    `RunWriter.resume` accepts it; a different document is a ValueError; a file that
+    cannot be read returns the scenario's own text (resume then reports the file)."""
+    import tomllib
+
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            stored = str(f.attrs["scenario_toml"])
+    except (OSError, KeyError):
+        return scn.text
+    try:
+        same = tomllib.loads(stored) == tomllib.loads(scn.text)
+    except tomllib.TOMLDecodeError:
+        same = False
+    if not same:
+        raise ValueError(f"{path}: the file was written for a different scenario text (the "
+                         "parsed TOML differs; comments and layout do not count); resume needs "
+                         "the same scenario (or --overwrite)")
+    return stored
+
+
+def _os_error_line(exc: OSError) -> str:
+    """One line for an OSError: the path and the reason (HDF5's flags text dropped)."""
+    import re
+
+    msg = str(exc)
+    path, why = exc.filename, exc.strerror
+    m = re.search(r"name = '([^']*)'", msg)
+    if path is None and m:
+        path = m.group(1)
+    m = re.search(r"error message = '([^']*)'", msg)
+    if m:
+        why = m.group(1)
+    if why is None:
+        why = msg.split("(")[0].strip() or type(exc).__name__
+    return f"{path}: {why}" if path else why
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -173,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
         lines = getattr(exc, "problems", None) or str(exc).splitlines() or [type(exc).__name__]
         for line in lines:
             print(f"viscoroll {args.command}: error: {line}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an output path that cannot be written: one line, exit 2
+        print(f"viscoroll {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
 
 

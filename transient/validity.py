@@ -152,27 +152,92 @@ def check_size(scenario, disc=None) -> None:
             "travel or lower numerics.cells_per_contact")
 
 
-def dwell_time_s(scenario, half_width_m: float, n_samples: int = 1500) -> float:
+def _segments(scenario):
+    """Per table segment i: (t_i, dt_i, X_i, V_i, alpha_i) with X_c(t_i + tau) =
+    X_i + V_i tau + alpha_i tau^2 / 2 on 0 <= tau <= dt_i (piecewise-linear V)."""
+    T = np.asarray(scenario.time_s, float)
+    V = np.asarray(scenario.velocity_m_per_s, float)
+    dt = np.diff(T)
+    X = scenario.position_at(T)
+    return T[:-1], dt, X[:-1], V[:-1], (V[1:] - V[:-1]) / dt
+
+
+def _quadratic_roots(c0: float, c1: float, c2: float) -> list[float]:
+    """Real roots of c0 + c1 x + c2 x^2 (the cancellation-free formula)."""
+    if c2 == 0:
+        return [-c0 / c1] if c1 != 0 else []
+    d = c1 * c1 - 4 * c2 * c0
+    if d < 0:
+        return []
+    q = -0.5 * (c1 + math.copysign(math.sqrt(d), c1))
+    return [q / c2] + ([c0 / q] if q != 0 else [])
+
+
+def _weighted_time(segs, X: float, a: float) -> float:
+    """int (1 - (X_c(t) - X)^2/a^2)_+ dt [s] over the run, exactly: on each segment
+    X_c is quadratic in time, the integrand is a quartic between the times where
+    X_c - X = +-a (the roots of quadratics); each piece is integrated analytically,
+    expanded about its own middle (no cancellation for long runs)."""
+    total = 0.0
+    for _t0, dt, X0, V0, al in zip(*segs):
+        d0 = X0 - X
+        ext = [0.0, dt] + ([-V0 / al] if al != 0 and 0 < -V0 / al < dt else [])
+        yv = [(d0 + V0 * s + 0.5 * al * s * s) / a for s in ext]
+        if min(yv) > 1 or max(yv) < -1:  # the centre stays a away over the segment
+            continue
+        cuts = {0.0, dt}
+        for sg in (-1.0, 1.0):
+            cuts.update(r for r in _quadratic_roots(d0 + sg * a, V0, 0.5 * al) if 0 < r < dt)
+        cuts = sorted(cuts)
+        for lo, hi in zip(cuts[:-1], cuts[1:]):
+            m, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            # y(m + s) = y0 + y1 s + y2 s^2 about the middle m, s in [-h, h]
+            y0 = (d0 + V0 * m + 0.5 * al * m * m) / a
+            y1 = (V0 + al * m) / a
+            y2 = 0.5 * al / a
+            if 1 - y0 * y0 <= 0:
+                continue
+            # int_{-h}^{h} (1 - y^2) ds: odd powers vanish
+            total += (2 * h * (1 - y0 * y0) - (2 * y0 * y2 + y1 * y1) * 2 * h**3 / 3
+                      - y2 * y2 * 2 * h**5 / 5)
+    return total
+
+
+def dwell_time_s(scenario, half_width_m: float) -> float:
     """The longest pressure-weighted time a base point spends under the contact [s]:
-    max over X of int (1 - (X_c(t) - X)^2/a^2)_+ dt, a = half_width_m, i.e. the
-    time under the contact weighted by a parabolic (Winkler, MODEL.md 5.3) pressure
-    profile relative to its peak. At rest it is the time at rest; for one pass at
-    constant V it is (4/3) a/V. X_c(t) is sampled at n_samples times (plus the table
-    times), X at up to 400 of the sampled positions.
+    max over X of F(X) = int (1 - (X_c(t) - X)^2/a^2)_+ dt, a = half_width_m, i.e. the
+    time under the contact weighted by a parabolic (Winkler, docs/model.md 5.3)
+    pressure profile relative to its peak. At rest it is the time at rest; for one
+    pass at constant V it is (4/3) a/V.
+
+    Exact for the piecewise-linear V(t) of the motion table: F(X) is integrated
+    analytically (`_weighted_time`: X_c(t) is quadratic on each segment), and the
+    maximum over X is searched from the candidates where the centre lingers (the
+    positions at the table times, where V = 0 inside a segment, and each segment's
+    middle), each refined by a bounded scalar maximisation over X within a of it
+    (`scipy.optimize.minimize_scalar`). No sampling of the motion: the result does
+    not depend on the run's length.
 
     Why weighted: the normal dashpot creeps as dz_n/dt = k_n P (eq. 1.7, scaled), so a
     point creeps by k_n P_peak times this time: the contact there is the static one
     with the compliance C + k_n * dwell (`transient.model._creep_half_width`)."""
-    t = np.union1d(np.linspace(0.0, scenario.t_end, n_samples), scenario.time_s)
-    X = scenario.position_at(t)
-    wt = np.zeros_like(t)  # trapezoid weights
-    dt = np.diff(t)
-    wt[:-1] += 0.5 * dt
-    wt[1:] += 0.5 * dt
-    best = 0.0
-    for Xp in X[:: max(1, len(X) // 400)]:
-        u = 1.0 - ((X - Xp) / half_width_m) ** 2
-        best = max(best, float(np.sum(wt * np.maximum(u, 0.0))))
+    from scipy.optimize import minimize_scalar
+
+    a = float(half_width_m)
+    segs = _segments(scenario)
+    t0, dt, X0, V0, al = segs
+    tau = [np.zeros_like(dt), dt, 0.5 * dt]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ts = np.where(al != 0, -V0 / al, -1.0)
+    tau.append(np.where((ts > 0) & (ts < dt), ts, 0.5 * dt))
+    cand = np.unique(np.concatenate([X0 + V0 * s + 0.5 * al * s * s for s in tau]))
+    F = lambda X: _weighted_time(segs, float(X), a)
+    vals = np.array([F(X) for X in cand])
+    best = float(vals.max(initial=0.0))
+    for i in np.argsort(vals)[::-1][:8]:  # refine the best few candidates
+        r = minimize_scalar(lambda X: -F(X), bounds=(cand[i] - a, cand[i] + a),
+                            method="bounded", options=dict(xatol=1e-6 * a))
+        best = max(best, -float(r.fun))
     return best
 
 
@@ -194,6 +259,9 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     travel leaves the grid (`check_grid`) or the grid is too large (`check_size`).
     Warnings, in order:
 
+    - the contact with the layer (the larger of the grid's estimates, steady and
+      with creep at rest) is not small against R: a/R > HERTZ_A_OVER_R_MAX while the
+      bare Hertz width is (else `check_scaled` has warned already);
     - contact narrower than MIN_CONTACT_CELLS cells at a table entry with load > 0
       (2a / dx, the steady estimate at that entry's load and speed);
     - the time step moves the cylinder more than a cell: peak |V| dt / dx > 1;
@@ -218,6 +286,18 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     check_grid(scenario.position_range_m, x0_m, disc.dx_m, disc.n_grid, disc.n_win)
     out: list[str] = []
     dx = disc.dx_m
+
+    # the contact with the layer against the radius (check_scaled has the bare Hertz
+    # width; a soft layer, e.g. a modulus in the wrong unit, widens it far beyond)
+    W_peak = scenario.peak_load / Fs
+    a_lay = max(disc.a_est_m, disc.a_max_m)
+    if (a_lay / R > HERTZ_A_OVER_R_MAX
+            and ref.hertz_half_width(W_peak) <= HERTZ_A_OVER_R_MAX):
+        out.append(f"contact not small against the radius: at the peak load "
+                   f"{scenario.peak_load:.3g} N/m the estimated contact half-width with the "
+                   f"layer is a = {_fmt(a_lay)} m = {a_lay / R:.3g} R (> {HERTZ_A_OVER_R_MAX:g} R; "
+                   f"bare Hertz: {ref.hertz_half_width(W_peak):.3g} R); the line-contact model "
+                   "assumes a << R: check the layer's moduli and thickness (SI: Pa, m)")
 
     # contact widths at the loaded table entries (unique load, speed pairs)
     w_tab = np.asarray(scenario.normal_load_N_per_m, float)

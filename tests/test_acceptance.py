@@ -1,0 +1,208 @@
+"""Issue 13 (acceptance run): output paths that cannot be written, `viscoroll check`'s
+tolerances and exit status, the exact dwell, the contact-vs-radius warning with the
+layer, CLI details (help texts, resume). Runs are tiny (12 cells per contact)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+
+import numpy as np
+import pytest
+
+from transient.cli import main
+from transient.scenario import parse_scenario
+from transient.validity import dwell_time_s
+
+from transient_cases import R, load_of, scenario_text
+from test_cli_run import BASE, _doc
+from transient_cases import toml_dump as _dump
+
+
+# --- item 4: the dwell from the motion table exactly -----------------------------------
+
+def _constant(V, t_end, a_table=None):
+    return parse_scenario(scenario_text(time_s=[0.0, t_end], load_W=[1e-5, 1e-5],
+                                        velocity=[V, V], tangential=[0, 0], C=0.1, K=10.0,
+                                        V_ref=abs(V) or 0.1))
+
+
+@pytest.mark.parametrize("t_end", [0.02, 10.0])
+def test_dwell_at_constant_speed_is_4a_over_3V_whatever_the_run_length(t_end):
+    # one pass at constant V: int (1 - (V t/a)^2)_+ dt = (4/3) a/V exactly; the sampled
+    # estimate (1500 samples) gave 6.7 ms for a 10 s run instead of 0.67 ms
+    s, a = _constant(0.1, t_end), 5e-5
+    assert dwell_time_s(s, a) == pytest.approx(4 / 3 * a / 0.1, rel=1e-9)
+
+
+def _G(c):
+    """int (1 - (c - u^2)^2) du over u^2 < 1 + c, for 0 <= c <= 1 (a parabolic approach
+    X_c = X* - A s^2 seen from X = X* - c a, in units of s0 = sqrt(a/A))."""
+    r = np.sqrt(1 + c)
+    return 2 * ((1 - c * c) * r + 2 * c * r**3 / 3 - r**5 / 5)
+
+
+def test_dwell_of_a_deceleration_to_rest_is_exact():
+    # V falls linearly 0.1 -> 0 over 5 ms (X_c = X* - 10 s^2 before the stop), then rests
+    # 3 ms at X*: F(X* - c a) = 3 ms (1 - c^2) + s0 G(c)/2, s0 = sqrt(a/10); its maximum
+    # lies behind X* (c > 0)
+    T = [0.0, 0.005, 0.008]
+    s = parse_scenario(scenario_text(time_s=T, load_W=[1e-5] * 3, velocity=[0.1, 0.0, 0.0],
+                                     tangential=[0] * 3, C=0.1, K=10.0, V_ref=0.1))
+    a = 2e-5
+    c = np.linspace(0.0, 1.0, 1_000_001)
+    F = 0.003 * (1 - c * c) + math.sqrt(a / 10.0) * _G(c) / 2
+    assert F.argmax() > 0
+    assert dwell_time_s(s, a) == pytest.approx(F.max(), rel=1e-6)
+
+
+def test_dwell_of_a_reversal_finds_the_turning_point():
+    # V = 0.1 -> -0.1 over 2 ms: the turning point at t = 1 ms, X* = 0.1 * 1e-3 / 2;
+    # near it X_c = X* - 50 (t - 1 ms)^2. With X = X* - c a and s0 = sqrt(a/50):
+    # F = s0 G(c), G(c) = int (1 - (c - u^2)^2) du over u^2 < 1 + c (c >= 0)
+    #   = 2 [(1 - c^2) r + 2 c r^3/3 - r^5/5], r = sqrt(1 + c); G(0) = 8/5 at X* itself
+    s = parse_scenario(scenario_text(time_s=[0.0, 0.002], load_W=[1e-5] * 2,
+                                     velocity=[0.1, -0.1], tangential=[0] * 2, C=0.1, K=10.0,
+                                     V_ref=0.1))
+    a = 1e-6
+    G = _G(np.linspace(0.0, 1.0, 1_000_001))
+    assert G[0] == pytest.approx(1.6) and G.max() > 1.2 * G[0]
+    assert dwell_time_s(s, a) == pytest.approx(math.sqrt(a / 50.0) * G.max(), rel=1e-6)
+
+
+# --- item 5: the contact with the layer against the radius -----------------------------
+
+def test_soft_layer_warns_that_the_contact_is_not_small_against_the_radius():
+    from transient.model import build_model
+    from transient.validity import validity_warnings
+
+    def warnings_for(modulus):
+        doc = _doc(layer__normal_modulus_Pa=modulus, cylinder__radius_m=0.02)
+        s = parse_scenario(_dump(doc))
+        model, disc = build_model(s)
+        return [w for w in validity_warnings(s, model, disc) if "against the radius" in w], disc
+
+    w, disc = warnings_for(10.0)  # a layer modulus in the wrong unit (10 Pa, not GPa)
+    assert len(w) == 1, w
+    a = max(disc.a_est_m, disc.a_max_m)
+    assert a > 0.1 * 0.02
+    assert f"a = {a:.3g} m = {a / 0.02:.3g} R" in w[0]
+    assert warnings_for(3.6e9)[0] == []  # the intended 3.6 GPa: a/R = 0.02
+
+
+# --- item 3: `viscoroll check`: tolerances, pass/fail, exit status -----------------------
+
+@pytest.fixture(scope="module")
+def elastic_run(tmp_path_factory):
+    """A free-rolling run over an elastic layer (no dashpots): steady mu_R = 0."""
+    d = tmp_path_factory.mktemp("check")
+    doc = _doc(layer__normal_viscosity_Pa_s=math.inf, layer__shear_viscosity_Pa_s=math.inf,
+               motion__tangential_force_N_per_m=[0.0, 0.0, 0.0],
+               motion__time_s=[0.0, 0.005, 0.03])
+    (d / "s.toml").write_text(_dump(doc))
+    assert main(["run", str(d / "s.toml"), "--out", str(d / "r.h5"), "--quiet"]) == 0
+    return d / "r.h5"
+
+
+def test_check_uses_absolute_measures_where_steady_is_zero(elastic_run, capsys):
+    capsys.readouterr()
+    rc = main(["check", str(elastic_run), "--json"])
+    v = json.loads(capsys.readouterr().out)
+    assert rc == 0 and v["passed"] is True
+    assert abs(v["mu_R_steady"]) < 1e-12          # elastic: symmetric pressure
+    assert v["mu_R_rel"] is None                  # no relative error of ~0 (was 8e10)
+    assert v["mu_R_err"] == pytest.approx(abs(v["mu_R_abs"]) / v["D_steady"])
+    assert v["mu_R_err"] < 1e-3 and v["mu_R_pass"] is True
+    for q in ("D", "L", "delta_max", "mu_R", "pressure_L2", "creepage"):
+        assert set(f"{q}_{k}" for k in ("err", "tol", "pass")) <= set(v), q
+        assert v[f"{q}_pass"] == (v[f"{q}_err"] <= v[f"{q}_tol"])
+    # the old keys stay; the creepage is `creepage_*`, `delta_*` kept (deprecated)
+    for k in ("D_rel", "L_abs", "delta_max_rel", "pressure_L2_rel", "delta_abs"):
+        assert k in v
+    assert v["delta_abs"] == v["creepage_abs"] and "delta_max_transient" in v
+
+
+def test_check_fails_with_exit_1_and_names_the_figure(elastic_run, tmp_path, capsys):
+    import shutil
+
+    import h5py
+
+    bad = tmp_path / "bad.h5"
+    shutil.copy(elastic_run, bad)
+    with h5py.File(bad, "r+") as f:   # a moment 1% of D w R off: mu_R fails
+        w = f["normal_load_N_per_m"][-1]
+        D = json.loads(_check_json(elastic_run, capsys))["D_steady"]
+        f["moment_N"][:] = f["moment_N"][:] + 0.02 * D * w * R_of(f)
+    capsys.readouterr()
+    assert main(["check", str(bad)]) == 1
+    out = capsys.readouterr().out
+    row = [ln for ln in out.splitlines() if ln.startswith("mu_R")]
+    assert len(row) == 1 and row[0].endswith("FAIL"), out
+    assert "FAILED: mu_R" in out
+    assert "Delta_max, layer penetration" in out and "creepage (V - omega R)/V" in out
+    assert main(["check", str(bad), "--json"]) == 1
+    v = json.loads(capsys.readouterr().out)
+    assert v["passed"] is False and v["mu_R_pass"] is False and v["D_pass"] is True
+
+
+def _check_json(path, capsys) -> str:
+    capsys.readouterr()
+    main(["check", str(path), "--json"])
+    return capsys.readouterr().out
+
+
+def R_of(f) -> float:
+    return parse_scenario(str(f.attrs["scenario_toml"])).problem.radius_m
+
+
+# --- item 2: output paths that cannot be written: exit 2, one line ---------------------
+
+def _one_error_line(capsys, command, path):
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"viscoroll {command}: error: ") and str(path) in lines[0], err
+    assert "Traceback" not in err and "flags" not in err
+    return lines[0]
+
+
+def test_unwritable_outputs_exit_2_with_one_line(elastic_run, tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    bad = blocker / "sub"                       # a file used as a folder
+    scen = tmp_path / "s.toml"
+    scen.write_text(_dump(_doc()))
+    capsys.readouterr()
+    assert main(["run", str(scen), "--out", str(bad / "r.h5"), "--quiet"]) == 2
+    assert "Not a directory" in _one_error_line(capsys, "run", bad)
+    assert main(["plot", str(elastic_run), "--out", str(bad)]) == 2
+    assert "Not a directory" in _one_error_line(capsys, "plot", bad)
+    assert main(["figures", "--out", str(bad), "--only", "fig2_pressure"]) == 2
+    assert "Not a directory" in _one_error_line(capsys, "figures", bad)
+    assert main(["study", "convergence", str(scen), "--out", str(bad)]) == 2
+    assert "Not a directory" in _one_error_line(capsys, "study", bad)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_read_only_folder_exit_2(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    scen = tmp_path / "s.toml"
+    scen.write_text(_dump(_doc()))
+    try:
+        capsys.readouterr()
+        assert main(["run", str(scen), "--out", str(ro / "r.h5"), "--quiet"]) == 2
+        assert "permission denied" in _one_error_line(capsys, "run", ro).lower()
+    finally:
+        ro.chmod(0o700)
+
+
+def test_run_creates_a_missing_output_folder_like_plot(tmp_path, capsys):
+    scen = tmp_path / "s.toml"
+    scen.write_text(_dump(_doc(motion__time_s=[0.0, 0.005, 0.01])))
+    out = tmp_path / "new" / "deeper" / "r.h5"
+    assert main(["run", str(scen), "--out", str(out), "--quiet"]) == 0
+    assert out.is_file()
