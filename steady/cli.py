@@ -69,7 +69,12 @@ def _add_normal_arguments(p: argparse.ArgumentParser) -> None:
                    help="off: rigid cylinder and base (paper eq. 2.5), needs C > 0 "
                         "(default on)")
     p.add_argument("--n", type=int, default=None, metavar="N",
-                   help="Gauss nodes per panel, 4..40 (default: steady.normal.DEFAULT_N)")
+                   help=f"Gauss nodes per panel, 4..40 (default {_default_n()})")
+
+
+def _default_n() -> int:
+    from .normal import DEFAULT_N
+    return DEFAULT_N
 
 
 def normal_results(sol) -> dict:
@@ -205,6 +210,11 @@ def shear_results(args, sol) -> dict:
     return out
 
 
+def _figure_names() -> list[str]:
+    from .figures import FIGURES
+    return list(FIGURES)
+
+
 def _run_figures(args) -> int:
     from .figures import FIGURES, write_all
 
@@ -233,5 +243,5 @@ def register(subparsers) -> None:
         description="Write the paper's figures (PNG) and their data (CSV) into DIR.")
     f.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     f.add_argument("--only", nargs="+", metavar="NAME", default=None,
-                   help="draw only these figures (names as in steady.figures.FIGURES)")
+                   help="draw only these figures, one or more of: " + ", ".join(_figure_names()))
     f.set_defaults(func=_run_figures)

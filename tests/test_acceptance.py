@@ -206,3 +206,111 @@ def test_run_creates_a_missing_output_folder_like_plot(tmp_path, capsys):
     out = tmp_path / "new" / "deeper" / "r.h5"
     assert main(["run", str(scen), "--out", str(out), "--quiet"]) == 0
     assert out.is_file()
+
+
+# --- item 6: one step's quantities at one time (a locked, decelerating cylinder) --------
+
+def test_locked_cylinder_has_zero_surface_speed_and_unit_creepage(tmp_path):
+    from transient.runner import simulate
+
+    # free rolling, then the cylinder locks (V - omega R = V) and decelerates to rest
+    V = [0.1, 0.1, 0.1, 0.05, 0.0, 0.0]
+    T = [0.0, 0.002, 0.004, 0.006, 0.008, 0.009]
+    text = scenario_text(time_s=T, load_W=[0.0] + [1e-5] * 5, velocity=V,
+                         slip=[0.0, 0.0, 0.1, 0.05, 0.0, 0.0], C=0.1, K=10.0, C1=0.26,
+                         K1=26.0, numerics=dict(cells_per_contact=12),
+                         output=dict(chunk_steps=64, field_interval_s=0.009))
+    res = simulate(parse_scenario(text))
+    s, t = res.series, res.series["time_s"]
+    locked = (t >= 0.004 - 1e-12)
+    assert np.all(s["omega_R_m_per_s"][locked] == 0.0)   # was -a dt/2 = -1.2e-4 m/s
+    moving = locked & (s["velocity_m_per_s"] > 0)
+    assert moving.sum() >= 5
+    creep = s["slip_velocity_m_per_s"][moving] / s["velocity_m_per_s"][moving]
+    np.testing.assert_allclose(creep, 1.0, rtol=1e-12)   # no spike at the last moving step
+    np.testing.assert_allclose(s["velocity_m_per_s"], np.interp(t, T, V), rtol=0, atol=1e-15)
+
+
+# --- item 8: CLI and format details ------------------------------------------------------
+
+def _help(capsys, *argv) -> str:
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main([*argv, "--help"])
+    return capsys.readouterr().out
+
+
+def test_help_texts(capsys):
+    from steady.figures import FIGURES
+    from steady.normal import DEFAULT_N
+
+    assert "%%" not in _help(capsys, "study", "convergence")
+    h = _help(capsys, "steady")
+    assert "DEFAULT_N" not in h and f"(default {DEFAULT_N})" in h
+    h = " ".join(_help(capsys, "figures").split())
+    assert all(n in h for n in FIGURES)
+    h = _help(capsys, "check")
+    assert "exit status 0 when all pass, 1 when one fails" in " ".join(h.split())
+
+
+def test_datasets_have_long_names_and_checkpoint_units(elastic_run):
+    import h5py
+
+    with h5py.File(elastic_run, "r") as f:
+        for name, d in f.items():
+            if isinstance(d, h5py.Dataset):
+                assert d.attrs.get("long_name"), name
+                assert len(d.attrs["long_name"]) <= 40, name
+        assert "checkpoint" in f
+        for name, d in f["checkpoint"].items():
+            assert d.attrs.get("units") and d.attrs.get("description"), name
+
+
+def test_resume_ignores_comments_and_says_where_it_resumes(tmp_path, capsys):
+    from test_reliability import KILL_TEXT  # noqa: F401 (same module layout)
+    from transient.output import RunWriter, read_run
+
+    doc = _doc(motion__time_s=[0.0, 0.005, 0.02], motion__tangential_force_N_per_m=[0.0] * 3)
+    text = _dump(doc)
+    scn = tmp_path / "s.toml"
+    scn.write_text(text)
+    out = tmp_path / "r.h5"
+    assert main(["run", str(scn), "--out", str(out), "--quiet"]) == 0
+    with __import__("h5py").File(out, "r+") as f:   # as if interrupted after a checkpoint
+        f.attrs["complete"] = False
+        step = int(f["checkpoint"].attrs["step"])
+    scn.write_text("# a comment added after the run\n" + text.replace("\n[", "\n# more\n[", 1))
+    capsys.readouterr()
+    assert main(["run", str(scn), "--out", str(out), "--resume", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert f"resuming {out} at step {step} of " in err
+    assert read_run(out).complete
+
+
+def test_interrupt_message_on_its_own_line(tmp_path, capsys, monkeypatch):
+    import transient.runner as runner
+
+    def interrupted(*a, **k):
+        import sys
+        sys.stderr.write("\r[####      ]  13.0%  step 5/40")   # the progress bar's line
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "simulate", interrupted)
+    scn = tmp_path / "s.toml"
+    scn.write_text(_dump(_doc()))
+    capsys.readouterr()
+    assert main(["run", str(scn), "--out", str(tmp_path / "r.h5")]) == 130
+    err = capsys.readouterr().err
+    last = err.split("\r")[-1].splitlines()
+    assert last[0].startswith("[") and last[1].startswith("viscoroll run: interrupted"), err
+
+
+def test_study_law_text_says_why_instead_of_none():
+    from transient.study import law_text
+
+    none = dict(De=[0.5], s=[3.0], s0=None, s1=None, slope=None)
+    assert "None" not in law_text(none) and "two are needed" in law_text(none)
+    one = dict(De=[0.5, 0.5], s=[3.0, 3.0], s0=3.0, s1=0.0, slope=None)
+    assert "None" not in law_text(one) and "not defined" in law_text(one)
+    ok = dict(De=[0.5, 2.0], s=[3.0, 6.0], s0=2.0, s1=2.0, slope=0.5)
+    assert "log-log slope 0.5" in law_text(ok)

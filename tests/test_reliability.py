@@ -315,7 +315,7 @@ def test_non_convergence_stops_with_time_step_residual_and_cause(tmp_path, capsy
     # the first step whose end time has a load: t_k = k dt > 0.01 s
     k = math.floor(0.01 / disc.dt_s + 1e-9) + 1
     m = re.search(r"error: step (\d+) at t = ([\d.e+-]+) s: the normal contact iteration did "
-                  r"not converge \(normal residual ([\d.e+-]+), .*iterations 1/", err)
+                  r"not converge \(normal residual ([\d.e+-]+), .*normal iterations 1, ", err)
     assert m, err
     assert int(m.group(1)) == k and float(m.group(2)) == pytest.approx(k * disc.dt_s, rel=1e-5)
     assert float(m.group(3)) > s.numerics.tolerance

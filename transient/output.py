@@ -104,6 +104,48 @@ FIELDS: dict[str, tuple[str, str, str]] = {
     "stick_mask": ("1", "i1", "1 where the point sticks, 0 where it slips or is out of contact"),
 }
 
+# the simulator's state (transient.stepper.State) in a checkpoint: scaled units of
+# docs/model.md section 3 (lengths over R, P = 2p/(pi E*), q = 2 tau/(pi E*))
+CHECKPOINT: dict[str, tuple[str, str]] = {
+    "zn": ("1 (m / R)", "normal dashpot displacement z_n over R, every grid cell"),
+    "zt": ("1 (m / R)", "shear dashpot displacement z_tau over R, every grid cell"),
+    "P": ("1 (Pa / (pi E*/2))", "scaled pressure P = 2p/(pi E*), every grid cell"),
+    "q": ("1 (Pa / (pi E*/2))", "scaled shear q = 2 tau/(pi E*), every grid cell"),
+    "xc": ("1 (m / R)", "cylinder centre X_c over R"),
+    "gamma": ("1 (m / R)", "approach over R (NaN before contact)"),
+    "diag": ("mixed, scaled", "the last step's diagnostics, transient.stepper.DIAG_NAMES"),
+    "energy": ("1 (J/m / (pi E* R^2/2))", "cumulative energy terms, transient.stepper.ENERGY_NAMES"),
+}
+
+# short labels for plots (xarray uses the ``long_name`` attribute); every name of
+# SERIES, FIELDS and the axes has one
+LONG_NAMES = {
+    "time_s": "time", "field_time_s": "snapshot time", "x_m": "base point X",
+    "position_m": "centre position X_c", "velocity_m_per_s": "speed V",
+    "omega_R_m_per_s": "surface speed omega R", "slip_velocity_m_per_s": "slip velocity V - omega R",
+    "normal_load_N_per_m": "normal load w", "tangential_force_N_per_m": "tangential force Q",
+    "moment_N": "moment m", "rolling_friction_coefficient": "rolling friction mu_R",
+    "contact_left_m": "trailing contact edge - X_c", "contact_right_m": "leading contact edge - X_c",
+    "stick_left_m": "stick zone left edge - X_c", "stick_right_m": "stick zone right edge - X_c",
+    "stick_fraction": "stick fraction", "approach_m": "approach gamma",
+    "layer_penetration_max_m": "max layer penetration v3",
+    "external_work_J_per_m": "external work", "stored_energy_J_per_m": "stored energy",
+    "dashpot_dissipation_normal_J_per_m": "normal dashpot dissipation",
+    "dashpot_dissipation_shear_J_per_m": "shear dashpot dissipation",
+    "friction_dissipation_J_per_m": "friction dissipation",
+    "energy_residual_J_per_m": "energy residual",
+    "energy_discretisation_J_per_m": "energy discretisation term",
+    "iterations_normal": "normal iterations", "iterations_tangential": "stick/slip iterations",
+    "pressure_Pa": "pressure p", "shear_Pa": "shear tau", "dashpot_normal_m": "normal dashpot z_n",
+    "dashpot_shear_m": "shear dashpot z_tau", "stick_mask": "stick mask",
+}
+
+
+def long_name(name: str) -> str:
+    """The ``long_name`` attribute of dataset `name` (a short label for plots)."""
+    return LONG_NAMES[name]
+
+
 _SCALES = {
     "time_s": ("s", "time since the start of the run (axis of the series)"),
     "field_time_s": ("s", "time of the field snapshots (axis of the fields)"),
@@ -207,6 +249,7 @@ class RunWriter:
             for name in _SCALES:
                 f[name].make_scale(name)
                 f[name].attrs["units"], f[name].attrs["description"] = _SCALES[name]
+                f[name].attrs["long_name"] = long_name(name)
             del xs
             f.flush()
         except BaseException:
@@ -288,6 +331,7 @@ class RunWriter:
                 d = self._f.create_dataset(n, shape=(0,), maxshape=(None,), dtype=dtype,
                                            chunks=(_SERIES_CHUNK,), track_times=False)
                 d.attrs["units"], d.attrs["description"] = units, desc
+                d.attrs["long_name"] = long_name(n)
                 d.dims[0].attach_scale(ts)
         m = t.shape[0]
         for n in self._series:
@@ -318,6 +362,7 @@ class RunWriter:
                                            maxshape=(None, self.n_grid), dtype=dtype,
                                            chunks=(rows, self.n_grid), track_times=False)
                 d.attrs["units"], d.attrs["description"] = units, desc
+                d.attrs["long_name"] = long_name(n)
                 d.dims[0].attach_scale(self._f["field_time_s"])
                 d.dims[1].attach_scale(self._f["x_m"])
         m = t.shape[0]
@@ -354,7 +399,8 @@ class RunWriter:
             del f[_CKPT_NEW]
         g = f.create_group(_CKPT_NEW, track_order=True)
         for n, a in arrays.items():
-            g.create_dataset(n, data=a, track_times=False)
+            g.create_dataset(n, data=a, track_times=False).attrs.update(
+                dict(zip(("units", "description"), CHECKPOINT.get(n, ("1", "simulator state")))))
         g.attrs["step"] = np.int64(step)
         g.attrs["t_s"] = np.float64(t)
         g.attrs["series_rows"] = np.int64(self.series_rows)

@@ -235,8 +235,8 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
             raise SimulationError(
                 f"step {done + nd} at t = {t_fail:.6g} s: {FAIL_MESSAGES.get(fail, 'unknown failure')} "
                 f"(normal residual {res[0]:.3g}, tangential residual {res[1]:.3g}; "
-                f"iterations {int(d[DIAG_NAMES.index('iterations_normal')])}/"
-                f"{int(d[DIAG_NAMES.index('iterations_tangential')])})"
+                f"normal iterations {int(d[DIAG_NAMES.index('iterations_normal')])}, stick/slip "
+                f"iterations {int(d[DIAG_NAMES.index('iterations_tangential')])})"
                 + (_SOLVER_HINT.format(n=scenario.numerics) if fail in (1, 2) else ""))
         y = y_new
         done += k

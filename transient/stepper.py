@@ -296,7 +296,9 @@ def step(model: Model, t0, t1, y: State) -> State:
     failed = jnp.where((failed == 0) & (i0 != i0c), 5, failed)
     ncont = jnp.maximum(jnp.sum(contact), 1)
     diag = jnp.stack([
-        W1, V1, c_dt / dt, T_act, moment, gamma1,
+        # V and the slip velocity c R both at t1 (slip control: the table's value there, not
+        # the step mean c_dt/dt, which made a locked cylinder's omega R = -a dt/2)
+        W1, V1, c_dt / dt if model.force_control else interp(model.Tc_tab, t1), T_act, moment, gamma1,
         jnp.where(jnp.any(contact), cl - xc1, 0.0), jnp.where(jnp.any(contact), cr - xc1, 0.0),
         jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick) / ncont,
         nres.iterations.astype(float), tres.iterations.astype(float), nres.error, tres.error,

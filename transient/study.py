@@ -377,6 +377,18 @@ def scaling_law(results: list[ConvergenceResult], quantity: str = "D",
     return out
 
 
+def law_text(law: dict) -> str:
+    """One line for a `scaling_law` result; says why a figure is missing (fewer than two
+    speeds reached the 1% band, or a zero distance) instead of printing None."""
+    n = len(law["De"])
+    if law["s0"] is None:
+        return f"no fit: {n} of the speeds reached the band (two are needed)"
+    fit = f"s0 = {law['s0']:.4g}, s1 = {law['s1']:.4g} (widths; {n} points)"
+    slope = ("log-log slope not defined (a zero distance or one Deborah number)"
+             if law["slope"] is None else f"log-log slope {law['slope']:.3g}")
+    return f"{fit}, {slope}"
+
+
 def plot_convergence(result: ConvergenceResult, path) -> Path:
     """PNG: deviation from steady (log y) against rolled distance [contact widths]."""
     import matplotlib
@@ -457,7 +469,7 @@ def register(subparsers) -> None:
         "convergence", help="rolled distance until the transient stays within 1%%/0.1%% of steady",
         description="Roll at the constant speed of the scenario's last steady stretch from a "
         "virgin layer and report, for D, L, Delta_max, T or delta and mu_R, the rolled distance "
-        "(contact widths since full load) after which each stays within 1%% and 0.1%% of `steady`.")
+        "(contact widths since full load) after which each stays within 1% and 0.1% of `steady`.")
     c.add_argument("scenario", help="scenario file (TOML; see docs/formats.md)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("--sweep", metavar="V1,V2,...", help="speeds [m/s]: one run each (Deborah sweep)")
@@ -510,7 +522,7 @@ def _convergence_cli(args) -> int:
                 print()
             print("fit s = s0 + s1 De of the 1% distances:")
             for q, law in laws.items():
-                print(f"  {q:>10s}: s0 = {law['s0']}, s1 = {law['s1']}, log-log slope {law['slope']}")
+                print(f"  {q:>10s}: {law_text(law)}")
         return 0
     r = convergence(scn, **kw)
     if out is not None:
