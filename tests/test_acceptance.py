@@ -314,3 +314,39 @@ def test_study_law_text_says_why_instead_of_none():
     assert "None" not in law_text(one) and "not defined" in law_text(one)
     ok = dict(De=[0.5, 2.0], s=[3.0, 6.0], s0=2.0, s1=2.0, slope=0.5)
     assert "log-log slope 0.5" in law_text(ok)
+
+
+# --- item 7: snapshot times from the motion table, --at ----------------------------------
+
+def _bundled(name):
+    from pathlib import Path
+
+    from transient.scenario import load_scenario
+    return load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / f"{name}.toml")
+
+
+def test_motion_events_and_default_snapshot_times():
+    from transient.plot import _default_times, motion_events
+
+    su = _bundled("start-up")   # load ramp 0-5 ms at rest, dwell to 10 ms, accelerate to 20 ms
+    ev = motion_events(su)
+    assert ev["full-load"] == [0.005] and ev["dwell-end"] == [0.010]
+    assert ev["rolling-start"] == [0.020] and ev["steady-end"] == [0.145]
+    t = _default_times(su, 6)
+    # the dwell (its start and end) and the approach (the acceleration's middle and end),
+    # not only times on the steady line
+    assert {0.005, 0.010, 0.015, 0.020, 0.145} <= set(t) and len(t) <= 6
+    br = _bundled("braking")
+    assert motion_events(br)["steady-end"] == [0.1]        # the free rolling before the brake
+    assert set(_default_times(br, 6)) == {0.006, 0.1, 0.125, 0.135, 0.185, 0.195}
+
+
+def test_at_parses_times_and_events_and_names_bad_values():
+    from transient.plot import parse_at
+
+    su = _bundled("start-up")
+    assert parse_at("0.003, dwell-end,end", su) == [0.003, 0.010, 0.145]
+    with pytest.raises(ValueError, match=r"--at 'bogus': not a time \[s\] or an event"):
+        parse_at("bogus", su)
+    with pytest.raises(ValueError, match=r"--at 9: time 9 s outside the run, 0 to 0.145 s"):
+        parse_at("9", su)

@@ -98,9 +98,9 @@ class CheckReport:
         rows = [f"{'':34s} {'transient':>12s} {'steady':>12s} {'error':>9s} {'tol':>7s}  result"]
         for q in self.figures:
             t = v.get(f"{q}_transient", math.nan)
-            st = v.get(f"{q}_steady", 0.0 if q == "pressure_L2" else math.nan)
+            st = f"{v[f'{q}_steady']: 12.6g}" if f"{q}_steady" in v else f"{'-':>12s}"
             ok = "pass" if v[f"{q}_pass"] else "FAIL"
-            rows.append(f"{LABELS[q]:34s} {t: 12.6g} {st: 12.6g} {v[f'{q}_err']:9.2e} "
+            rows.append(f"{LABELS[q]:34s} {t: 12.6g} {st} {v[f'{q}_err']:9.2e} "
                         f"{v[f'{q}_tol']:7.2g}  {ok}")
         failed = [q for q in self.figures if not v[f"{q}_pass"]]
         rows.append("all figures within tolerance" if not failed

@@ -70,6 +70,10 @@ class SteadyOverlay:
     (mirrored from the paper's rolling sense for V < 0; eq. 4.1),
     creepage (V - omega R)/V [-] (None without shear). velocity_m_per_s,
     normal_load_N_per_m: the state it is evaluated at. note: a legend remark.
+    stretch_s: (t0, t1) [s] of the steady stretch it belongs to when that is not the
+    run's end (e.g. the free rolling before a brake), else None. mu_R_rolling: the
+    pure rolling resistance (m + R Q)/(w R), the pressure's moment alone (eq. 4.1
+    without -T), in the same sense as mu_R.
     """
 
     x_m: np.ndarray
@@ -84,29 +88,46 @@ class SteadyOverlay:
     velocity_m_per_s: float
     normal_load_N_per_m: float
     note: str
+    stretch_s: tuple | None = None
+    mu_R_rolling: float | None = None
 
 
 def steady_overlay(run: Run) -> SteadyOverlay | None:
-    """The steady solution at the run's last speed V and load w (both nonzero), or None.
+    """The steady solution at the speed V and load w (both nonzero) at the end of the
+    run's last steady stretch (`transient.check.last_steady_stretch`: e.g. the free
+    rolling before a brake), or at its last row when it has none; else None.
 
     The groups come from the scenario text (`transient.scenario.parse_scenario`,
     `steady.params.Problem.groups`), the tangential loading from the run's last
     row: T = Q/(pi R E*/2) when the scenario controls the force, delta = (V - omega
-    R)/V when it controls the slip velocity (eq. 1.3, 4.1). |T| >= mu W is full
+    R)/V when it controls the slip velocity (eq. 1.3, 4.1), from that row. |T| >= mu W is full
     sliding, q = mu P sgn(T) (eq. 3.4). A shear solve that fails leaves the shear out.
     """
     from steady.normal import solve_normal
     from steady.shear import solve_shear
     from .scenario import parse_scenario
 
+    from .check import last_steady_stretch
+
     s = run.series
     if "velocity_m_per_s" not in s or "normal_load_N_per_m" not in s or not run.time_s.size:
         return None
+    scen = parse_scenario(run.scenario_text, source="run file scenario_toml")
+    # the state at the end of the last steady stretch (braking: the free rolling before
+    # the brake), or the last row when there is none or the run ends before it
+    row, stretch = -1, None
+    try:
+        t0s, t1s = last_steady_stretch(scen)
+        k = int(np.searchsorted(run.time_s, t1s * (1 + 1e-12), side="right")) - 1
+        if k >= 0 and run.time_s[k] >= t0s and k < run.time_s.size - 1:
+            row, stretch = k, (t0s, t1s)
+    except ValueError:
+        pass
+    s = {n: v[: (row + 1) or None] for n, v in s.items()}
     V = float(s["velocity_m_per_s"][-1])
     w = float(s["normal_load_N_per_m"][-1])
     if V == 0.0 or w <= 0.0:
         return None
-    scen = parse_scenario(run.scenario_text, source="run file scenario_toml")
     prob = scen.problem
     g = prob.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
     R, ps = prob.radius_m, prob.stress_scale_Pa
@@ -125,7 +146,7 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
     out = dict(x_m=x, pressure_Pa=p, contact_left_m=left, contact_right_m=right,
                moment_N=prob.moment_scale_N * ns.M, mu_R=ns.mu_R, creepage=None,
                velocity_m_per_s=V, normal_load_N_per_m=w, shear_x_m=None, shear_Pa=None,
-               note="")
+               note="", stretch_s=stretch, mu_R_rolling=ns.mu_R)
     mu = g.mu
     try:
         if scen.slip_velocity_m_per_s is not None:
@@ -154,6 +175,7 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
     # fixed sense, m = int (X - X_c) p dX - R Q (transient.stepper, eq. 4.1): m = sign M'
     out["moment_N"] *= sign
     out["mu_R"] *= sign
+    out["mu_R_rolling"] *= sign
     return SteadyOverlay(**out)
 
 
@@ -174,14 +196,106 @@ def _centre_at(run: Run, t: np.ndarray) -> np.ndarray:
     return np.interp(t, ts, xs)
 
 
-def _snapshot_rows(run: Run, n: int) -> np.ndarray:
-    """Up to n snapshot indices spread over the loaded ones, the last one included."""
+EVENTS = ("full-load", "dwell-end", "rolling-start", "steady-end", "end", "breaks")
+
+
+def motion_events(scenario) -> dict[str, list[float]]:
+    """Named times [s] of a run's motion table (for ``--at``): full-load (the first
+    table time at the peak load), dwell-end (where the cylinder starts to move after
+    resting under load), rolling-start (the start of the first stretch of constant
+    non-zero speed), steady-end (the end of the last steady stretch,
+    `transient.check.last_steady_stretch`), end (t_end) and breaks (every table time
+    after 0, where a control changes slope). Events a run does not have are absent."""
+    from .check import last_steady_stretch
+
+    T = np.asarray(scenario.time_s, float)
+    V = np.abs(np.asarray(scenario.velocity_m_per_s, float))
+    w = np.asarray(scenario.normal_load_N_per_m, float)
+    ev: dict[str, list[float]] = {"end": [float(T[-1])], "breaks": [float(t) for t in T[1:]]}
+    ev["full-load"] = [float(T[np.argmax(w >= w.max())])]
+    rest = (V[:-1] == 0) & (V[1:] == 0) & (w[:-1] > 0) & (w[1:] > 0)
+    starts = [float(T[i + 1]) for i in range(len(T) - 2) if rest[i] and V[i + 2] > 0]
+    if starts:
+        ev["dwell-end"] = starts[:1]
+    const = (V[:-1] == V[1:]) & (V[1:] > 0)
+    if np.any(const):
+        ev["rolling-start"] = [float(T[np.argmax(const)])]
+    try:
+        ev["steady-end"] = [last_steady_stretch(scenario)[1]]
+    except ValueError:
+        pass
+    return ev
+
+
+def _default_times(scenario, n: int) -> list[float]:
+    """Times that show what happens: the table's break points (each change of load,
+    speed or tangential control), then the middles of the segments where a control
+    changes (the dwell's creep, the approach, a brake), up to n of them."""
+    T = np.asarray(scenario.time_s, float)
+    tang = (scenario.tangential_force_N_per_m if scenario.tangential_force_N_per_m is not None
+            else scenario.slip_velocity_m_per_s)
+    tabs = [np.asarray(a, float) for a in (scenario.velocity_m_per_s,
+                                          scenario.normal_load_N_per_m, tang)]
+    w = tabs[1]
+    breaks = [float(T[i]) for i in range(1, len(T)) if w[i] > 0]
+    changing = [0.5 * (T[i] + T[i + 1]) for i in range(len(T) - 1)
+                if w[i + 1] > 0 and any(a[i] != a[i + 1] for a in tabs)]
+    if len(breaks) > n:
+        keep = np.unique(np.round(np.linspace(0, len(breaks) - 1, n)).astype(int))
+        return [breaks[i] for i in keep]
+    return sorted(breaks + changing[: n - len(breaks)])
+
+
+def parse_at(text: str, scenario) -> list[float]:
+    """``--at`` values: comma-separated times [s] and event names (`EVENTS`)."""
+    ev = motion_events(scenario)
+    out = []
+    for item in (x.strip() for x in text.split(",")):
+        if not item:
+            continue
+        if item in ev:
+            out += ev[item]
+            continue
+        try:
+            t = float(item)
+        except ValueError:
+            have = [e for e in EVENTS if e in ev]
+            raise ValueError(f"--at {item!r}: not a time [s] or an event of this run; "
+                             f"events: {', '.join(have)}") from None
+        if not (0.0 <= t <= float(scenario.t_end) * (1 + 1e-9)):
+            raise ValueError(f"--at {item}: time {t:g} s outside the run, 0 to "
+                             f"{float(scenario.t_end):g} s")
+        out.append(t)
+    if not out:
+        raise ValueError(f"--at {text!r}: give times [s] or events ({', '.join(EVENTS)})")
+    return out
+
+
+def _snapshot_rows(run: Run, n: int, at: list[float] | None = None) -> np.ndarray:
+    """Snapshot indices nearest to the times `at` [s], or by default to the motion's
+    informative times (`_default_times`), only loaded snapshots, the last one included."""
+    from .scenario import parse_scenario
+
     p = run.fields["pressure_Pa"]
+    ft = run.field_time_s
     loaded = np.flatnonzero(p.max(axis=1) > 0.0)
     if loaded.size == 0:
         loaded = np.arange(p.shape[0])
-    pick = np.unique(np.round(np.linspace(0, loaded.size - 1, min(n, loaded.size))).astype(int))
-    return loaded[pick]
+    if at is None:
+        try:
+            at = _default_times(parse_scenario(run.scenario_text), n)
+        except ValueError:
+            at = []
+        if not at:
+            pick = np.unique(np.round(np.linspace(0, loaded.size - 1,
+                                                  min(n, loaded.size))).astype(int))
+            return loaded[pick]
+        at = list(at) + [float(ft[loaded[-1]])]
+        pool = loaded
+    else:
+        pool = np.arange(ft.size)
+    rows = [int(pool[np.argmin(np.abs(ft[pool] - t))]) for t in at]
+    return np.unique(rows)
 
 
 def _x_window(run: Run, xc: np.ndarray, overlay: SteadyOverlay | None):
@@ -211,14 +325,14 @@ def _save(fig, path: Path) -> Path:
 # --- the pictures ---------------------------------------------------------------------
 
 def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path,
-                    why_none: str = "") -> Path:
+                    why_none: str = "", at: list[float] | None = None) -> Path:
     ft = run.field_time_s
     xc = _centre_at(run, ft)
     ts, tl = _time_axis(run)
     tunit = tl.split("[")[1].rstrip("]")
-    rows = _snapshot_rows(run, _N_SNAPSHOTS)
+    rows = _snapshot_rows(run, _N_SNAPSHOTS, at)
     has_tau = "shear_Pa" in run.fields
-    fig, axes = plt.subplots(2 if has_tau else 1, 1, figsize=(8, 7 if has_tau else 4),
+    fig, axes = plt.subplots(2 if has_tau else 1, 1, figsize=(10.5, 7 if has_tau else 4),
                              sharex=True, squeeze=False)
     axes = axes[:, 0]
     cmap = plt.get_cmap("viridis")
@@ -230,14 +344,28 @@ def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path,
         axes[0].plot(xm, 1e-6 * run.fields["pressure_Pa"][k], color=c, label=lab)
         if has_tau:
             axes[1].plot(xm, 1e-6 * run.fields["shear_Pa"][k], color=c, label=lab)
+    bmax = 0.0
     if has_tau and mu is not None:
-        k = rows[-1]
-        xm = 1e3 * (run.x_m - xc[k])
-        bound = 1e-6 * mu * run.fields["pressure_Pa"][k]
-        axes[1].plot(xm, bound, ":", color="grey", label=r"$\pm\mu p$ (last snapshot)")
-        axes[1].plot(xm, -bound, ":", color="grey")
+        # +-mu p of every fully sliding snapshot (no stick cell in contact), in its
+        # colour; the last snapshot's when none slides fully
+        sliding = [k for k in rows if "stick_mask" in run.fields
+                   and np.any(run.fields["pressure_Pa"][k] > 0)
+                   and not np.any(run.fields["stick_mask"][k][run.fields["pressure_Pa"][k] > 0])]
+        for j, k in enumerate(rows):
+            if k not in sliding and not (not sliding and k == rows[-1]):
+                continue
+            c = cmap(j / max(len(rows) - 1, 1)) if sliding else "grey"
+            xm = 1e3 * (run.x_m - xc[k])
+            bound = 1e-6 * mu * run.fields["pressure_Pa"][k]
+            bmax = max(bmax, float(bound.max()))
+            lab = (r"$\pm\mu p$ (sliding snapshots)" if sliding else
+                   r"$\pm\mu p$ (last snapshot)") if k == (sliding or rows)[-1] else None
+            axes[1].plot(xm, bound, ":", color=c, label=lab)
+            axes[1].plot(xm, -bound, ":", color=c)
     if ov is not None:
         state = f"V = {ov.velocity_m_per_s:.3g} m/s, w = {ov.normal_load_N_per_m / 1e3:.4g} kN/m"
+        if ov.stretch_s is not None:
+            state += f"; steady stretch {ts * ov.stretch_s[0]:.3g}-{ts * ov.stretch_s[1]:.3g} {tunit}"
         axes[0].plot(1e3 * ov.x_m, 1e-6 * ov.pressure_Pa, "k--", lw=1.5,
                      label=f"steady ({state})")
         if has_tau:
@@ -250,9 +378,10 @@ def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path,
         axes[0].plot([], [], " ", label=f"no steady overlay ({why_none})")
     if has_tau:
         # zoom on the shear itself (the bounds +-mu p may run off the panel)
+        # the shear, the steady shear and the +-mu p bounds drawn all fit (not clipped)
         tmax = max(np.abs(run.fields["shear_Pa"][rows]).max(),
                    np.abs(ov.shear_Pa).max() if ov is not None and ov.shear_Pa is not None
-                   else 0.0)
+                   else 0.0, 1e6 * bmax)
         if tmax > 0.0:
             axes[1].set_ylim(-1.15e-6 * tmax, 1.15e-6 * tmax)
         else:
@@ -266,9 +395,14 @@ def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path,
     axes[-1].set_xlim(*_x_window(run, xc, ov))
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        _legend_beside(ax)
     fig.tight_layout()
     return _save(fig, out / "snapshots.png")
+
+
+def _legend_beside(ax, **kw):
+    """The legend to the right of the axes, off the curves."""
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
 
 
 def _mu(run: Run) -> float | None:
@@ -308,7 +442,7 @@ def _plot_contact_map(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Pat
     ax.set_ylabel(tl)
     ax.set_title("Contact and stick zone (series)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     if has_mask:
         from matplotlib.colors import ListedColormap
         ft = run.field_time_s
@@ -334,7 +468,7 @@ def _plot_contact_map(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Pat
                                 Patch(color="tab:blue", label="stick"),
                                 Patch(facecolor="white", edgecolor="k",
                                       label="out of contact")],
-                       fontsize=7, loc="upper left")
+                       fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3)
         axes[1].set_xlabel(r"x - X$_c$ (moving frame) [mm]")
         axes[1].set_title("stick_mask field at the snapshots")
         axes[1].set_ylim(axes[0].get_ylim())
@@ -342,6 +476,11 @@ def _plot_contact_map(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Pat
     fig.suptitle("Space-time map of the contact")
     fig.tight_layout()
     return _save(fig, out / "contact_map.png")
+
+
+def _radius(run: Run) -> float:
+    from .scenario import parse_scenario
+    return parse_scenario(run.scenario_text).problem.radius_m
 
 
 def _with_derived(run: Run) -> dict:
@@ -389,7 +528,7 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
         panels.append(("muR", r"$\mu_R$ = m/(w R) [-]"))
     if not panels:
         raise ValueError("run file: no series to plot (expected e.g. normal_load_N_per_m)")
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 1.9 * len(panels) + 0.8),
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10.5, 1.9 * len(panels) + 0.8),
                              sharex=True, squeeze=False)
     axes = axes[:, 0]
     for ax, (kind, ylabel) in zip(axes, panels):
@@ -425,7 +564,7 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
                 ax.plot(t, 1e3 * sv, color="tab:brown", label=r"V - $\omega$R (V = 0)")
                 ax.set_ylabel(r"slip velocity V - $\omega$R [mm/s]", fontsize=8)
                 ax.grid(alpha=0.3)
-                ax.legend(fontsize=7, loc="best")
+                _legend_beside(ax)
                 continue
             ax.plot(t, cr, color="tab:purple",
                     label=r"(V - $\omega$R)/V where |V| > 0.1% of peak")
@@ -436,7 +575,8 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
                 ax2.plot(t, np.where(moving, np.nan, 1e3 * sv), ".", ms=2, color="tab:brown",
                          label=r"V - $\omega$R where V $\approx$ 0")
                 ax2.set_ylabel(r"V - $\omega$R where V $\approx$ 0 [mm/s]", fontsize=8)
-                ax2.legend(fontsize=7, loc="lower right")
+                ax2.legend(fontsize=7, loc="lower left", bbox_to_anchor=(1.08, 0.0),
+                           borderaxespad=0.0)
         elif kind == "moment":
             ax.plot(t, s["moment_N"], color="tab:red", label="m")
             if ov is not None:
@@ -444,12 +584,23 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
         elif kind == "muR":
             d = " = m/(w R)" if "rolling_friction_coefficient" in s["_derived"] else ""
             ax.plot(t, s["rolling_friction_coefficient"], color="tab:olive",
-                    label=r"$\mu_R$" + d)
+                    label=r"$\mu_R$" + d + " (includes -R Q)")
             if ov is not None:
                 ax.axhline(ov.mu_R, color="k", ls="--", lw=1, label="steady")
+            if "tangential_force_N_per_m" in s and w is not None:
+                # the pure rolling resistance: the pressure's moment alone, (m + R Q)/(w R)
+                ok = w > 0
+                Rr = _radius(run)
+                pure = np.where(ok, (s["moment_N"] + Rr * s["tangential_force_N_per_m"])
+                                / (np.where(ok, w, 1.0) * Rr), np.nan)
+                ax.plot(t, pure, color="tab:cyan", lw=1,
+                        label=r"rolling resistance (m + R Q)/(w R)")
+                if ov is not None and ov.mu_R_rolling is not None:
+                    ax.axhline(ov.mu_R_rolling, color="tab:cyan", ls="--", lw=1,
+                               label="steady rolling resistance")
         ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        _legend_beside(ax)
     axes[-1].set_xlabel(tl)
     axes[0].set_title("Histories" + (" (steady moving-frame values dashed)" if ov else ""))
     fig.tight_layout()
@@ -551,14 +702,17 @@ def _write_gif(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
 
 # --- the entry points -------------------------------------------------------------------
 
-def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[Path]:
+def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True,
+             at: str | list[float] | None = None) -> list[Path]:
     """Write the pictures of the run file ``path`` into ``out_dir`` (created).
 
     Returns the written paths: snapshots.png and contact_map.png (when the file has
     a pressure field), histories.png, energy.png (when it has energy series) and
     profiles.gif (gif=True and a pressure field). steady=False skips the steady
-    overlay. Raises ValueError for a missing or invalid file, an output path that
-    is not a folder, or a run without committed steps.
+    overlay. at: the snapshot times of snapshots.png, a list [s] or the ``--at``
+    text (times and event names, `parse_at`); None picks them from the motion table
+    (`_default_times`). Raises ValueError for a missing or invalid file, an output
+    path that is not a folder, a bad ``at``, or a run without committed steps.
     """
     run = read_run(path)
     if run.time_s.size == 0:
@@ -570,6 +724,9 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[P
     if gif and not has_p:
         raise ValueError(f"{os.fspath(path)}: --gif needs field snapshots of pressure_Pa; "
                          "the run file has none")
+    if isinstance(at, str):
+        from .scenario import parse_scenario
+        at = parse_at(at, parse_scenario(run.scenario_text))
     out.mkdir(parents=True, exist_ok=True)
     ov = steady_overlay(run) if steady else None
     plt = _pyplot()
@@ -577,7 +734,7 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[P
     if has_p:
         why = ("--no-steady" if not steady else
                "V = 0 or w = 0 at the end, or the steady solve failed")
-        written.append(_plot_snapshots(plt, run, ov, out, why))
+        written.append(_plot_snapshots(plt, run, ov, out, why, at))
     written.append(_plot_contact_map(plt, run, ov, out) if has_p or "contact_left_m" in run.series
                    else None)
     written.append(_plot_histories(plt, run, ov, out))
@@ -589,7 +746,8 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[P
 
 def handler(args) -> int:
     """`viscoroll plot`: print the written paths; ValueError -> exit 2 (transient.cli)."""
-    for p in plot_run(args.run, args.out, gif=args.gif, steady=not args.no_steady):
+    for p in plot_run(args.run, args.out, gif=args.gif, steady=not args.no_steady,
+                      at=getattr(args, "at", None)):
         print(p)
     return 0
 
@@ -607,4 +765,8 @@ def register(subparsers) -> None:
                    help="also write profiles.gif, the traction profile over the snapshots")
     p.add_argument("--no-steady", action="store_true",
                    help="do not compute or draw the steady moving-frame solution")
+    p.add_argument("--at", metavar="T1,T2,...",
+                   help="snapshot times: seconds and/or events of the motion table ("
+                   + ", ".join(EVENTS) + "); default: the table's break points and the "
+                   "middles of its changing segments")
     p.set_defaults(func=handler)

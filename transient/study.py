@@ -416,25 +416,30 @@ def plot_convergence(result: ConvergenceResult, path) -> Path:
 
 
 def plot_sweep(results: list[ConvergenceResult], path) -> Path:
-    """PNG: the distances within 1% (solid) and 0.1% (dashed) against De (log x)."""
+    """PNG: the distances within 1% (top) and 0.1% (bottom) against De (log x), one
+    colour and marker per quantity, the legend beside the panels, major ticks only."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import LogLocator, NullFormatter
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, axes = plt.subplots(2, 1, figsize=(8.5, 6.5), sharex=True)
     De = np.array([r.De for r in results])
-    for i, q in enumerate(results[0].within):
-        for key, ls in (("within_1pct", "-"), ("within_0p1pct", "--")):
+    markers = "osd^vP*X"
+    for ax, key, band in zip(axes, ("within_1pct", "within_0p1pct"), ("1%", "0.1%")):
+        for i, q in enumerate(results[0].within):
             s = np.array([np.nan if r.within[q][key] is None else r.within[q][key] for r in results])
-            ax.plot(De, s, ls, marker="o", color=f"C{i}",
-                    label=f"{q} {'1%' if key == 'within_1pct' else '0.1%'}")
-    ax.set_xscale("log")
-    ax.set_xlabel("Deborah number De = C/(K D) [1]")
-    ax.set_ylabel("distance to steady [contact widths 2a]")
-    ax.set_title("distance rolled until within 1% / 0.1% of steady")
-    ax.legend(fontsize=7, ncol=2)
-    ax.grid(True, which="both", alpha=0.3)
+            ax.plot(De, s, "-", marker=markers[i % len(markers)], color=plt.get_cmap("tab10")(i),
+                    label=q)
+        ax.set_xscale("log")
+        ax.xaxis.set_major_locator(LogLocator(base=10))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylabel(f"distance to within {band}\n[contact widths 2a]", fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="quantity")
+    axes[-1].set_xlabel("Deborah number De = C/(K D) [1]")
+    axes[0].set_title("distance rolled until within 1% / 0.1% of steady")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
