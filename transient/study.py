@@ -377,6 +377,18 @@ def scaling_law(results: list[ConvergenceResult], quantity: str = "D",
     return out
 
 
+def law_text(law: dict) -> str:
+    """One line for a `scaling_law` result; says why a figure is missing (fewer than two
+    speeds reached the 1% band, or a zero distance) instead of printing None."""
+    n = len(law["De"])
+    if law["s0"] is None:
+        return f"no fit: {n} of the speeds reached the band (two are needed)"
+    fit = f"s0 = {law['s0']:.4g}, s1 = {law['s1']:.4g} (widths; {n} points)"
+    slope = ("log-log slope not defined (a zero distance or one Deborah number)"
+             if law["slope"] is None else f"log-log slope {law['slope']:.3g}")
+    return f"{fit}, {slope}"
+
+
 def plot_convergence(result: ConvergenceResult, path) -> Path:
     """PNG: deviation from steady (log y) against rolled distance [contact widths]."""
     import matplotlib
@@ -404,25 +416,30 @@ def plot_convergence(result: ConvergenceResult, path) -> Path:
 
 
 def plot_sweep(results: list[ConvergenceResult], path) -> Path:
-    """PNG: the distances within 1% (solid) and 0.1% (dashed) against De (log x)."""
+    """PNG: the distances within 1% (top) and 0.1% (bottom) against De (log x), one
+    colour and marker per quantity, the legend beside the panels, major ticks only."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import LogLocator, NullFormatter
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, axes = plt.subplots(2, 1, figsize=(8.5, 6.5), sharex=True)
     De = np.array([r.De for r in results])
-    for i, q in enumerate(results[0].within):
-        for key, ls in (("within_1pct", "-"), ("within_0p1pct", "--")):
+    markers = "osd^vP*X"
+    for ax, key, band in zip(axes, ("within_1pct", "within_0p1pct"), ("1%", "0.1%")):
+        for i, q in enumerate(results[0].within):
             s = np.array([np.nan if r.within[q][key] is None else r.within[q][key] for r in results])
-            ax.plot(De, s, ls, marker="o", color=f"C{i}",
-                    label=f"{q} {'1%' if key == 'within_1pct' else '0.1%'}")
-    ax.set_xscale("log")
-    ax.set_xlabel("Deborah number De = C/(K D) [1]")
-    ax.set_ylabel("distance to steady [contact widths 2a]")
-    ax.set_title("distance rolled until within 1% / 0.1% of steady")
-    ax.legend(fontsize=7, ncol=2)
-    ax.grid(True, which="both", alpha=0.3)
+            ax.plot(De, s, "-", marker=markers[i % len(markers)], color=plt.get_cmap("tab10")(i),
+                    label=q)
+        ax.set_xscale("log")
+        ax.xaxis.set_major_locator(LogLocator(base=10))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylabel(f"distance to within {band}\n[contact widths 2a]", fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="quantity")
+    axes[-1].set_xlabel("Deborah number De = C/(K D) [1]")
+    axes[0].set_title("distance rolled until within 1% / 0.1% of steady")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
@@ -457,7 +474,7 @@ def register(subparsers) -> None:
         "convergence", help="rolled distance until the transient stays within 1%%/0.1%% of steady",
         description="Roll at the constant speed of the scenario's last steady stretch from a "
         "virgin layer and report, for D, L, Delta_max, T or delta and mu_R, the rolled distance "
-        "(contact widths since full load) after which each stays within 1%% and 0.1%% of `steady`.")
+        "(contact widths since full load) after which each stays within 1% and 0.1% of `steady`.")
     c.add_argument("scenario", help="scenario file (TOML; see docs/formats.md)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("--sweep", metavar="V1,V2,...", help="speeds [m/s]: one run each (Deborah sweep)")
@@ -510,7 +527,7 @@ def _convergence_cli(args) -> int:
                 print()
             print("fit s = s0 + s1 De of the 1% distances:")
             for q, law in laws.items():
-                print(f"  {q:>10s}: s0 = {law['s0']}, s1 = {law['s1']}, log-log slope {law['slope']}")
+                print(f"  {q:>10s}: {law_text(law)}")
         return 0
     r = convergence(scn, **kw)
     if out is not None:
