@@ -10,6 +10,7 @@ from . import reference
 from .shear import (PressureProfile, ShearSolution, hertz_profile, rigid_profile,
                     solve_shear, solve_shear_simplified)
 from .normal import DEFAULT_N, NormalSolution, solve_normal
+from .operating import OperatingPoint, operating_point
 
 __all__ = [
     "Elastic",
@@ -28,4 +29,6 @@ __all__ = [
     "rigid_profile",
     "solve_shear",
     "solve_shear_simplified",
+    "OperatingPoint",
+    "operating_point",
 ]

@@ -1,0 +1,254 @@
+"""Batched transient runs: many operating points on one grid, one compiled program.
+
+`run_batch` runs the convergence study's protocol (`transient.study.convergence_scenario`:
+virgin layer, load ramp, rolling at constant speed) for a batch of points through
+`jax.vmap` of `transient.stepper.run_chunk`. The points share the grid (scaled units,
+docs/model.md section 4): the cell dx = 2 min(a_est)/cells_per_contact (the finest
+contact of the batch meets numerics.cells_per_contact), the window from the largest
+contact, the grid from the union of the travels; each point keeps its own parameters
+(layer rates, friction, beta, control tables: leaves of `transient.model.Model`) and its
+own step dt_i = cells_per_step dx R_i/|V_i|. All run the same number of lockstep steps
+(the largest point's); the steps after a point's end time are no-ops (`run_chunk`'s
+t_stop). A point that fails (a failure code, a non-finite value) is frozen at its last
+good state and reported; the others go on.
+
+End state (as `transient.check`): the mean over the last max(8, 1/cells_per_step) steps
+of the edges, moment, T and slip velocity, mirrored into the paper's frame for V < 0;
+Delta_max from the step's max v3/R; pmax from the last pressure. Approach (as
+`transient.study.convergence`): the rolled distance since full load, in steady contact
+widths, after which D, L, mu_R stay within 1% (L: 0.01 absolute) of
+`steady.operating.operating_point`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = ["run_batch", "batch_models"]
+
+
+def _point_scenario(scenario, values: dict, widths: float, ramp_widths: float):
+    """The point's constant stretch (V, w, control) on the scenario's materials, then the
+    convergence protocol; returns (protocol scenario, info, steady OperatingPoint)."""
+    from steady.operating import operating_point
+
+    from .study import convergence_scenario
+    from .sweep import _split, with_dotted
+
+    V, w, key, cv, dotted = _split(values)
+    base = with_dotted(scenario, dotted)
+    p = base.problem
+    if key in (None, "tangential_force_ratio", "tangential_force_N_per_m"):
+        Q = {None: 0.0, "tangential_force_N_per_m": cv,
+             "tangential_force_ratio": cv * p.friction_coefficient * w}[key]
+        tang = dict(tangential_force_N_per_m=np.array([Q, Q]), slip_velocity_m_per_s=None)
+    else:
+        tang = dict(tangential_force_N_per_m=None, slip_velocity_m_per_s=np.array([cv * V] * 2))
+    const = dataclasses.replace(base, time_s=np.array([0.0, 1.0]), velocity_m_per_s=np.array([V, V]),
+                                normal_load_N_per_m=np.array([w, w]), **tang)
+    op = operating_point(p, V, w, **({key: cv} if key else {}))
+    scn, info = convergence_scenario(const, widths=widths, ramp_widths=ramp_widths)
+    return scn, info, op
+
+
+
+def batch_models(scenarios: list):
+    """Per-point `Model`s on one shared grid (module docstring), and per-point (dt [s],
+    n_steps). Returns (models, dts, n_steps, G) with G the shared kernel (n_win, n_win)
+    or None when the points' reference lengths differ (then each model keeps its own)."""
+    import jax.numpy as jnp
+
+    from .kernels import default_reference_length, log_kernel_matrix
+    from .model import Model, build_model
+
+    built = [build_model(s) for s in scenarios]
+    num = scenarios[0].numerics
+    R = np.array([s.problem.radius_m for s in scenarios])
+    a_est = np.array([d.a_est_m for _, d in built]) / R
+    a_max = np.array([d.a_max_m for _, d in built]) / R
+    dx = float(2 * a_est.min() / num.cells_per_contact)
+    n_win = int(math.ceil(num.window_contact_widths * 2 * a_max.max() / dx))
+    n_win += n_win % 2
+    rng = np.array([s.position_range_m for s in scenarios]) / R[:, None]
+    margin = num.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
+    x0 = float(np.min(rng[:, 0] - margin))
+    n_grid = int(math.ceil(float(np.max(rng[:, 1] + margin) - x0) / dx)) + 1
+    ells = [num.reference_length_m / r if num.reference_length_m is not None
+            else default_reference_length(n_win * dx) for r in R]
+    shared = all(e == ells[0] for e in ells)
+    G = jnp.asarray(log_kernel_matrix(n_win, dx, ells[0])) if shared else None
+    models, dts, steps = [], [], []
+    for (m, _), s, ell, r in zip(built, scenarios, ells, R):
+        V_peak = float(np.abs(np.asarray(s.velocity_m_per_s)).max())
+        dt = num.dt_s if num.dt_s is not None else num.cells_per_step * dx * r / V_peak
+        t_end = float(s.time_s[-1])
+        n = max(1, int(math.ceil(t_end / dt - 1e-9)))
+        dts.append(t_end / n)
+        steps.append(n)
+        Gi = jnp.zeros(()) if shared else jnp.asarray(log_kernel_matrix(n_win, dx, ell))
+        models.append(Model(
+            G=Gi, t_tab=m.t_tab, W_tab=m.W_tab, V_tab=m.V_tab, Tc_tab=m.Tc_tab,
+            dx=jnp.asarray(dx, jnp.float64), x0=jnp.asarray(x0, jnp.float64), C=m.C, C1=m.C1,
+            k_n=m.k_n, k_tau=m.k_tau, beta=m.beta, mu=m.mu, theta=m.theta, coupled=m.coupled,
+            n_grid=n_grid, n_win=n_win, force_control=m.force_control, tol=m.tol,
+            max_iter=m.max_iter))
+    return models, np.array(dts), np.array(steps), G
+
+
+_BATCHED = None
+
+
+def _batched_chunk():
+    """The jitted, vmapped chunk (built once per process)."""
+    global _BATCHED
+    if _BATCHED is None:
+        import equinox as eqx
+        import jax
+
+        from .stepper import run_chunk
+
+        @eqx.filter_jit
+        def chunk(G, models, y, t0, dt, t_stop, n_steps, field_every):
+            def one(m, y, t0, dt, ts):
+                if G is not None:
+                    m = eqx.tree_at(lambda m: m.G, m, G)
+                return run_chunk(m, y, t0, dt, ts, n_steps, field_every)
+
+            return jax.vmap(one)(models, y, t0, dt, t_stop)
+
+        _BATCHED = chunk
+    return _BATCHED
+
+
+def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
+              chunk_steps: int | None = None) -> list:
+    """Run a batch of points [(index, values)] (values: the sweep's operating keys and
+    dotted scenario keys) of the base ``scenario``; returns [(index, status, message,
+    values)] with values the transient mode's `transient.sweep.SWEEP_VARIABLES`."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # float64 everywhere (explicit entry point)
+    import jax.numpy as jnp
+
+    from .stepper import _D, FAIL_MESSAGES, initial_state
+    from .study import _despike, _measure, _within
+    from .sweep import STATUS, _nan_values
+
+    out, live = [], []
+    for index, values in points:
+        try:
+            live.append((index, *_point_scenario(scenario, values, widths, ramp_widths)))
+        except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
+            out.append((index, STATUS["failed"], f"{type(exc).__name__}: {exc}", _nan_values("transient")))
+    if not live:
+        return out
+    scns = [s for _, s, _, _ in live]
+    models, dts, steps, G = batch_models(scns)
+    B = len(models)
+    stack = lambda *xs: jnp.stack(xs)
+    mb = jax.tree_util.tree_map(stack, *models)
+    y = jax.tree_util.tree_map(stack, *[initial_state(m) for m in models])
+    n_max = int(steps.max())
+    chunk = int(chunk_steps or scns[0].output.chunk_steps)
+    chunk = min(chunk, n_max)
+    f8 = jnp.float64
+    dt_j = jnp.asarray(dts, f8)
+    t_stop = jnp.asarray(steps * dts, f8)
+    cols = ("W", "V", "c", "T", "moment", "contact_left", "contact_right", "v3_max")
+    rows = [{k: [] for k in cols + ("xc",)} for _ in range(B)]
+    fail = [None] * B
+    run = _batched_chunk()
+    done = 0
+    while done < n_max:
+        t0 = jnp.asarray(done * dts, f8)
+        y_new, raw, _ = run(G, mb, y, t0, dt_j, t_stop, chunk, chunk)
+        diag = np.asarray(raw["diag"])
+        xc = np.asarray(raw["xc"])
+        keep = np.ones(B, bool)
+        for i in range(B):
+            if fail[i] is not None:
+                keep[i] = False
+                continue
+            k = int(np.clip(steps[i] - done, 0, chunk))
+            d = diag[i, :k]
+            bad = d[:, _D["failed"]] > 0
+            nonfinite = ~np.all(np.isfinite(d[:, [_D[c] for c in cols]]), axis=1)
+            stop = bad | nonfinite
+            good = int(np.argmax(stop)) if stop.any() else k
+            for c in cols:
+                rows[i][c].append(d[:good, _D[c]])
+            rows[i]["xc"].append(xc[i, :good])
+            if stop.any():
+                code = int(d[good, _D["failed"]])
+                msg = (FAIL_MESSAGES.get(code, "unknown failure") if code else
+                       "a non-finite value (NaN or inf) in the step's results")
+                fail[i] = f"step {done + good + 1} at t = {(done + good + 1) * dts[i]:.6g} s: {msg}"
+                keep[i] = False
+        # a failed point stays at its last good state (its later steps are discarded)
+        kj = jnp.asarray(keep)
+        y = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(kj.reshape((B,) + (1,) * (a.ndim - 1)), a, b), y_new, y)
+        done += chunk
+    P_end = np.asarray(y.P)
+    for i, (index, scn, info, op) in enumerate(live):
+        if fail[i] is not None:
+            out.append((index, STATUS["failed"], fail[i], _nan_values("transient")))
+            continue
+        r = {k: np.concatenate(v) for k, v in rows[i].items()}
+        try:
+            vals = _end_state(scn, info, op, r, P_end[i], _despike, _measure, _within)
+            vals["n_steps"] = float(steps[i])
+            out.append((index, STATUS["ok"], "", vals))
+        except (ValueError, ArithmeticError) as exc:
+            out.append((index, STATUS["failed"], f"{type(exc).__name__}: {exc}", _nan_values("transient")))
+    return sorted(out)
+
+
+def _end_state(scn, info, op, r: dict, P_end, despike, measure, within) -> dict:
+    """The transient mode's values of one point from its per-step rows (scaled)."""
+    p = scn.problem
+    R = p.radius_m
+    V = info["V"]
+    sgn = 1.0 if V > 0 else -1.0
+    n = r["W"].size
+    n_end = min(n, max(8, int(round(1.0 / scn.numerics.cells_per_step))))
+    avg = lambda a: float(np.mean(a[-n_end:]))
+    cl, cr = avg(r["contact_left"]), avg(r["contact_right"])     # fixed frame, over R
+    pl, pr = (cl, cr) if sgn > 0 else (-cr, -cl)                 # paper's frame
+    D, L = 0.5 * (pr - pl), (pr + pl) / (pr - pl)
+    W = avg(r["W"])
+    T_fixed = avg(r["T"])
+    M = sgn * avg(r["moment"])                # step's moment includes -T (eq. 4.1): rolling sense
+    mu = p.friction_coefficient
+    muW = mu * W
+    vals = dict(D=D, L=L, delta_max=avg(r["v3_max"]), mu_R=M / W,
+                contact_left_m=cl * R, contact_right_m=cr * R,
+                pmax_Pa=float(np.max(P_end)) * p.stress_scale_Pa,
+                tangential_force_N_per_m=T_fixed * p.force_scale_N_per_m,
+                T_over_muW=sgn * T_fixed / muW if muW > 0 else math.nan,
+                creepage=avg(r["c"]) / (V / R),
+                D_steady=op.D, L_steady=op.L, delta_max_steady=op.delta_max, mu_R_steady=op.mu_R)
+    # approach (transient.study.convergence): one cell of travel averaged, then despiked
+    n_avg = max(1, int(round(1.0 / scn.numerics.cells_per_step)))
+    run = (lambda a: np.convolve(a, np.ones(n_avg) / n_avg, mode="full")[: a.size]) if n_avg > 1 else (lambda a: a)
+    cls, crs = run(r["contact_left"]), run(r["contact_right"])
+    if sgn < 0:
+        cls, crs = -crs, -cls
+    with np.errstate(invalid="ignore", divide="ignore"):
+        series = dict(D=0.5 * (crs - cls), L=(crs + cls) / (crs - cls),
+                      mu_R=sgn * run(r["moment"]) / r["W"])
+    width = info["width_m"]
+    dist = np.abs(r["xc"] * R) / width - info["t_ramp_s"] * abs(V) / width
+    steady = dict(D=op.D, L=op.L, mu_R=op.mu_R)
+    for q, x in series.items():
+        keep = (dist >= 0) & np.isfinite(x)
+        d, x = dist[keep], x[keep]
+        if d.size > 2:
+            x = despike(d, x)
+        dev, _ = measure(q, x, steady[q], steady, mu, op.groups.W)
+        s = within(d, dev, 1e-2)
+        vals[f"widths_to_1pct_{q}"] = math.nan if s is None else round(max(s, 0.0), 6)
+    return vals
