@@ -32,6 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     plot_cli.register(sub)
     study_cli.register(sub)
+    from transient import sweep_cli
+    sweep_cli.register(sub)
 
     r = sub.add_parser("run", help="run a transient scenario (TOML) and write its HDF5 history",
                        description="Run a transient scenario and write the time history to HDF5; "

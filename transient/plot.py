@@ -589,6 +589,9 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True) -> list[P
 
 def handler(args) -> int:
     """`viscoroll plot`: print the written paths; ValueError -> exit 2 (transient.cli)."""
+    from .plot_sweep import maybe_plot_sweep  # a `viscoroll sweep` file has its own plots
+    if maybe_plot_sweep(args.run, args.out):
+        return 0
     for p in plot_run(args.run, args.out, gif=args.gif, steady=not args.no_steady):
         print(p)
     return 0

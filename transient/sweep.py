@@ -305,6 +305,10 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
         if not vals:
             problems.append(f"{where}: empty; give at least one value")
             continue
+        if key not in OPERATING_KEYS and "." not in key:
+            problems.append(f"{where}: unknown axis key; allowed: {', '.join(OPERATING_KEYS)} "
+                            "or a scalar scenario key by its dotted name (section.key)")
+            continue
         try:
             if key in OPERATING_KEYS:
                 arr = [_operating_value(key, v, f"{where}[{i}]") for i, v in enumerate(vals)]

@@ -1,0 +1,135 @@
+"""Pictures of a sweep file (`viscoroll sweep` output), drawn by `viscoroll plot SWEEP.nc`.
+
+One axis: each variable against it (log x for a speed axis with one sign, as the
+rolling-friction curve mu_R(V) is drawn; traction T/(mu w) against creepage for a creepage
+axis); with a transient sweep the steady values are drawn dashed over the end states.
+Two or more axes: a map (pcolormesh) of each of D, mu_R, T/(mu w) over the first two, the
+other axes at their first value. Failed points are blank (NaN).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["is_sweep_file", "plot_sweep_file", "maybe_plot_sweep"]
+
+_CURVES = ("mu_R", "D", "L", "delta_max", "T_over_muW", "pmax_Pa", "creepage")
+_MAPS = ("mu_R", "D", "T_over_muW")
+
+
+def is_sweep_file(path) -> bool:
+    """True for an HDF5 file written by `transient.sweep` (attribute viscoroll_kind)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            kind = f.attrs.get("viscoroll_kind")
+    except (OSError, ValueError):
+        return False
+    return (kind.decode() if isinstance(kind, bytes) else kind) == "sweep"
+
+
+def _label(key: str, units: str) -> str:
+    return f"{key} [{units}]"
+
+
+def plot_sweep_file(path, out) -> list[Path]:
+    """Write the PNGs of a sweep file into folder ``out`` (created); returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .sweep import SWEEP_VARIABLES, read_sweep
+
+    res = read_sweep(path)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = SWEEP_VARIABLES[res.mode]
+    ok = res.status == 1
+    var = {k: np.where(ok, v, np.nan) for k, v in res.variables.items()}
+    written = []
+    keys = [k for k, _ in res.axes]
+    if len(keys) == 0:
+        return written
+    if len(keys) == 1:
+        key, x = res.axes[0]
+        logx = key == "speed_m_per_s" and (np.all(x > 0) or np.all(x < 0))
+        names = [n for n in _CURVES if n in var and n != key]
+        for name in names:
+            fig, ax = plt.subplots(figsize=(6.5, 4.2))
+            y = var[name]
+            xs = np.abs(x) if logx else x
+            ax.plot(xs, y, "o-", label="transient end state" if res.mode == "transient" else "steady")
+            if f"{name}_steady" in var:
+                ax.plot(xs, var[f"{name}_steady"], "k--", label="steady")
+            if logx:
+                ax.set_xscale("log")
+                if name == "mu_R" and np.all(np.nan_to_num(y) > 0):
+                    ax.set_yscale("log")
+            ax.set_xlabel(_label(key if not logx else f"|{key}|", "m/s" if logx else ""))
+            ax.set_ylabel(_label(name, meta[name][0]))
+            ax.set_title(f"{meta[name][1]} against {key}")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            p = out / f"sweep_{name}_vs_{key}.png"
+            fig.savefig(p, dpi=110)
+            plt.close(fig)
+            written.append(p)
+        return written
+    (k1, x1), (k2, x2) = res.axes[0], res.axes[1]
+    sel = (slice(None), slice(None)) + (0,) * (len(keys) - 2)
+    for name in _MAPS:
+        if name not in var:
+            continue
+        z = var[name][sel]
+        fig, ax = plt.subplots(figsize=(6.5, 4.8))
+        mesh = ax.pcolormesh(x2, x1, z, shading="nearest")
+        fig.colorbar(mesh, ax=ax, label=_label(name, meta[name][0]))
+        if k1 == "speed_m_per_s" and np.all(x1 > 0):
+            ax.set_yscale("log")
+        if k2 == "speed_m_per_s" and np.all(x2 > 0):
+            ax.set_xscale("log")
+        ax.set_xlabel(k2)
+        ax.set_ylabel(k1)
+        rest = ", ".join(f"{k} = {v[0]:g}" for k, v in res.axes[2:])
+        ax.set_title(f"{meta[name][1]}" + (f" ({rest})" if rest else ""))
+        fig.tight_layout()
+        p = out / f"sweep_{name}_map_{k1}_{k2}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        written.append(p)
+    if "creepage" in keys and "T_over_muW" in var:  # traction curves, one per other value
+        j = keys.index("creepage")
+        other = [i for i in range(len(keys)) if i != j][0]
+        fig, ax = plt.subplots(figsize=(6.5, 4.2))
+        for i, v in enumerate(res.axes[other][1]):
+            idx = [0] * len(keys)
+            idx[other] = i
+            idx[j] = slice(None)
+            ax.plot(res.axes[j][1], var["T_over_muW"][tuple(idx)], "o-",
+                    label=f"{keys[other]} = {v:g}")
+        ax.set_xlabel("creepage (V - omega R)/V [1]")
+        ax.set_ylabel("Q/(mu w) [1]")
+        ax.set_title("traction against creepage")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        p = out / "sweep_traction_vs_creepage.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        written.append(p)
+    return written
+
+
+def maybe_plot_sweep(path, out) -> bool:
+    """`viscoroll plot`'s hook: for a sweep file, draw it, print the paths and return
+    True; False for anything else (a run file)."""
+    if not is_sweep_file(path):
+        return False
+    for p in plot_sweep_file(path, out):
+        print(p)
+    return True
