@@ -445,8 +445,18 @@ def _transient_task(task: dict) -> list:
 
 def _run_task(task: dict) -> list:
     """One task (a batch of points) of either mode; module-level so that processes and
-    Dask workers import it by name."""
-    return (_steady_task if task["mode"] == "steady" else _transient_task)(task)
+    Dask workers import it by name.
+
+    BLAS runs on one thread inside a task (threadpoolctl, of the ``dist`` extra): the
+    LU factorisations of the steady solvers round differently with different thread
+    counts, and Dask's workers start with one BLAS thread; parallelism is across tasks.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # without the dist extra: no Dask to compare with
+        from contextlib import nullcontext as threadpool_limits
+    with threadpool_limits(1):
+        return (_steady_task if task["mode"] == "steady" else _transient_task)(task)
 
 
 # --- the file -----------------------------------------------------------------------------

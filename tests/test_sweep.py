@@ -1,0 +1,341 @@
+"""Sweeps (transient.sweep, steady.operating): steady sweeps against point-by-point
+solutions and Carter's closed form, the file (xarray, resume after a kill, failures),
+bad input, the plot dispatch and a Dask cluster on 127.0.0.1."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from steady import solve_normal, solve_shear
+from steady.operating import max_layer_penetration, operating_point
+from transient.scenario import parse_scenario
+from transient.sweep import STATUS, parse_sweep, read_sweep, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+
+LAYER = """
+[cylinder]
+radius_m = 0.05
+youngs_modulus_Pa = 210e9
+poisson_ratio = 0.3
+[base]
+youngs_modulus_Pa = 210e9
+poisson_ratio = 0.3
+[layer]
+thickness_m = 8e-5
+normal_modulus_Pa = 2.9e9
+normal_viscosity_Pa_s = 1.44997e7
+shear_modulus_Pa = 1.11536e9
+shear_viscosity_Pa_s = 5.5768e6
+[friction]
+coefficient = {mu}
+[motion]
+time_s                   = [0.0, 0.01, 0.05]
+normal_load_N_per_m      = [0.0, 90623.0, 90623.0]
+velocity_m_per_s         = [0.1, 0.1, 0.1]
+tangential_force_N_per_m = [0.0, 0.0, 0.0]
+[numerics]
+cells_per_contact = 16
+"""
+
+BARE = """
+[cylinder]
+radius_m = 0.05
+youngs_modulus_Pa = 210e9
+poisson_ratio = 0.3
+[base]
+youngs_modulus_Pa = 210e9
+poisson_ratio = 0.3
+[friction]
+coefficient = 0.3
+[motion]
+time_s                   = [0.0, 1.0]
+normal_load_N_per_m      = [1e5, 1e5]
+velocity_m_per_s         = [1.0, 1.0]
+tangential_force_N_per_m = [0.0, 0.0]
+"""
+
+
+def _files(folder: Path, scenario: str, sweep: str) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "base.toml").write_text(scenario)
+    (folder / "sweep.toml").write_text('scenario = "base.toml"\n' + sweep)
+    return folder / "sweep.toml"
+
+
+def _cli(*args, cwd=None, **kw):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "transient.cli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, **kw)
+
+
+def _same(a, b):
+    """Bitwise equality of float arrays, NaN equal to NaN."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and np.array_equal(a.view(np.int64), b.view(np.int64))
+
+
+# --- the steady reference at an operating point ------------------------------------------
+
+def test_operating_point_hertz_edges_and_peak():
+    """Bare half-plane: edges at -+a = D0 R, pmax = E* a/(2R) (Hertz), L = 0, mu_R = 0."""
+    p = parse_scenario(BARE).problem
+    op = operating_point(p, 1.0, 1e5)
+    a = math.sqrt(2 * p.groups(1.0, 1e5).W) * p.radius_m
+    assert op.contact_left_m == pytest.approx(-a, rel=1e-6)
+    assert op.contact_right_m == pytest.approx(a, rel=1e-6)
+    assert op.pmax_Pa == pytest.approx(p.E_star * a / (2 * p.radius_m), rel=1e-5)
+    assert abs(op.L) < 1e-8 and abs(op.mu_R) < 1e-8
+
+
+def test_operating_point_mirrors_for_negative_speed():
+    """V < 0 is the mirror image: edges swapped and negated, Q and m flip sign, the
+    paper-frame values (D, L, mu_R, T/(mu w), creepage) are unchanged."""
+    p = parse_scenario(LAYER.format(mu=0.3)).problem
+    fwd = operating_point(p, 0.1, 9e4, creepage=1e-3)
+    bwd = operating_point(p, -0.1, 9e4, creepage=1e-3)
+    assert bwd.contact_left_m == pytest.approx(-fwd.contact_right_m, rel=1e-12)
+    assert bwd.contact_right_m == pytest.approx(-fwd.contact_left_m, rel=1e-12)
+    assert bwd.tangential_force_N_per_m == pytest.approx(-fwd.tangential_force_N_per_m, rel=1e-12)
+    assert bwd.moment_N == pytest.approx(-fwd.moment_N, rel=1e-12)
+    for k in ("D", "L", "mu_R", "T_over_muW", "creepage"):
+        assert getattr(bwd, k) == pytest.approx(getattr(fwd, k), rel=1e-12)
+    # the slip velocity V - omega R = delta V flips with V
+    assert bwd.slip_velocity_m_per_s == pytest.approx(-fwd.slip_velocity_m_per_s, rel=1e-12)
+
+
+def test_operating_point_matches_the_solvers_and_full_sliding():
+    """mu_R = (M_p - T)/W against the shear solver's own moment; force control reproduces
+    the creepage control's force; |Q| >= mu w is full sliding with T = mu W."""
+    p = parse_scenario(LAYER.format(mu=0.3)).problem
+    g = p.groups(0.1, 9e4)
+    sol = solve_normal(g.K, g.C, g.W)
+    sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, delta=1e-3)
+    op = operating_point(p, 0.1, 9e4, creepage=1e-3)
+    assert op.mu_R == pytest.approx(sh.mu_R, rel=1e-10)
+    assert op.T == pytest.approx(sh.T, rel=1e-12)
+    back = operating_point(p, 0.1, 9e4, tangential_force_N_per_m=op.tangential_force_N_per_m)
+    assert back.creepage == pytest.approx(1e-3, rel=1e-3)
+    full = operating_point(p, 0.1, 9e4, tangential_force_ratio=1.5)
+    assert full.full_sliding and full.T == pytest.approx(g.mu * g.W) and math.isnan(full.creepage)
+    locked = operating_point(p, 0.1, 9e4, creepage=1.0)
+    assert locked.full_sliding and locked.T_over_muW == pytest.approx(1.0)
+    assert op.delta_max == pytest.approx(float(np.max(sol.penetration(np.linspace(-1, 1, 4001)))),
+                                         rel=1e-4)
+    with pytest.raises(ValueError, match="at most one"):
+        operating_point(p, 0.1, 9e4, creepage=1e-3, tangential_force_ratio=0.1)
+    with pytest.raises(ValueError, match="velocity_m_per_s"):
+        operating_point(p, 0.0, 9e4)
+
+
+def test_max_layer_penetration_over_the_contact_only():
+    P = np.array([0.0, 1.0, 2.0, 0.0])
+    zn = np.array([5.0, 0.1, 0.2, 7.0])
+    assert max_layer_penetration(0.5, P, zn) == pytest.approx(1.2)
+
+
+# --- steady sweeps ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def speed_sweep(tmp_path_factory):
+    """A steady mu_R(V) sweep (free rolling, mu = 0) run in this process."""
+    d = tmp_path_factory.mktemp("speed")
+    path = _files(d, LAYER.format(mu=0.0), 'mode = "steady"\n[axes]\n'
+                  "speed_m_per_s = [0.003, 0.01, 0.03, 0.1, 0.3, 1.0]\n")
+    res = run_sweep(path, d / "out.nc", processes=1)
+    return path, d / "out.nc", res
+
+
+def test_steady_speed_sweep_equals_point_by_point(speed_sweep):
+    """Each point of the sweep is the steady normal solution at its speed (solve_normal
+    from Problem.groups), bitwise."""
+    path, out, res = speed_sweep
+    p = parse_sweep(path.read_text(), base_dir=path.parent).scenario.problem
+    assert np.all(res.status == STATUS["ok"])
+    for i, V in enumerate(res.axes[0][1]):
+        g = p.groups(V, 90623.0)
+        sol = solve_normal(g.K, g.C, g.W)
+        assert res.variables["mu_R"][i] == sol.mu_R
+        assert res.variables["D"][i] == sol.D and res.variables["L"][i] == sol.L
+        assert res.variables["delta_max"][i] == sol.delta_max
+
+
+def test_sweep_file_opens_in_xarray(speed_sweep):
+    xr = pytest.importorskip("xarray")
+    _, out, res = speed_sweep
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        assert ds["mu_R"].dims == ("speed_m_per_s",)
+        assert ds["speed_m_per_s"].attrs["units"] == "m/s"
+        for name in ("D", "L", "delta_max", "mu_R", "contact_left_m", "contact_right_m",
+                     "pmax_Pa", "tangential_force_N_per_m", "creepage", "status", "message"):
+            assert name in ds and "long_name" in ds[name].attrs and "units" in ds[name].attrs
+        assert ds["contact_left_m"].attrs["units"] == "m"
+        np.testing.assert_array_equal(ds["mu_R"].values, res.variables["mu_R"])
+        np.testing.assert_array_equal(ds["speed_m_per_s"].values, res.axes[0][1])
+
+
+def _carter(tmp_path, speeds, frac):
+    p = parse_scenario(BARE).problem
+    g = p.groups(1.0, 1e5)
+    deltas = np.asarray(frac) * g.mu * g.D0
+    path = _files(tmp_path, BARE, f'mode = "steady"\n[axes]\nspeed_m_per_s = {list(speeds)}\n'
+                  f"creepage = [{', '.join(repr(float(x)) for x in deltas)}]\n")
+    res = run_sweep(path, tmp_path / "carter.nc", processes=1)
+    assert np.all(res.status == STATUS["ok"])
+    frac = np.asarray(frac)
+    exact = np.sign(frac) * (1 - (1 - np.abs(frac)) ** 2)
+    for row in res.variables["T_over_muW"]:
+        np.testing.assert_allclose(row, exact, rtol=5e-3)
+    return res
+
+
+def test_carter_traction_creepage_curve(tmp_path):
+    """Carter: T/(mu W) = 1 - (1 - |delta| R/(mu a))^2 (bare half-plane, like materials),
+    from a creepage sweep, within 0.5% (measured: 1.4e-5)."""
+    _carter(tmp_path, [1.0], [-0.6, 0.3, 0.9])
+
+
+@pytest.mark.slow
+def test_carter_both_directions(tmp_path):
+    """As above at V = +-1 m/s and five creepages; the fixed-frame force flips with V."""
+    frac = [-0.6, 0.1, 0.3, 0.6, 0.9]
+    res = _carter(tmp_path, [-1.0, 1.0], frac)
+    Q = res.variables["tangential_force_N_per_m"]
+    np.testing.assert_allclose(Q[0], -Q[1], rtol=1e-12)
+    assert np.all(np.sign(Q[1]) == np.sign(frac))
+
+
+def test_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    import steady.operating as operating
+
+    real = operating.operating_point
+
+    def flaky(problem, V, w, **kw):
+        if V == 0.1:
+            raise RuntimeError("solver exploded (test)")
+        return real(problem, V, w, **kw)
+
+    monkeypatch.setattr(operating, "operating_point", flaky)
+    path = _files(tmp_path, LAYER.format(mu=0.0), 'mode = "steady"\n[axes]\n'
+                  "speed_m_per_s = [0.01, 0.1, 1.0]\n")
+    res = run_sweep(path, tmp_path / "f.nc", processes=1)
+    assert list(res.status) == [STATUS["ok"], STATUS["failed"], STATUS["ok"]]
+    assert "solver exploded" in res.message[1]
+    assert math.isnan(res.variables["mu_R"][1]) and np.isfinite(res.variables["mu_R"][[0, 2]]).all()
+    back = read_sweep(tmp_path / "f.nc")
+    assert "solver exploded" in back.message[1] and back.status[1] == STATUS["failed"]
+
+
+def test_resume_after_a_kill(tmp_path):
+    """SIGKILL a CLI sweep after some points; the file is valid and holds them; --resume
+    finishes only the rest and the result equals an uninterrupted sweep, bitwise."""
+    speeds = ", ".join(repr(float(v)) for v in np.geomspace(0.003, 3.0, 20))
+    sweep = f'mode = "steady"\npoints_per_task = 1\n[axes]\nspeed_m_per_s = [{speeds}]\n"layer.thickness_m" = [8e-5]\n'
+    path = _files(tmp_path, LAYER.format(mu=0.0), sweep)
+    out = tmp_path / "k.nc"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "transient.cli", "sweep", str(path), "--out",
+                             str(out), "--processes", "1", "--quiet"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        t0 = time.time()
+        n_ok = 0
+        while time.time() - t0 < 120:
+            if out.exists():
+                try:
+                    n_ok = int(np.sum(read_sweep(out).status == STATUS["ok"]))
+                except (OSError, KeyError, ValueError):
+                    n_ok = 0
+            if n_ok >= 3 or proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait(timeout=30)
+    part = read_sweep(out)
+    ok = part.status == STATUS["ok"]
+    assert 3 <= ok.sum() < ok.size, "the kill came too late to test anything"
+    r = _cli("sweep", str(path), "--out", str(out), "--resume", "--processes", "1")
+    assert r.returncode == 0, r.stderr
+    assert f"sweep: {int((~ok).sum())}/{int((~ok).sum())} points" in r.stderr  # only the rest ran
+    full = run_sweep(path, tmp_path / "full.nc", processes=1)
+    back = read_sweep(out)
+    assert np.all(back.status == STATUS["ok"])
+    for k in ("mu_R", "D", "L", "delta_max"):
+        assert _same(back.variables[k], full.variables[k]), k
+    # a resume against another sweep's file is refused
+    other = _files(tmp_path / "other", LAYER.format(mu=0.0), sweep.replace("8e-5", "9e-5"))
+    with pytest.raises(ValueError, match="another sweep"):
+        run_sweep(other, out, resume=True, processes=1)
+
+
+def test_pool_equals_in_process(speed_sweep, tmp_path):
+    """The steady points in a pool of processes give the in-process results, bitwise."""
+    path, _, res = speed_sweep
+    pooled = run_sweep(path, tmp_path / "pool.nc", processes=2)
+    for k in res.variables:
+        assert _same(pooled.variables[k], res.variables[k]), k
+
+
+# --- bad input -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("body, key", [
+    ("[axes]\nspin_rate = [1.0]\n", "axes.spin_rate"),
+    ("[axes]\nspeed_m_per_s = []\n", "axes.speed_m_per_s"),
+    ('[axes]\n"layer.thickness_m" = 1e-4\n', "axes.layer.thickness_m"),
+    ('[axes]\n"motion.time_s" = [1.0]\n', "axes.motion.time_s"),
+    ('[axes]\n"layer.thickness_m" = [1e-4, -1.0]\n', "layer.thickness_m"),
+    ('[axes]\ncreepage = [0.0]\ntangential_force_ratio = [0.1]\n', "creepage, tangential_force_ratio"),
+    ('[axes]\nspeed_m_per_s = [0.0, 1.0]\n', "axes.speed_m_per_s[0]"),
+    ('mode = "sideways"\n', "mode"),
+])
+def test_bad_sweep_exit_2_names_the_key(tmp_path, body, key):
+    path = _files(tmp_path, LAYER.format(mu=0.3), body)
+    r = _cli("sweep", str(path), "--out", str(tmp_path / "x.nc"))
+    assert r.returncode == 2, r.stderr
+    assert key in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "x.nc").exists()
+
+
+def test_missing_scenario_exit_2(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('scenario = "nowhere.toml"\n[axes]\nspeed_m_per_s = [1.0]\n')
+    r = _cli("sweep", str(path), "--out", str(tmp_path / "x.nc"))
+    assert r.returncode == 2 and "scenario" in r.stderr and "nowhere.toml" in r.stderr
+
+
+def test_plot_dispatches_sweep_files(speed_sweep, tmp_path):
+    _, out, _ = speed_sweep
+    r = _cli("plot", str(out), "--out", str(tmp_path / "pics"))
+    assert r.returncode == 0, r.stderr
+    pics = sorted(p.name for p in (tmp_path / "pics").glob("*.png"))
+    assert "sweep_mu_R_vs_speed_m_per_s.png" in pics
+
+
+# --- Dask ------------------------------------------------------------------------------
+
+def test_dask_cluster_equals_in_process(speed_sweep, tmp_path):
+    """A real scheduler with two worker processes on 127.0.0.1; the sweep submitted to
+    it equals the in-process one bitwise."""
+    distributed = pytest.importorskip("distributed")
+    path, _, res = speed_sweep
+    spec = parse_sweep(path.read_text(), base_dir=path.parent)
+    spec = type(spec)(**{**spec.__dict__, "points_per_task": 2})
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  death_timeout=60) as cluster:
+        got = run_sweep(spec, tmp_path / "dask.nc", scheduler=cluster.scheduler_address)
+        with distributed.Client(cluster) as c:
+            assert len(c.scheduler_info()["workers"]) == 2
+    for k in res.variables:
+        assert _same(got.variables[k], res.variables[k]), k
+    assert np.all(got.status == STATUS["ok"])
