@@ -1,0 +1,86 @@
+"""Transient sweeps (transient.batch): a vmapped batch against the steady sweep at the
+end states, a batch of one against `simulate`, and a Dask run against in-process."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from test_sweep import LAYER, _files, _same
+from transient.sweep import STATUS, load_sweep, run_sweep
+
+SWEEP = """mode = "{mode}"
+[transient]
+widths = 4
+batch_size = 3
+[axes]
+speed_m_per_s = [-0.03, 0.1, 0.3]
+"""
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    """The same sweep, transient (one batch of 3) and steady."""
+    d = tmp_path_factory.mktemp("tsweep")
+    tr = _files(d / "t", LAYER.format(mu=0.3), SWEEP.format(mode="transient"))
+    st = _files(d / "s", LAYER.format(mu=0.3), SWEEP.format(mode="steady"))
+    return (run_sweep(tr, d / "t.nc"), run_sweep(st, d / "s.nc", processes=1), tr)
+
+
+def test_transient_end_states_agree_with_steady(pair):
+    """End states of the vmapped batch (16 cells per contact, 4 contact widths rolled)
+    against the steady sweep: D within 1.5%, L within 0.015, mu_R and Delta_max within
+    3%, contact edges within 1.5% of the width (the discretisation error at 16 cells
+    is ~1%, docs/studies.md); V < 0 is mirrored (edges in the fixed frame)."""
+    tr, st, _ = pair
+    assert np.all(tr.status == STATUS["ok"]), tr.message
+    t, s = tr.variables, st.variables
+    np.testing.assert_allclose(t["D"], s["D"], rtol=1.5e-2)
+    np.testing.assert_allclose(t["L"], s["L"], atol=1.5e-2)
+    np.testing.assert_allclose(t["mu_R"], s["mu_R"], rtol=3e-2)
+    np.testing.assert_allclose(t["delta_max"], s["delta_max"], rtol=3e-2)
+    width = s["contact_right_m"] - s["contact_left_m"]
+    for k in ("contact_left_m", "contact_right_m"):
+        assert np.all(np.abs(t[k] - s[k]) < 1.5e-2 * width), k
+    # the steady copy in the transient file is the steady sweep, bitwise
+    for k in ("D", "L", "mu_R", "delta_max"):
+        assert _same(t[f"{k}_steady"], s[k]), k
+    # free rolling: Q = 0 at the end state, to the solver's tolerance
+    assert np.all(np.abs(t["T_over_muW"]) < 1e-6)
+    # the approach is measured and shorter than the rolled distance
+    for q in ("D", "L", "mu_R"):
+        d = t[f"widths_to_1pct_{q}"]
+        assert np.all((d >= 0) & (d < 4.0)), (q, d)
+
+
+@pytest.mark.slow
+def test_batch_of_one_equals_simulate(tmp_path):
+    """A batch of one point is the convergence protocol run by `simulate` (same grid)."""
+    from transient.batch import _point_scenario, run_batch
+    from transient.runner import simulate
+    from transient.scenario import parse_scenario
+
+    scn = parse_scenario(LAYER.format(mu=0.3))
+    values = dict(speed_m_per_s=0.1, normal_load_N_per_m=90623.0, creepage=5e-4)
+    (i, status, msg, vals), = run_batch(scn, [(0, values)], widths=3.0, ramp_widths=0.5)
+    assert status == STATUS["ok"], msg
+    prot, info, op = _point_scenario(scn, values, 3.0, 0.5)
+    res = simulate(prot)
+    se = res.series
+    R = prot.problem.radius_m
+    n = max(8, int(round(1 / prot.numerics.cells_per_step)))
+    cl, cr = se["contact_left_m"][-n:].mean() / R, se["contact_right_m"][-n:].mean() / R
+    assert vals["D"] == pytest.approx(0.5 * (cr - cl), rel=1e-9)
+    assert vals["tangential_force_N_per_m"] == pytest.approx(
+        se["tangential_force_N_per_m"][-n:].mean(), rel=1e-9)
+
+
+@pytest.mark.slow
+def test_transient_dask_equals_in_process(pair, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    tr, _, path = pair
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        got = run_sweep(load_sweep(path), tmp_path / "d.nc", scheduler=cluster.scheduler_address)
+    for k in tr.variables:
+        assert _same(got.variables[k], tr.variables[k]), k
