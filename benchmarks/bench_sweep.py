@@ -11,8 +11,10 @@
      one by one  `transient.runner.simulate` of each point's protocol scenario (what a
                  hand-written loop does today: each point its own grid, so its own
                  compile when the shapes differ).
-   Each is timed cold (compilation included) and warm (the same calls again in the same
-   process: compiled programs reused). Throughput = points per second.
+   Both include each point's setup (one steady solve, the model) and run BLAS on one
+   thread (as a sweep's task does). Each is timed cold (compilation included) and warm
+   (the same calls again in the same process: compiled programs reused). Throughput =
+   points per second.
 2. Steady: a --steady-points map mu_R(V, eta_n) (40 speeds x 25 normal viscosities of the
    layer, a temperature axis through the viscosity; free rolling, mu = 0) with
    `run_sweep` in this process (processes=1) and in a pool of 2 processes; the file is
@@ -51,21 +53,26 @@ W = 90623.0
 
 
 def transient():
-    from transient.batch import _point_scenario, run_batch
+    from threadpoolctl import threadpool_limits
+
+    from transient.batch import _point_scenario
     from transient.runner import simulate
+    from transient.sweep import _run_task
 
     speeds = np.geomspace(0.03, 0.3, args.points)
     pts = [(i, dict(speed_m_per_s=float(v), normal_load_N_per_m=W)) for i, v in enumerate(speeds)]
+    task = dict(mode="transient", scenario=BASE, points=pts, widths=args.widths, ramp_widths=0.5)
     rows = []
     for label in ("cold", "warm"):
         t = time.perf_counter()
-        out = run_batch(BASE, pts, widths=args.widths, ramp_widths=0.5)
+        out = _run_task(task)  # what a sweep's task does: one vmapped batch
         tb = time.perf_counter() - t
         nok = sum(1 for r in out if r[1] == 1)
         t = time.perf_counter()
-        for _, v in pts:
-            scn, _, _ = _point_scenario(BASE, v, args.widths, 0.5)
-            simulate(scn)
+        with threadpool_limits(1):  # as in a sweep's task
+            for _, v in pts:
+                scn, _, _ = _point_scenario(BASE, v, args.widths, 0.5)
+                simulate(scn)
         t1 = time.perf_counter() - t
         rows.append((label, tb, t1, nok, out))
     steps = [r[3]["n_steps"] for r in rows[0][4] if r[1] == 1] or [0]
@@ -76,7 +83,8 @@ def transient():
           f"{'1-by-1 pts/s':>13s} {'ratio':>7s}  ok")
     for label, tb, t1, nok, _ in rows:
         n = args.points
-        print(f"{label:6s} {tb:12.1f} {t1:15.1f} {n / tb:14.3f} {n / t1:13.3f} {t1 / tb:7.2f}  {nok}/{n}")
+        print(f"{label:6s} {tb:12.1f} {t1:15.1f} {n / tb:14.3f} {n / t1:13.3f} {t1 / tb:7.2f}  {nok}/{n}",
+              flush=True)
 
 
 def steady():

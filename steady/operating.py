@@ -148,11 +148,13 @@ def operating_point(problem: Problem, velocity_m_per_s: float, normal_load_N_per
                     tangential_force_ratio: float | None = None,
                     creepage: float | None = None,
                     slip_velocity_m_per_s: float | None = None,
-                    shear_n: int | None = None) -> OperatingPoint:
+                    shear_n: int | None = None, shear: bool = True) -> OperatingPoint:
     """The steady solution at speed V [m/s] (non-zero, signed), load w > 0 [N/m] and at
     most one tangential control (module docstring; none: free rolling, Q = 0).
 
     shear_n: cells of the shear solver (default `steady.shear.N_DEFAULT`).
+    shear: False skips the shear solve where the force is known without it (free
+    rolling or force control; D, L, Delta_max, T and mu_R are the same): creepage NaN.
     Raises ValueError naming the bad input, or when a solver fails.
     """
     V = check_number("velocity_m_per_s", velocity_m_per_s, "m/s")
@@ -192,6 +194,9 @@ def operating_point(problem: Problem, velocity_m_per_s: float, normal_load_N_per
         if abs(T) >= muW * (1.0 - 1e-12):
             T, full, delta_out = math.copysign(muW, T), True, math.nan
             notes.append("full sliding (|Q| >= mu w): creepage undefined")
+        elif not shear:
+            delta_out = math.nan
+            notes.append("shear not solved (shear=False): creepage not computed")
         else:
             sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, T=T,
                              **({} if shear_n is None else dict(n=shear_n)))

@@ -4,6 +4,7 @@ bad input, the plot dispatch and a Dask cluster on 127.0.0.1."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import signal
@@ -329,7 +330,7 @@ def test_dask_cluster_equals_in_process(speed_sweep, tmp_path):
     distributed = pytest.importorskip("distributed")
     path, _, res = speed_sweep
     spec = parse_sweep(path.read_text(), base_dir=path.parent)
-    spec = type(spec)(**{**spec.__dict__, "points_per_task": 2})
+    spec = dataclasses.replace(spec, points_per_task=2)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None,
                                   death_timeout=60) as cluster:
@@ -339,3 +340,17 @@ def test_dask_cluster_equals_in_process(speed_sweep, tmp_path):
     for k in res.variables:
         assert _same(got.variables[k], res.variables[k]), k
     assert np.all(got.status == STATUS["ok"])
+    # --workers N: run_sweep starts (and stops) its own local cluster
+    own = run_sweep(spec, tmp_path / "own.nc", workers=2)
+    for k in res.variables:
+        assert _same(own.variables[k], res.variables[k]), k
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "scenarios" / "sweeps").glob("*.toml")))
+def test_bundled_sweeps_parse(name):
+    from transient.sweep import load_sweep
+
+    spec = load_sweep(ROOT / "scenarios" / "sweeps" / name)
+    assert spec.n_points >= 2 and spec.scenario.problem.layer is not None
+    text = (ROOT / "scenarios" / "sweeps" / name).read_text()
+    assert text.startswith("#") and "viscoroll sweep scenarios/sweeps/" in text

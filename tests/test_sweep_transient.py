@@ -84,3 +84,37 @@ def test_transient_dask_equals_in_process(pair, tmp_path):
         got = run_sweep(load_sweep(path), tmp_path / "d.nc", scheduler=cluster.scheduler_address)
     for k in tr.variables:
         assert _same(got.variables[k], tr.variables[k]), k
+
+
+@pytest.mark.parametrize("values", [
+    dict(speed_m_per_s=-0.05, normal_load_N_per_m=9e4),
+    dict(speed_m_per_s=0.2, normal_load_N_per_m=5e4, creepage=1e-3),
+    dict(speed_m_per_s=0.1, normal_load_N_per_m=9e4, tangential_force_ratio=0.4),
+])
+def test_point_protocol_is_the_convergence_studys(values):
+    """The batch's point scenario has the tables of `transient.study.convergence_scenario`
+    (one home of the protocol: this keeps the copy from drifting)."""
+    import dataclasses as dc
+
+    from transient.batch import _point_scenario
+    from transient.scenario import parse_scenario
+    from transient.study import convergence_scenario
+
+    scn = parse_scenario(LAYER.format(mu=0.3))
+    mine, info, _ = _point_scenario(scn, values, 3.0, 0.5)
+    V, w = values["speed_m_per_s"], values["normal_load_N_per_m"]
+    if "creepage" in values:
+        tang = dict(tangential_force_N_per_m=None, slip_velocity_m_per_s=np.full(2, values["creepage"] * V))
+    else:
+        Q = values.get("tangential_force_ratio", 0.0) * 0.3 * w
+        tang = dict(tangential_force_N_per_m=np.full(2, Q), slip_velocity_m_per_s=None)
+    const = dc.replace(scn, time_s=np.array([0.0, 1.0]), velocity_m_per_s=np.full(2, V),
+                       normal_load_N_per_m=np.full(2, w), **tang)
+    ref, rinfo = convergence_scenario(const, widths=3.0, ramp_widths=0.5)
+    for k in ("time_s", "velocity_m_per_s", "normal_load_N_per_m", "tangential_force_N_per_m",
+              "slip_velocity_m_per_s"):
+        a, b = getattr(mine, k), getattr(ref, k)
+        assert (a is None) == (b is None), k
+        if a is not None:
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=0, err_msg=k)
+    assert mine.numerics == ref.numerics and info["t_ramp_s"] == pytest.approx(rinfo["t_ramp_s"], rel=1e-12)

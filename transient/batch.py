@@ -1,7 +1,7 @@
 """Batched transient runs: many operating points on one grid, one compiled program.
 
-`run_batch` runs the convergence study's protocol (`transient.study.convergence_scenario`:
-virgin layer, load ramp, rolling at constant speed) for a batch of points through
+`run_batch` runs the convergence study's protocol (the tables of
+`transient.study.convergence_scenario`: virgin layer, load ramp, rolling at constant speed) for a batch of points through
 `jax.vmap` of `transient.stepper.run_chunk`. The points share the grid (scaled units,
 docs/model.md section 4): the cell dx = 2 min(a_est)/cells_per_contact (the finest
 contact of the batch meets numerics.cells_per_contact), the window from the largest
@@ -31,28 +31,38 @@ __all__ = ["run_batch", "batch_models"]
 
 
 def _point_scenario(scenario, values: dict, widths: float, ramp_widths: float):
-    """The point's constant stretch (V, w, control) on the scenario's materials, then the
-    convergence protocol; returns (protocol scenario, info, steady OperatingPoint)."""
+    """The point's protocol scenario on the scenario's materials: the convergence
+    study's (`transient.study.convergence_scenario`, the same tables: tested), built here
+    from one steady solve; returns (scenario, info, steady `OperatingPoint`)."""
     from steady.operating import operating_point
 
-    from .study import convergence_scenario
     from .sweep import _split, with_dotted
 
     V, w, key, cv, dotted = _split(values)
     base = with_dotted(scenario, dotted)
     p = base.problem
-    if key in (None, "tangential_force_ratio", "tangential_force_N_per_m"):
+    force = key in (None, "tangential_force_ratio", "tangential_force_N_per_m")
+    # the steady reference: D, L, Delta_max, mu_R need the shear only under slip control
+    op = operating_point(p, V, w, shear=not force, **({key: cv} if key else {}))
+    width = 2.0 * op.D * p.radius_m
+    t_ramp = ramp_widths * width / abs(V)
+    t_end = t_ramp + widths * width / abs(V)
+    if force:  # the force ramps with the load (Q/w constant); a slip is held from t = 0
         Q = {None: 0.0, "tangential_force_N_per_m": cv,
              "tangential_force_ratio": cv * p.friction_coefficient * w}[key]
-        tang = dict(tangential_force_N_per_m=np.array([Q, Q]), slip_velocity_m_per_s=None)
+        tang = dict(tangential_force_N_per_m=np.array([0.0, Q, Q]), slip_velocity_m_per_s=None)
     else:
-        tang = dict(tangential_force_N_per_m=None, slip_velocity_m_per_s=np.array([cv * V] * 2))
-    const = dataclasses.replace(base, time_s=np.array([0.0, 1.0]), velocity_m_per_s=np.array([V, V]),
-                                normal_load_N_per_m=np.array([w, w]), **tang)
-    op = operating_point(p, V, w, **({key: cv} if key else {}))
-    scn, info = convergence_scenario(const, widths=widths, ramp_widths=ramp_widths)
+        tang = dict(tangential_force_N_per_m=None, slip_velocity_m_per_s=np.full(3, cv * V))
+    for a in tang.values():
+        if a is not None:
+            a.setflags(write=False)
+    scn = dataclasses.replace(
+        base, time_s=np.array([0.0, t_ramp, t_end]), velocity_m_per_s=np.full(3, V),
+        normal_load_N_per_m=np.array([0.0, w, w]), **tang,
+        numerics=dataclasses.replace(base.numerics, dt_s=None),
+        output=dataclasses.replace(base.output, field_interval_s=t_end, checkpoint=False))
+    info = dict(V=V, w=w, width_m=width, t_ramp_s=t_ramp)
     return scn, info, op
-
 
 
 def batch_models(scenarios: list):
