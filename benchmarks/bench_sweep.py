@@ -3,7 +3,7 @@
     python benchmarks/bench_sweep.py [--points 32] [--widths 4] [--cells-per-contact 16]
         [--steady-points 1000] [--skip-transient] [--skip-steady] [--cache]
 
-1. Transient: the same --points free-rolling points (speeds log-spaced over
+1. Transient: the same --points free-rolling points (batches of --batch-size) (speeds log-spaced over
    0.03-0.3 m/s, the start-up scenario's materials, --cells-per-contact cells per
    contact, the convergence protocol with --widths contact widths) run
      batched     `transient.batch.run_batch`: all points on one grid, one compiled program,
@@ -33,6 +33,7 @@ ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--points", type=int, default=32)
 ap.add_argument("--widths", type=float, default=4.0)
 ap.add_argument("--cells-per-contact", type=int, default=16)
+ap.add_argument("--batch-size", type=int, default=16, help="points per vmapped batch (the sweep default)")
 ap.add_argument("--steady-points", type=int, default=1000)
 ap.add_argument("--skip-transient", action="store_true")
 ap.add_argument("--skip-steady", action="store_true")
@@ -61,11 +62,12 @@ def transient():
 
     speeds = np.geomspace(0.03, 0.3, args.points)
     pts = [(i, dict(speed_m_per_s=float(v), normal_load_N_per_m=W)) for i, v in enumerate(speeds)]
-    task = dict(mode="transient", scenario=BASE, points=pts, widths=args.widths, ramp_widths=0.5)
+    tasks = [dict(mode="transient", scenario=BASE, points=pts[j:j + args.batch_size],
+                  widths=args.widths, ramp_widths=0.5) for j in range(0, len(pts), args.batch_size)]
     rows = []
     for label in ("cold", "warm"):
         t = time.perf_counter()
-        out = _run_task(task)  # what a sweep's task does: one vmapped batch
+        out = [r for task in tasks for r in _run_task(task)]  # a sweep's tasks: vmapped batches
         tb = time.perf_counter() - t
         nok = sum(1 for r in out if r[1] == 1)
         t = time.perf_counter()
@@ -76,7 +78,7 @@ def transient():
         t1 = time.perf_counter() - t
         rows.append((label, tb, t1, nok, out))
     steps = [r[3]["n_steps"] for r in rows[0][4] if r[1] == 1] or [0]
-    print(f"\ntransient sweep ({args.points} points, {args.cells_per_contact} cells per "
+    print(f"\ntransient sweep ({args.points} points in batches of {args.batch_size}, {args.cells_per_contact} cells per "
           f"contact, {args.widths:g} + 0.5 contact widths rolled, steps per point "
           f"{min(steps):.0f}-{max(steps):.0f})")
     print(f"{'':6s} {'batched [s]':>12s} {'one by one [s]':>15s} {'batched pts/s':>14s} "

@@ -158,13 +158,15 @@ def speed_sweep(tmp_path_factory):
 
 def test_steady_speed_sweep_equals_point_by_point(speed_sweep):
     """Each point of the sweep is the steady normal solution at its speed (solve_normal
-    from Problem.groups), bitwise."""
+    from Problem.groups), bitwise (with BLAS on one thread, as in a sweep's task)."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
     path, out, res = speed_sweep
     p = parse_sweep(path.read_text(), base_dir=path.parent).scenario.problem
     assert np.all(res.status == STATUS["ok"])
     for i, V in enumerate(res.axes[0][1]):
         g = p.groups(V, 90623.0)
-        sol = solve_normal(g.K, g.C, g.W)
+        with threadpoolctl.threadpool_limits(1):
+            sol = solve_normal(g.K, g.C, g.W)
         assert res.variables["mu_R"][i] == sol.mu_R
         assert res.variables["D"][i] == sol.D and res.variables["L"][i] == sol.L
         assert res.variables["delta_max"][i] == sol.delta_max

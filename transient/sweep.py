@@ -84,7 +84,7 @@ OPERATING_KEYS = {
     "tangential_force_N_per_m": ("N/m", "tangential force Q on the cylinder's contact, +X"),
 }
 _TRANSIENT_OPTIONS = {"widths": (15.0, "contact widths", 1e4), "ramp_widths": (0.5, "contact widths", 100.0),
-                      "batch_size": (32, "points", 4096)}
+                      "batch_size": (16, "points", 4096)}
 _TOP_KEYS = ("scenario", "mode", "operating_point", "axes", "transient", "points_per_task")
 
 # name: (units, long_name, description); all modes
@@ -142,7 +142,7 @@ class SweepSpec:
     axes: tuple
     widths: float = 15.0
     ramp_widths: float = 0.5
-    batch_size: int = 32
+    batch_size: int = 16
     points_per_task: int | None = None
     text: str = ""
     source: str = "<string>"
