@@ -13,6 +13,7 @@ from .shear import (PressureProfile, ShearSolution, hertz_profile, rigid_profile
                     solve_shear, solve_shear_simplified)
 from .normal import DEFAULT_N, NormalSolution, solve_normal
 from .layer_normal import LayerNormalSolution, solve_layer_normal
+from .operating import OperatingPoint, operating_point
 
 __all__ = [
     "Elastic",
@@ -38,4 +39,6 @@ __all__ = [
     "rigid_profile",
     "solve_shear",
     "solve_shear_simplified",
+    "OperatingPoint",
+    "operating_point",
 ]
