@@ -254,9 +254,9 @@ _WEIRD = st.one_of(
     st.dictionaries(st.sampled_from(["a", "b"]), st.integers(), max_size=2),
 )
 
-# every line starts with the key path it is about: section[.key[index]] or [section]
+# every line starts with the key path it is about: section[.table][.key[index]] or [section]
 _LINE = re.compile(r"^\[?(cylinder|base|layer|friction|motion|numerics|output|extra|<string>)"
-                   r"(\.[A-Za-z_]+(\[\d+\])?)?\]?[ :]")
+                   r"(\.[A-Za-z_][A-Za-z_0-9]*)?(\.[A-Za-z_][A-Za-z_0-9]*(\[\d+\])?)?\]?[ :]")
 
 
 @st.composite

@@ -63,6 +63,9 @@ def last_steady_stretch(scenario) -> tuple[float, float]:
 
 def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 8) -> CheckReport:
     p = scenario.problem
+    if not p.is_maxwell:  # issue 9: the moving-frame solution of a general law is steady's
+        raise ValueError("check: the layer is a general visco-elastic law (not the paper's "
+                         "Maxwell element); the steady comparison for it is not wired in yet")
     R, Fs, Ms, Ss = p.radius_m, p.force_scale_N_per_m, p.moment_scale_N, p.stress_scale_Pa
     t0, t1 = last_steady_stretch(scenario)
     tt = series["time_s"]

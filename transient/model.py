@@ -24,6 +24,7 @@ from steady.params import Problem
 from steady import reference as ref
 
 from .kernels import default_reference_length, log_kernel_matrix
+from .layer import LayerLaw, creep_compliance, instantaneous_compliance
 from .scenario import Scenario
 
 jax.config.update("jax_enable_x64", True)
@@ -55,9 +56,20 @@ __all__ = ["Model", "Discretisation", "build_model", "estimate_half_width"]
 def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> float:
     """Half-width (b + a)/(2R) = D of the steady rolling contact at the peak load and
     speed, from `steady.solve_normal` (it sizes the grid so that `cells_per_contact`
-    means what it says); the Hertz/Winkler estimate at rest or if the solve fails."""
+    means what it says); the Hertz/Winkler estimate at rest or if the solve fails.
+    A general law (not the paper's Maxwell element): the static contact with the
+    creep compliance J over the passage time 2 D R/V (a fixed point, a few sweeps
+    from the instantaneous compliance; an estimate for sizing)."""
     from steady import solve_normal
 
+    if not problem.is_maxwell:
+        n = problem.scaled_layer()[0]
+        D = estimate_half_width(problem, W)
+        if V > 0:
+            for _ in range(4):
+                J = creep_compliance(n, 2 * D * problem.radius_m / V)
+                D = _static_half_width(problem, W, J, elastic)
+        return D
     r = problem.rates()
     if V > 0 and (r["C"] > 0 or elastic):
         try:
@@ -65,6 +77,20 @@ def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> f
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError):
             pass
     return estimate_half_width(problem, W)
+
+
+def _static_half_width(problem: Problem, W: float, compliance: float, elastic: bool) -> float:
+    """Half-width over R of the static contact with the layer compliance given
+    (`steady.solve_normal` with K = 0); Hertz/Winkler estimate if that fails."""
+    from steady import solve_normal
+
+    if compliance > 0:
+        try:
+            return solve_normal(0.0, compliance, W, elastic=elastic).D
+        except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError):
+            pass
+    aH = ref.hertz_half_width(W) if elastic else 0.0
+    return 1.1 * max(aH, ref.winkler_half_width(compliance, W) if compliance > 0 else 0.0)
 
 
 def _rest_time_s(time_s: np.ndarray, velocity_m_per_s: np.ndarray) -> float:
@@ -85,27 +111,36 @@ def _slow_time_s(time_s: np.ndarray, velocity_m_per_s: np.ndarray) -> float:
 
 def _creep_half_width(problem: Problem, W: float, t_slow: float, elastic: bool) -> float:
     """Largest contact half-width over R while the cylinder is at (or near) rest: the
-    static contact with the layer's spring compliance C plus the creep compliance
-    k_n t_slow (an upper bound: creep under a constant pressure; the pressure at a point
-    only falls as the contact spreads), from `steady.solve_normal` with K = 0."""
+    static contact with the layer's creep compliance J(t_slow) (Maxwell: C + k_n t_slow)
+    (an upper bound: creep under a constant pressure; the pressure at a point only
+    falls as the contact spreads), from `steady.solve_normal` with K = 0."""
     from steady import solve_normal
 
-    r = problem.rates()
-    Ceff = r["C"] + r["k_n"] * t_slow
+    if problem.is_maxwell:
+        r = problem.rates()
+        Ceff, extra = r["C"] + r["k_n"] * t_slow, r["k_n"] * t_slow
+    else:
+        Ceff = creep_compliance(problem.scaled_layer()[0], t_slow)
+        extra = Ceff - instantaneous_compliance(problem.scaled_layer()[0])
     if Ceff > 0:
         try:
             return solve_normal(0.0, Ceff, W, elastic=elastic).D
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError):
             pass
-    return estimate_half_width(problem, W, r["k_n"] * t_slow)
+    return estimate_half_width(problem, W, extra)
 
 
 def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.0) -> float:
     """A cheap upper-ish estimate of the contact half-width a/R at scaled load W:
     the larger of Hertz (MODEL.md 5.1) and Winkler (5.3) with the layer's compliance
-    C + extra_compliance (dashpot creep); used only to size the grid and window."""
+    C + extra_compliance (dashpot creep; a general law: its instantaneous compliance);
+    used only to size the grid and window."""
     aH = ref.hertz_half_width(W)
-    Ceff = problem.rates()["C"] + extra_compliance
+    if problem.is_maxwell:
+        C = problem.rates()["C"]
+    else:
+        C = instantaneous_compliance(problem.scaled_layer()[0])
+    Ceff = C + extra_compliance
     aW = ref.winkler_half_width(Ceff, W) if Ceff > 0 else 0.0
     return 1.1 * max(aH, aW)
 
@@ -116,10 +151,11 @@ class Model(eqx.Module):
     Arrays: G (n_win, n_win) log kernel;
     tables t_tab (k,) [s], W_tab (k,) scaled load, V_tab (k,) V/R [1/s],
     Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
-    Scalars: dx, x0 (grid origin), C, C1, k_n, k_tau [1/s], beta, mu, theta
-    (dashpot rule weight: 1/2 trapezoidal, 1 backward Euler).
-    Static: theta (dashpot rule), coupled (shear acts on the pressure), n_grid, n_win,
-    force_control, tol, max_iter.
+    Scalars: dx, x0 (grid origin), beta, mu.
+    Layer: normal, shear (`transient.layer.LayerLaw`: the scaled Prony constants as
+    arrays, the branch count a static shape, the integration rule static).
+    Static: coupled (shear acts on the pressure), n_grid, n_win, force_control, tol,
+    max_iter.
     """
 
     G: jax.Array
@@ -129,13 +165,10 @@ class Model(eqx.Module):
     Tc_tab: jax.Array
     dx: float
     x0: float
-    C: float
-    C1: float
-    k_n: float
-    k_tau: float
     beta: float
     mu: float
-    theta: float = eqx.field(static=True)
+    normal: LayerLaw
+    shear: LayerLaw
     coupled: bool = eqx.field(static=True)
     n_grid: int = eqx.field(static=True)
     n_win: int = eqx.field(static=True)
@@ -182,7 +215,6 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     Vt = np.asarray(scenario.velocity_m_per_s, dtype=np.float64)
     W_peak = float(Wt.max())
     V_peak = float(np.abs(Vt).max())
-    rates = problem.rates()
     a_est = _steady_half_width(problem, W_peak, V_peak, elastic)
     t_slow = _slow_time_s(t, Vt)
     a_max = max(a_est, _creep_half_width(problem, W_peak, t_slow, elastic)) if t_slow > 0 else a_est
@@ -210,15 +242,16 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
         Tc = np.asarray(scenario.tangential_force_N_per_m, float) / Fs
     else:
         Tc = np.asarray(scenario.slip_velocity_m_per_s, float) / R
-    theta = 0.5 if numerics.dashpot_rule == "trapezoidal" else 1.0
+    laws = problem.scaled_layer() or (None, None)
     model = Model(
         G=jnp.asarray(G),
         t_tab=jnp.asarray(t - t[0]), W_tab=jnp.asarray(Wt), V_tab=jnp.asarray(Vt / R),
-        Tc_tab=jnp.asarray(Tc), theta=theta, coupled=numerics.coupling == "coupled",
+        Tc_tab=jnp.asarray(Tc), coupled=numerics.coupling == "coupled",
+        normal=LayerLaw.from_scaled(laws[0], numerics.dashpot_rule),
+        shear=LayerLaw.from_scaled(laws[1], numerics.dashpot_rule),
         # scalars as arrays: one compiled step serves every parameter set of a shape
         **{k: jnp.asarray(v, dtype=jnp.float64) for k, v in dict(
-            dx=dx, x0=x0, C=rates["C"], C1=rates["C1"], k_n=rates["k_n"], k_tau=rates["k_tau"],
-            beta=problem.beta, mu=problem.friction_coefficient).items()},
+            dx=dx, x0=x0, beta=problem.beta, mu=problem.friction_coefficient).items()},
         n_grid=n_grid, n_win=n_win, force_control=force_control,
         tol=float(numerics.tolerance), max_iter=int(numerics.max_iterations),
     )

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from steady.params import Elastic, Layer, Problem, check_number
+from steady.params import Elastic, Layer, Problem, Prony, Shift, ViscoLayer, check_number
 
 __all__ = [
     "Scenario",
@@ -130,7 +130,12 @@ class Numerics:
         peak speed, in cells.
     dt_s: float > 0 [s] or None: the time step; overrides ``cells_per_step``;
         required when the velocity is zero throughout.
-    dashpot_rule: "trapezoidal" (default, second order) | "backward_euler".
+    dashpot_rule: how the layer's branches are integrated over a step
+        (`transient.layer`): "exponential" (default: each branch's exact update for a
+        strain linear over the step; second order and non-oscillating for every
+        tau/dt) | "trapezoidal" (second order; rings when tau << dt) |
+        "backward_euler" (first order). All apply to every branch; the parallel
+        dashpot is always the exponential update's tau -> 0 limit.
     coupling: "decoupled" (default, the paper's: shear does not act on the
         pressure) | "coupled".
     reference_length_m: float > 0 [m] or None: the log kernel's reference length
@@ -146,7 +151,7 @@ class Numerics:
     window_contact_widths: float = 1.5
     cells_per_step: float = 0.5
     dt_s: float | None = None
-    dashpot_rule: str = "trapezoidal"
+    dashpot_rule: str = "exponential"
     coupling: str = "decoupled"
     reference_length_m: float | None = None
     tolerance: float = 1e-10
@@ -170,7 +175,7 @@ class Numerics:
             cells_per_step=_num(s + "cells_per_step", self.cells_per_step, "cells", p,
                                 low=0.0, low_open=True, high=4.0),
             dashpot_rule=_choice(s + "dashpot_rule", self.dashpot_rule,
-                                 ("trapezoidal", "backward_euler"), p),
+                                 ("exponential", "trapezoidal", "backward_euler"), p),
             coupling=_choice(s + "coupling", self.coupling, ("decoupled", "coupled"), p),
             tolerance=_num(s + "tolerance", self.tolerance, "", p,
                            low=0.0, low_open=True, high=1e-3),
@@ -233,7 +238,14 @@ _MOTION_REQUIRED = ("time_s", "normal_load_N_per_m", "velocity_m_per_s")
 _MOTION_TANGENTIAL = ("tangential_force_N_per_m", "slip_velocity_m_per_s")
 _NUMERICS_KEYS = tuple(f.name for f in dataclasses.fields(Numerics))
 _OUTPUT_KEYS = tuple(f.name for f in dataclasses.fields(Output))
+# the general law (issue 9): [layer.normal], [layer.shear] Prony tables (each replaces
+# that direction's two shorthand keys), [layer.shift] and the layer's temperature
+_LAYER_TABLES = ("normal", "shear", "shift")
+_PRONY_KEYS = ("equilibrium_modulus_Pa", "moduli_Pa", "relaxation_times_s", "viscosity_Pa_s")
+_SHIFT_KEYS = ("model", "reference_temperature_C", "C1", "C2", "activation_energy_J_per_mol")
+_SHORTHAND = {d: (f"{d}_modulus_Pa", f"{d}_viscosity_Pa_s") for d in ("normal", "shear")}
 _SECTIONS = {**{k: v for k, v in _PHYSICAL.items()},
+             "layer": _PHYSICAL["layer"] + ("temperature_C",) + _LAYER_TABLES,
              "motion": _MOTION_REQUIRED + _MOTION_TANGENTIAL,
              "numerics": _NUMERICS_KEYS, "output": _OUTPUT_KEYS}
 _OPTIONAL_SECTIONS = ("layer", "numerics", "output")
@@ -284,6 +296,133 @@ def _physical(section: str, table: dict, problems: list[str]) -> dict | None:
             ok = False
         vals[key] = v
     return vals if ok else None
+
+
+def _prony(direction: str, table, problems: list[str]) -> Prony | None:
+    """A [layer.normal] / [layer.shear] table as a `steady.params.Prony`, every key
+    checked (lists element by element; equal lengths); None with problems recorded."""
+    path = f"layer.{direction}"
+    if not isinstance(table, dict):
+        problems.append(f"{path} = {_short(table)}: must be a table ([{path}])")
+        return None
+    n0 = len(problems)
+    for key in table:
+        if key not in _PRONY_KEYS:
+            problems.append(f"{path}.{key[:40]}: unknown key; allowed in [{path}]: "
+                            f"{', '.join(_PRONY_KEYS)}")
+    e_inf = _num(f"{path}.equilibrium_modulus_Pa", table.get("equilibrium_modulus_Pa", 0.0),
+                 "Pa", problems, low=0.0)
+    visc = _num(f"{path}.viscosity_Pa_s", table.get("viscosity_Pa_s", 0.0), "Pa s", problems,
+                low=0.0)
+    lists = {}
+    for key, unit in (("moduli_Pa", "Pa"), ("relaxation_times_s", "s")):
+        v = table.get(key, [])
+        if not isinstance(v, list):
+            problems.append(f"{path}.{key} = {_short(v)}: must be an array of numbers > 0 "
+                            f"[{unit}] (may be empty)")
+            continue
+        bad: list[str] = []
+        lists[key] = [_num(f"{path}.{key}[{i}]", x, unit, bad, low=0.0, low_open=True)
+                      for i, x in enumerate(v)]
+        problems.extend(bad[:_MAX_PROBLEMS_PER_TABLE])
+        if len(bad) > _MAX_PROBLEMS_PER_TABLE:
+            problems.append(f"{path}.{key}: {len(bad) - _MAX_PROBLEMS_PER_TABLE} more bad entries")
+    if len(lists) == 2 and len(lists["moduli_Pa"]) != len(lists["relaxation_times_s"]):
+        problems.append(f"{path}.moduli_Pa has {len(lists['moduli_Pa'])} entries and "
+                        f"{path}.relaxation_times_s {len(lists['relaxation_times_s'])}: "
+                        "one relaxation time [s] per modulus [Pa] (equal lengths)")
+    if len(problems) > n0:
+        return None
+    try:
+        return Prony(e_inf, tuple(lists["moduli_Pa"]), tuple(lists["relaxation_times_s"]), visc,
+                     name=path)
+    except ValueError as exc:
+        problems.append(str(exc))
+        return None
+
+
+def _shift_table(table, problems: list[str]) -> Shift | None:
+    """[layer.shift] as a `steady.params.Shift`; None with problems recorded."""
+    if not isinstance(table, dict):
+        problems.append(f"layer.shift = {_short(table)}: must be a table ([layer.shift])")
+        return None
+    n0 = len(problems)
+    for key in table:
+        if key not in _SHIFT_KEYS:
+            problems.append(f"layer.shift.{key[:40]}: unknown key; allowed in [layer.shift]: "
+                            f"{', '.join(_SHIFT_KEYS)}")
+    if "model" not in table:
+        problems.append("layer.shift.model: missing; must be one of 'WLF', 'arrhenius'")
+    else:
+        _choice("layer.shift.model", table["model"], ("WLF", "arrhenius"), problems)
+    units = dict(reference_temperature_C="degC", C1="", C2="K", activation_energy_J_per_mol="J/mol")
+    vals = {}
+    for key, unit in units.items():
+        if key in table:
+            vals[key] = _num(f"layer.shift.{key}", table[key], unit, problems)
+    if "reference_temperature_C" not in table:
+        problems.append("layer.shift.reference_temperature_C: missing (required key of "
+                        "[layer.shift], degC)")
+    if len(problems) > n0:
+        return None
+    try:
+        return Shift(table["model"], **vals)
+    except ValueError as exc:
+        problems.append(str(exc))
+        return None
+
+
+def _layer(table: dict, problems: list[str]):
+    """[layer]: the paper's `Layer` when both directions use the shorthand keys and
+    there is no shift (today's files, unchanged); else a `ViscoLayer` (a shorthand
+    direction becomes one Maxwell branch, `Prony.maxwell`). None with problems."""
+    n0 = len(problems)
+    general = any(k in table for k in _LAYER_TABLES + ("temperature_C",))
+    if not general:
+        vals = _physical("layer", table, problems)
+        return None if vals is None else _build("layer", vals)
+    h = None
+    if "thickness_m" not in table:
+        problems.append("layer.thickness_m: missing (required key of [layer])")
+    else:
+        h = _num("layer.thickness_m", table["thickness_m"], "m", problems, low=0.0, low_open=True)
+    laws = {}
+    for d in ("normal", "shear"):
+        short = [k for k in _SHORTHAND[d] if k in table]
+        if d in table and short:
+            problems.append(f"layer.{d}: give either [layer.{d}] or layer.{short[0]} (the "
+                            "one-branch shorthand), not both")
+            _prony(d, table[d], problems)
+        elif d in table:
+            laws[d] = _prony(d, table[d], problems)
+        elif len(short) == 2:
+            lam = _num(f"layer.{short[0]}", table[short[0]], "Pa", problems, low=0.0, low_open=True)
+            eta = _num(f"layer.{short[1]}", _as_number(table[short[1]], inf_string_ok=True),
+                       "Pa s", problems, low=0.0, low_open=True, allow_inf=True)
+            if lam is not None and eta is not None:
+                laws[d] = Prony.maxwell(lam, eta, name=f"layer.{d}")
+        else:
+            problems.append(f"layer.{d}: missing; give a [layer.{d}] table (equilibrium_modulus_Pa, "
+                            f"moduli_Pa, relaxation_times_s, viscosity_Pa_s) or both "
+                            f"layer.{_SHORTHAND[d][0]} [Pa] and layer.{_SHORTHAND[d][1]} [Pa s]")
+    shift = _shift_table(table["shift"], problems) if "shift" in table else None
+    T = None
+    if "temperature_C" in table:
+        T = _num("layer.temperature_C", table["temperature_C"], "degC", problems,
+                 low=-273.15, low_open=True)
+    if "shift" in table and "temperature_C" not in table:
+        problems.append("layer.temperature_C: missing; required with [layer.shift] (the "
+                        "layer's temperature in degC, > -273.15)")
+    if "temperature_C" in table and "shift" not in table:
+        problems.append(f"layer.temperature_C = {_short(table['temperature_C'])} degC: has no "
+                        "effect without a [layer.shift] table (model = \"WLF\" or \"arrhenius\")")
+    if len(problems) > n0 or any(v is None for v in laws.values()):
+        return None
+    try:
+        return ViscoLayer(h, laws["normal"], laws["shear"], shift, T)
+    except ValueError as exc:
+        problems.append(str(exc))
+        return None
 
 
 def _table(path: str, value, unit: str, problems: list[str], **rng) -> np.ndarray | None:
@@ -481,8 +620,19 @@ class Scenario:
             items = [("radius_m", pr.radius_m)] if name == "cylinder" else []
             sec(name, items + [("youngs_modulus_Pa", body.youngs_modulus_Pa),
                                ("poisson_ratio", body.poisson_ratio)])
-        if pr.layer is not None:
+        if isinstance(pr.layer, Layer):
             sec("layer", [(k, getattr(pr.layer, k)) for k in _PHYSICAL["layer"]])
+        elif pr.layer is not None:
+            lay = pr.layer
+            sec("layer", [("thickness_m", lay.thickness_m), ("temperature_C", lay.temperature_C)])
+            for d in ("normal", "shear"):
+                law = getattr(lay, d)
+                sec(f"layer.{d}", [("equilibrium_modulus_Pa", law.equilibrium_modulus_Pa),
+                                   ("moduli_Pa", np.asarray(law.moduli_Pa, float)),
+                                   ("relaxation_times_s", np.asarray(law.relaxation_times_s, float)),
+                                   ("viscosity_Pa_s", law.viscosity_Pa_s)])
+            if lay.shift is not None:
+                sec("layer.shift", [(k, getattr(lay.shift, k)) for k in _SHIFT_KEYS])
         sec("friction", [("coefficient", pr.friction_coefficient)])
         sec("motion", [(k, getattr(self, k)) for k in _MOTION_REQUIRED + _MOTION_TANGENTIAL])
         sec("numerics", [(k, getattr(self.numerics, k)) for k in _NUMERICS_KEYS])
@@ -540,7 +690,9 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
                 problems.append(f"{name}.{key[:40]}: unknown key; allowed in [{name}]: "
                                 f"{', '.join(keys)}")
 
-    phys = {n: _physical(n, tables[n], problems) for n in _PHYSICAL if n in tables}
+    phys = {n: _physical(n, tables[n], problems) for n in _PHYSICAL if n in tables and n != "layer"}
+    if "layer" in tables:
+        phys["layer"] = _layer(tables["layer"], problems)
     motion = _motion(tables["motion"], problems) if "motion" in tables else None
 
     num_t = {k: v for k, v in tables.get("numerics", {}).items() if k in _NUMERICS_KEYS}
@@ -570,7 +722,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         phys["cylinder"]["radius_m"],
         _build("cylinder", {k: phys["cylinder"][k] for k in _PHYSICAL["base"]}),
         _build("base", phys["base"]),
-        _build("layer", phys["layer"]) if "layer" in phys else None,
+        phys.get("layer"),
         phys["friction"]["coefficient"],
     )
     for a in motion.values():

@@ -1,30 +1,35 @@
 """One time step of the fixed-frame simulator, and diffrax driving it.
 
 Frame and units: fixed (base) frame, scaled units of `transient.kernels` (lengths
-over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. Layer (paper eq. 1.7,
-MODEL.md section 1) at every base material point x_j:
+over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. The layer at every base
+material point x_j follows its law per direction (`transient.layer`, docs/model.md
+section 1b: a Prony series, one internal variable per branch; the paper's Maxwell
+element, eq. 1.7, is one branch), integrated exactly for a strain linear over the
+step, which gives for the new layer displacements
 
-    v3 = C P + z_n,   dz_n/dt = k_n P,     u3 = C1 q + z_t,   dz_t/dt = k_tau q
+    v3^{n+1} = c_n P^{n+1} + z_n^n,   u3^{n+1} = c_t q^{n+1} + z_t^n
 
-with C = h pi E*/(2 R lambda_n), k_n = h pi E*/(2 R eta_n) (so K = k_n R/V), and
-C1, k_tau likewise. The dashpots are integrated with the theta rule
-(theta = 1/2 trapezoidal, 2nd order; 1 backward Euler, MODEL.md 5b):
+(c: the step compliance 1/E_step; z: the history offset; lengths over R). For the
+paper's Maxwell layer with the theta rules (numerics.dashpot_rule "trapezoidal",
+"backward_euler") c = C + theta k dt and z = v3^n + (1 - theta) k dt P^n - C P^n
+(MODEL.md 5b); the default rule "exponential" is exact for each branch. Every cell of
+the grid is advanced each step, with p = 0 outside the window (the layer relaxes there).
 
-    z^{n+1} = z^n + k dt [(1 - theta) P^n + theta P^{n+1}]
+The step's sub-steps: `place_window`, `normal_solve`, `tangential_solve`,
+`advance_layer`, `energy_increments`, `diagnostics`.
 
 Normal problem at t_{n+1} (MODEL.md section 4), on the active window:
 
-    gap = f + G P + C P + z_n - gamma >= 0, P >= 0, P gap = 0, dx sum P = W(t)
-    f_j = (x_j - X_c)^2/2,  A_n = G + (C + theta k_n dt) I,
-    h = f + z_n^n + (1 - theta) k_n dt P^n.
+    gap = f + G P + c_n P + z_n - gamma >= 0, P >= 0, P gap = 0, dx sum P = W(t)
+    f_j = (x_j - X_c)^2/2,  A_n = G + c_n I,  h = f + z_n.
 
 Tangential problem (decoupled: the pressure is known). Slip increment of the
 cylinder particle over the base particle at x_j over the step (MODEL.md 2, 5b):
 
     S = c dt + Delta(u1 - u2 - u3),   (u1 - u2) = -G q - beta B P
       = c dt - A_t q^{n+1} + r,
-    A_t = G + (C1 + theta k_tau dt) I,
-    r   = (G + C1 - (1 - theta) k_tau dt) q^n - beta B (P^{n+1} - P^n),
+    A_t = G + c_t I,
+    r   = G q^n + (u3^n - z_t) - beta B (P^{n+1} - P^n),
 
 c = (V - omega R)/R [1/s]. Stick: S = 0, |q| <= mu P; slip: q = mu P sgn(S).
 Under force control dx sum q = T(t) and c is the unknown.
@@ -34,11 +39,15 @@ Coupled mode (`Model.coupled`): the gap also holds the shear's normal displaceme
 Energy (MODEL.md 5.7), per step, in units of pi E* R^2/2 per unit length:
 external work = W_bar dgamma - dx sum P_bar df + c dt dx sum q_bar
                - beta dx sum q_bar B dP   (the last term: decoupled mode only);
-stored = dx [P.G P + C P.P + q.G q + C1 q.q]/2   (+ beta dx q.B P coupled: Betti);
-dashpot dissipation = dx sum P_bar dz_n (+ the same for shear);
-friction dissipation = dx sum q^{n+1} S >= 0.
+stored = dx [P.G P + q.G q]/2 + dx sum (layer springs, every cell: `LayerLaw.stored`)
+         (+ beta dx q.B P coupled: Betti);
+layer dissipation ("dashpot_normal", "dashpot_shear") = dx sum over every cell of the
+branches' (and parallel dashpot's) dissipation (`LayerLaw.dissipation`), the wake
+behind the contact included; friction dissipation = dx sum q^{n+1} S >= 0.
 The balance closes up to contact-edge and O(dt) terms (tested), and exactly with the
-discretisation term -dx sum (q^{n+1} - q^n) S/2 - dx sum P_bar (gap^{n+1} - gap^n).
+discretisation term -dx sum (q^{n+1} - q^n) S/2 - dx sum P_bar (gap^{n+1} - gap^n)
++ dx sum [P_bar d(v3) + q_bar d(u3) - d(layer stored) - layer dissipation] (the last:
+zero for one Maxwell branch under the theta rules).
 """
 
 from __future__ import annotations
@@ -56,7 +65,9 @@ from .model import Model
 
 jax.config.update("jax_enable_x64", True)
 
-__all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "DIAG_NAMES", "FAIL_MESSAGES"]
+__all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "DIAG_NAMES", "FAIL_MESSAGES",
+           "Window", "LayerUpdate", "place_window", "normal_solve", "tangential_solve",
+           "advance_layer", "energy_increments", "diagnostics"]
 
 # Per-step diagnostics carried in the state (scaled units; converted in `simulate`).
 DIAG_NAMES = (
@@ -76,7 +87,7 @@ FAIL_MESSAGES = {
     2: "the stick/slip iteration did not converge",
     3: "the contact reached the edge of the active window (increase numerics.window_contact_widths)",
     4: "a NaN or inf appeared in the pressure, shear or slip (likely: extreme parameters "
-       "overflow the scaled groups, or k_n dt >> 1: lower numerics.dt_s or cells_per_step)",
+       "overflow the scaled groups: lower numerics.dt_s or cells_per_step)",
     5: "the active window reached the end of the grid (the grid is sized from the travel and "
        "checked before the run: please report this)",
 }
@@ -85,10 +96,15 @@ FAIL_MESSAGES = {
 class State(NamedTuple):
     """The simulator's state (all float64, scaled units).
 
-    zn, zt (n_grid,): normal and shear dashpot displacements over R at base points;
+    zn, zt (n_grid,): the layer's normal and shear displacement over R beyond its
+    instantaneous elastic part (`LayerLaw.viscous_displacement`: the paper's dashpot
+    displacements for a Maxwell layer; derived, for output);
     P, q (n_grid,): last pressure and shear (scaled); xc: centre position over R;
     gamma: approach over R; diag (len(DIAG_NAMES),): last step's diagnostics;
     energy (len(ENERGY_NAMES),): cumulative work and dissipations;
+    en, et (n_grid,): the layer's strains v3/R, u3/R at the base points;
+    Sn, St (nb, n_grid): the branch stresses of the normal and shear laws
+    (`transient.layer`; nb from `Model.normal`, `Model.shear`, padded to >= 1).
     """
 
     zn: jax.Array
@@ -99,6 +115,10 @@ class State(NamedTuple):
     gamma: jax.Array
     diag: jax.Array
     energy: jax.Array
+    en: jax.Array = None
+    et: jax.Array = None
+    Sn: jax.Array = None
+    St: jax.Array = None
 
 
 def initial_state(model: Model) -> State:
@@ -106,7 +126,9 @@ def initial_state(model: Model) -> State:
     f8 = jnp.float64  # strong types: the chunk's output state must match its input
     z = jnp.zeros(model.n_grid, f8)
     return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(0.0, f8), gamma=jnp.asarray(jnp.nan, f8),
-                 diag=jnp.zeros(len(DIAG_NAMES), f8), energy=jnp.zeros(len(ENERGY_NAMES), f8))
+                 diag=jnp.zeros(len(DIAG_NAMES), f8), energy=jnp.zeros(len(ENERGY_NAMES), f8),
+                 en=z, et=z, Sn=jnp.zeros((model.normal.n_branches, model.n_grid), f8),
+                 St=jnp.zeros((model.shear.n_branches, model.n_grid), f8))
 
 
 def _edge(v, idx, direction):
@@ -173,119 +195,171 @@ def _shift(a, s):
     return (1 - f) * jnp.roll(a, k) + f * jnp.roll(a, k + 1)
 
 
-def step(model: Model, t0, t1, y: State) -> State:
-    """Advance the state from t0 to t1 [s] (module docstring)."""
+class Window(NamedTuple):
+    """Where the step works: the active window's first cell i0c (i0: unclipped), its
+    cell centres xw (n_win,) [scaled x], the cylinder centre xc0 -> xc1, the controls
+    at both ends (V [1/s], W scaled), and the window's slices of the state."""
+
+    i0: jax.Array
+    i0c: jax.Array
+    xw: jax.Array
+    xc1: jax.Array
+    V1: jax.Array
+    W0: jax.Array
+    W1: jax.Array
+    P0: jax.Array
+    q0: jax.Array
+    en0: jax.Array
+    et0: jax.Array
+
+
+def place_window(model: Model, t0, t1, y: State) -> Window:
+    """Sub-step 1: move the cylinder (trapezoid on V) and place the active window:
+    n_win cells centred on the last step's contact (it sits ahead of the cylinder's
+    centre by L D when rolling), or on the cylinder before contact."""
     dt = t1 - t0
-    th = model.theta
-    n = model.n_win
-    dx = model.dx
+    n, dx = model.n_win, model.dx
     interp = lambda tab, t: _table(t, model.t_tab, tab)
     V0, V1 = interp(model.V_tab, t0), interp(model.V_tab, t1)
-    W0, W1 = interp(model.W_tab, t0), interp(model.W_tab, t1)
     xc1 = y.xc + 0.5 * dt * (V0 + V1)
-    # the active window: n cells centred on the last step's contact (it sits ahead of
-    # the cylinder's centre by L D when rolling), or on the cylinder before contact
     mid = 0.5 * (y.diag[_D["contact_left"]] + y.diag[_D["contact_right"]])
     i0 = jnp.round((xc1 + mid - model.x0) / dx).astype(jnp.int32) - n // 2
     i0c = jnp.clip(i0, 0, model.n_grid - n)
-    xw = model.x0 + dx * (i0c + jnp.arange(n))
     win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
-    P0, q0, zn0, zt0 = win(y.P), win(y.q), win(y.zn), win(y.zt)
-    shift = lambda a: _shift(a, (xc1 - y.xc) / dx)
+    return Window(i0=i0, i0c=i0c, xw=model.x0 + dx * (i0c + jnp.arange(n)), xc1=xc1, V1=V1,
+                  W0=interp(model.W_tab, t0), W1=interp(model.W_tab, t1),
+                  P0=win(y.P), q0=win(y.q), en0=win(y.en), et0=win(y.et))
 
-    # --- normal problem ----------------------------------------------------------
-    f1 = 0.5 * (xw - xc1) ** 2
-    f0 = 0.5 * (xw - y.xc) ** 2
-    diag_n = model.G[0, 0] + model.C + th * model.k_n * dt
-    An = lambda p: model.G @ p + (model.C + th * model.k_n * dt) * p
-    h = f1 + zn0 + (1 - th) * model.k_n * dt * P0
-    # coupled mode: the shear's normal displacement -beta B q (MODEL.md section 2) enters
-    # the gap; decoupled (the paper's): it is dropped
+
+def _win_rows(model: Model, w: Window, a):
+    """The window's columns of a (nb, n_grid) branch array."""
+    return jax.lax.dynamic_slice(a, (jnp.zeros_like(w.i0c), w.i0c), (a.shape[0], model.n_win))
+
+
+def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm):
+    """Sub-step 2: the normal contact at t1 with the layer's step compliance c_n and
+    history offset z_n (`transient.layer`): gap = f + G P + c_n P + z_n - gamma
+    (- beta B q_est in the coupled mode). Returns (NormalResult, A_n, h)."""
+    cn = model.normal.compliance(dt)
+    zoff = model.normal.offset(dt, _win_rows(model, w, y.Sn), w.en0)
+    h = 0.5 * (w.xw - w.xc1) ** 2 + zoff
+    An = lambda p: model.G @ p + cn * p
     cpl = model.beta if model.coupled else 0.0
-    diag_t = model.G[0, 0] + model.C1 + th * model.k_tau * dt
-    At = lambda v: model.G @ v + (model.C1 + th * model.k_tau * dt) * v
-    c_prev = y.diag[_D["c"]]
+    nres = solve_normal_lcp(An, model.G[0, 0] + cn, h - cpl * beta_operator(q_est, model.dx),
+                            w.W1, model.dx, P_warm, tol=model.tol, max_iter=model.max_iter)
+    return nres, An, h
+
+
+def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, Gq0, q_warm, c_warm):
+    """Sub-step 3: the stick/slip problem with the pressure P1 known. Slip increment
+    S = c dt - A_t q^{n+1} + r with A_t = G + c_t I (c_t: the shear layer's step
+    compliance) and r = G q^n + (u3^n - z_t) - beta B (P^{n+1} - P^n), u3^n/R = et^n
+    and z_t the shear history offset. Returns (TangentialResult, A_t, r, dB, bound)."""
+    dt = t1 - t0
+    interp = lambda tab, t: _table(t, model.t_tab, tab)
+    ct = model.shear.compliance(dt)
+    zoff = model.shear.offset(dt, _win_rows(model, w, y.St), w.et0)
+    At = lambda v: model.G @ v + ct * v
+    diag_t = model.G[0, 0] + ct
+    dB = beta_operator(P1 - w.P0, model.dx)
+    r = Gq0 + (w.et0 - zoff) - model.beta * dB
+    bound = model.mu * P1
     if model.force_control:
         T1 = interp(model.Tc_tab, t1)
+        tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm,
+                                    T=jnp.clip(T1, -model.mu * w.W1, model.mu * w.W1),
+                                    c0=c_warm, tol=model.tol, max_iter=model.max_iter)
+        # full sliding (|T| >= mu W): q = mu P sgn T exactly, and c the least rigid
+        # slip that keeps every contact cell sliding that way (S >= 0 for T > 0)
+        full = (jnp.abs(T1) >= model.mu * w.W1) & (w.W1 > 0) & (model.mu > 0)
+        sg = jnp.where(T1 >= 0, 1.0, -1.0)
+        q_full = sg * bound
+        g_full = At(q_full) - r
+        in_c = P1 > 0
+        c_full = jnp.where(sg > 0, jnp.max(jnp.where(in_c, g_full, -jnp.inf)),
+                           jnp.min(jnp.where(in_c, g_full, jnp.inf)))
+        tres = tres._replace(q=jnp.where(full, q_full, tres.q), c=jnp.where(full, c_full, tres.c),
+                             converged=tres.converged | full)
     else:
         c_given = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
+        tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm, c=c_given,
+                                    tol=model.tol, max_iter=model.max_iter)
+    return tres, At, r, dB, bound
 
-    Gq0 = model.G @ q0  # the explicit part of the slip, the same in every sweep
 
-    def solve_pair(q_est, P_warm, q_warm, c_warm):
-        """Normal problem with the shear estimate q_est, then the stick/slip problem."""
-        nres = solve_normal_lcp(An, diag_n, h - cpl * beta_operator(q_est, dx), W1, dx, P_warm,
-                                tol=model.tol, max_iter=model.max_iter)
-        P1 = nres.P
-        dB = beta_operator(P1 - P0, dx)
-        r = Gq0 + (model.C1 - (1 - th) * model.k_tau * dt) * q0 - model.beta * dB
-        bound = model.mu * P1
-        if model.force_control:
-            tres = solve_tangential_box(At, diag_t, r, bound, dx, q_warm,
-                                        T=jnp.clip(T1, -model.mu * W1, model.mu * W1),
-                                        c0=c_warm, tol=model.tol, max_iter=model.max_iter)
-            # full sliding (|T| >= mu W): q = mu P sgn T exactly, and c the least rigid
-            # slip that keeps every contact cell sliding that way (S >= 0 for T > 0)
-            full = (jnp.abs(T1) >= model.mu * W1) & (W1 > 0) & (model.mu > 0)
-            sg = jnp.where(T1 >= 0, 1.0, -1.0)
-            q_full = sg * bound
-            g_full = At(q_full) - r
-            in_c = P1 > 0
-            c_full = jnp.where(sg > 0, jnp.max(jnp.where(in_c, g_full, -jnp.inf)),
-                               jnp.min(jnp.where(in_c, g_full, jnp.inf)))
-            tres = tres._replace(q=jnp.where(full, q_full, tres.q), c=jnp.where(full, c_full, tres.c),
-                                 converged=tres.converged | full)
-        else:
-            tres = solve_tangential_box(At, diag_t, r, bound, dx, q_warm, c=c_given,
-                                        tol=model.tol, max_iter=model.max_iter)
-        return nres, tres, r, dB, bound
+class LayerUpdate(NamedTuple):
+    """The layer after the step on the whole grid: strains en, et (n_grid,), branch
+    states Sn, St (nb, n_grid), full-grid stresses Pf, qf (n_grid,)."""
 
-    nres, tres, r, dB, bound = solve_pair(shift(q0), shift(P0), shift(q0), c_prev * dt)
-    if model.coupled:
-        # fixed point between the two problems (|beta| < 1: a contraction in practice)
-        # (each sweep starts both solvers from the step's own warm starts: restarting the
-        # box CG from a converged solution can stop short, see docs/transient.md)
-        def body(i, carry):
-            nres, tres, r, dB, bound = carry
-            return solve_pair(tres.q, shift(P0), shift(q0), c_prev * dt)
+    en: jax.Array
+    et: jax.Array
+    Sn: jax.Array
+    St: jax.Array
+    Pf: jax.Array
+    qf: jax.Array
 
-        nres, tres, r, dB, bound = jax.lax.fori_loop(0, COUPLING_SWEEPS, body, (nres, tres, r, dB, bound))
-    P1, q1, c_dt = nres.P, tres.q, tres.c
-    zn1 = zn0 + model.k_n * dt * ((1 - th) * P0 + th * P1)
-    zt1 = zt0 + model.k_tau * dt * ((1 - th) * q0 + th * q1)
-    Atq1 = At(q1)
-    S = c_dt + r - Atq1
 
-    # --- energy (module docstring) -------------------------------------------------
+def advance_layer(model: Model, w: Window, dt, y: State, P1, q1) -> LayerUpdate:
+    """Sub-step 4: advance every cell's branches (`LayerLaw.advance`): the window's
+    cells under the new stresses, every other cell with p = 0 (a solid layer keeps
+    relaxing behind the cylinder and carries that recovery back into the window)."""
+    put = lambda w_: jax.lax.dynamic_update_slice(jnp.zeros_like(y.P), w_, (w.i0c,))
+    Pf, qf = put(P1), put(q1)
+    Sn, en = model.normal.advance(dt, y.Sn, y.en, Pf)
+    St, et = model.shear.advance(dt, y.St, y.et, qf)
+    return LayerUpdate(en=en, et=et, Sn=Sn, St=St, Pf=Pf, qf=qf)
+
+
+def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, nres, P1, q1,
+                      Atq1, S, dB, c_dt, h):
+    """Sub-step 5: the step's energy terms (module docstring): (increments of
+    ENERGY_NAMES (5,), stored energy, gamma1)."""
+    dx = model.dx
+    cpl = model.beta if model.coupled else 0.0
+    P0, q0 = w.P0, w.q0
     Pb, qb = 0.5 * (P0 + P1), 0.5 * (q0 + q1)
-    gamma0 = jnp.where(jnp.isnan(y.gamma), jnp.min(f0 + zn0), y.gamma)
-    gamma1 = jnp.where(W1 > 0, nres.gamma, jnp.min(f1 + zn1))
-    ext = (0.5 * (W0 + W1) * (gamma1 - gamma0) - dx * jnp.sum(Pb * (f1 - f0))
+    en1w = jax.lax.dynamic_slice(lay.en, (w.i0c,), (model.n_win,))
+    f1 = 0.5 * (w.xw - w.xc1) ** 2
+    f0 = 0.5 * (w.xw - y.xc) ** 2
+    gamma0 = jnp.where(jnp.isnan(y.gamma), jnp.min(f0 + w.en0), y.gamma)
+    gamma1 = jnp.where(w.W1 > 0, nres.gamma, jnp.min(f1 + en1w))
+    ext = (0.5 * (w.W0 + w.W1) * (gamma1 - gamma0) - dx * jnp.sum(Pb * (f1 - f0))
            + c_dt * dx * jnp.sum(qb))
     if not model.coupled:  # decoupled: the dropped normal displacement's defect
         ext = ext - model.beta * dx * jnp.sum(qb * dB)
-    d_n = dx * jnp.sum(Pb * (zn1 - zn0))
-    d_t = dx * jnp.sum(qb * (zt1 - zt0))
+    # the layer, every cell: branch dissipation and stored energy (transient.layer)
+    Dn = model.normal.dissipation(dt, y.Sn, y.en, lay.Sn, lay.en)
+    Dt = model.shear.dissipation(dt, y.St, y.et, lay.St, lay.et)
+    Un0, Un1 = model.normal.stored(y.Sn, y.en), model.normal.stored(lay.Sn, lay.en)
+    Ut0, Ut1 = model.shear.stored(y.St, y.et), model.shear.stored(lay.St, lay.et)
+    d_n, d_t = dx * jnp.sum(Dn), dx * jnp.sum(Dt)
     d_f = dx * jnp.sum(q1 * S)
-    AnP1 = An(P1)
-    stored = 0.5 * dx * (P1 @ AnP1 - th * model.k_n * dt * P1 @ P1
-                         + q1 @ Atq1 - th * model.k_tau * dt * q1 @ q1)
+    stored = 0.5 * dx * (P1 @ (model.G @ P1) + q1 @ (model.G @ q1)) + dx * jnp.sum(Un1 + Ut1)
     if model.coupled:  # the reciprocal cross term (Betti): beta q.B P
         stored = stored + cpl * dx * q1 @ beta_operator(P1, dx)
     # the scheme's exact balance: ext = d(stored) + d_n + d_t + d_f + disc, with
     # disc = -dx sum dq S/2 - dx sum P_bar dgap (friction booked with q^{n+1}; the
-    # complementarity gaps at the contact edges): both O(dt), shrinking with refinement
-    gap1 = AnP1 + h - cpl * beta_operator(q1, dx) - gamma1
-    gap0 = model.G @ P0 + model.C * P0 + f0 + zn0 - cpl * beta_operator(q0, dx) - gamma0
-    disc = -0.5 * dx * jnp.sum((q1 - q0) * S) - dx * jnp.sum(Pb * (gap1 - gap0))
-    energy = y.energy + jnp.stack([ext, d_n, d_t, d_f, disc])
+    # complementarity gaps at the contact edges) + the layer's own: its work
+    # int P d(eps) (trapezoid) less its stored energy and booked dissipation
+    gap1 = model.G @ P1 + f1 + en1w - cpl * beta_operator(q1, dx) - gamma1
+    gap0 = model.G @ P0 + f0 + w.en0 - cpl * beta_operator(q0, dx) - gamma0
+    Pbf = 0.5 * (y.P + lay.Pf)
+    qbf = 0.5 * (y.q + lay.qf)
+    layer_disc = dx * jnp.sum(Pbf * (lay.en - y.en) - (Un1 - Un0) - Dn
+                              + qbf * (lay.et - y.et) - (Ut1 - Ut0) - Dt)
+    disc = -0.5 * dx * jnp.sum((q1 - q0) * S) - dx * jnp.sum(Pb * (gap1 - gap0)) + layer_disc
+    return jnp.stack([ext, d_n, d_t, d_f, disc]), stored, gamma1
 
-    # --- diagnostics ---------------------------------------------------------------
+
+def diagnostics(model: Model, w: Window, dt, nres, tres, P1, q1, en1w, c_dt, bound, gamma1, stored):
+    """Sub-step 6: the diagnostics vector (DIAG_NAMES) of the step."""
+    dx, xw, xc1 = model.dx, w.xw, w.xc1
     contact = P1 > 0
-    cl, cr, _ = _interval(contact, P1, xw, dx, model.C == 0)
+    # bare half-plane (no layer): square-root edges (Hertz, Carter)
+    cl, cr, _ = _interval(contact, P1, xw, dx, model.normal.step_modulus(dt) == 0)
     margin = bound - jnp.abs(q1)
     stick = contact & (margin > 1e-9 * jnp.max(bound))
-    sl, sr, ns = _interval(stick, margin, xw, dx, model.C1 == 0)
+    sl, sr, ns = _interval(stick, margin, xw, dx, model.shear.step_modulus(dt) == 0)
     T_act = dx * jnp.sum(q1)
     moment = dx * jnp.sum((xw - xc1) * P1) - T_act          # paper eq. 4.1, scaled
     failed = jnp.where(~nres.converged, 1, 0)
@@ -293,18 +367,57 @@ def step(model: Model, t0, t1, y: State) -> State:
     failed = jnp.where((failed == 0) & ((P1[0] > 0) | (P1[-1] > 0)), 3, failed)
     bad = ~(jnp.all(jnp.isfinite(P1)) & jnp.all(jnp.isfinite(q1)) & jnp.isfinite(c_dt))
     failed = jnp.where(bad, 4, failed)
-    failed = jnp.where((failed == 0) & (i0 != i0c), 5, failed)
+    failed = jnp.where((failed == 0) & (w.i0 != w.i0c), 5, failed)
     ncont = jnp.maximum(jnp.sum(contact), 1)
-    diag = jnp.stack([
+    W1, V1 = w.W1, w.V1
+    return jnp.stack([
         W1, V1, c_dt / dt, T_act, moment, gamma1,
         jnp.where(jnp.any(contact), cl - xc1, 0.0), jnp.where(jnp.any(contact), cr - xc1, 0.0),
         jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick) / ncont,
         nres.iterations.astype(float), tres.iterations.astype(float), nres.error, tres.error,
-        stored, jnp.max(jnp.where(contact, model.C * P1 + zn1, 0.0)), failed.astype(float),
+        stored, jnp.max(jnp.where(contact, en1w, 0.0)), failed.astype(float),
     ])
-    put = lambda full, w: jax.lax.dynamic_update_slice(full, w, (i0c,))
-    return State(zn=put(y.zn, zn1), zt=put(y.zt, zt1), P=put(jnp.zeros_like(y.P), P1),
-                 q=put(jnp.zeros_like(y.q), q1), xc=xc1, gamma=gamma1, diag=diag, energy=energy)
+
+
+def step(model: Model, t0, t1, y: State) -> State:
+    """Advance the state from t0 to t1 [s] (module docstring): place the window,
+    solve the normal and tangential problems (swept to a fixed point in the coupled
+    mode), advance the layer, book the energy, record the diagnostics."""
+    dt = t1 - t0
+    w = place_window(model, t0, t1, y)
+    shift = lambda a: _shift(a, (w.xc1 - y.xc) / model.dx)
+    Gq0 = model.G @ w.q0  # the explicit part of the slip, the same in every sweep
+    c_prev = y.diag[_D["c"]]
+
+    def solve_pair(q_est, P_warm, q_warm, c_warm):
+        """Normal problem with the shear estimate q_est, then the stick/slip problem."""
+        nres, An, h = normal_solve(model, w, dt, y, q_est, P_warm)
+        tres, At, r, dB, bound = tangential_solve(model, w, t0, t1, y, nres.P, Gq0, q_warm, c_warm)
+        return nres, tres, r, dB, bound, h
+
+    out = solve_pair(shift(w.q0), shift(w.P0), shift(w.q0), c_prev * dt)
+    if model.coupled:
+        # fixed point between the two problems (|beta| < 1: a contraction in practice)
+        # (each sweep starts both solvers from the step's own warm starts: restarting the
+        # box CG from a converged solution can stop short, see docs/transient.md)
+        def body(i, carry):
+            return solve_pair(carry[1].q, shift(w.P0), shift(w.q0), c_prev * dt)
+
+        out = jax.lax.fori_loop(0, COUPLING_SWEEPS, body, out)
+    nres, tres, r, dB, bound, h = out
+    P1, q1, c_dt = nres.P, tres.q, tres.c
+    ct = model.shear.compliance(dt)
+    Atq1 = model.G @ q1 + ct * q1
+    S = c_dt + r - Atq1
+
+    lay = advance_layer(model, w, dt, y, P1, q1)
+    dE, stored, gamma1 = energy_increments(model, w, dt, y, lay, nres, P1, q1, Atq1, S, dB, c_dt, h)
+    en1w = jax.lax.dynamic_slice(lay.en, (w.i0c,), (model.n_win,))
+    diag = diagnostics(model, w, dt, nres, tres, P1, q1, en1w, c_dt, bound, gamma1, stored)
+    return State(zn=model.normal.viscous_displacement(lay.en, lay.Pf),
+                 zt=model.shear.viscous_displacement(lay.et, lay.qf),
+                 P=lay.Pf, q=lay.qf, xc=w.xc1, gamma=gamma1, diag=diag, energy=y.energy + dE,
+                 en=lay.en, et=lay.et, Sn=lay.Sn, St=lay.St)
 
 
 class ContactStep(diffrax.AbstractSolver):
@@ -317,7 +430,7 @@ class ContactStep(diffrax.AbstractSolver):
     interpolation_cls = diffrax.LocalLinearInterpolation
 
     def order(self, terms):
-        return 2 if self.model.theta == 0.5 else 1
+        return 1 if self.model.normal.rule == "backward_euler" else 2
 
     def init(self, terms, t0, t1, y0, args):
         return None

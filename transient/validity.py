@@ -111,7 +111,9 @@ def check_scaled(scenario) -> list[str]:
             f"{pr.radius_m:.3g} m give the scaled peak load W = 2w/(pi R E*) = {W:.3g} for "
             f"w = {scenario.peak_load:.3g} N/m; it must be a finite float > 0 (use moduli and "
             "loads in a physical range)")
-    for k, v in pr.rates().items():
+    from .layer import layer_rates  # a general law: its Maxwell-like stand-ins
+
+    for k, v in layer_rates(pr).items():
         if not (math.isfinite(v) and v >= 0):
             unit = "" if k in ("C", "C1") else " 1/s"
             raise ValueError(
@@ -210,9 +212,13 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     """
     from steady import solve_normal
 
+    from .layer import creep_compliance, layer_rates
+
     pr = scenario.problem
     R, Fs = pr.radius_m, pr.force_scale_N_per_m
-    rates = pr.rates()
+    rates = layer_rates(pr)
+    law_n = pr.scaled_layer()[0] if pr.layer is not None else None
+    J = lambda t: (rates["C"] + rates["k_n"] * t if pr.is_maxwell else creep_compliance(law_n, t))
     x0_m = float(model.x0) * R
     check_size(scenario, disc)
     check_grid(scenario.position_range_m, x0_m, disc.dx_m, disc.n_grid, disc.n_win)
@@ -255,7 +261,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     W_pk, V_pk = scenario.peak_load / Fs, scenario.peak_speed
     v3 = 0.0
     where = ""
-    if V_pk > 0 and (rates["C"] > 0 or rates["k_n"] > 0):
+    if V_pk > 0 and pr.is_maxwell and (rates["C"] > 0 or rates["k_n"] > 0):
         try:
             sol = solve_normal(rates["k_n"] * R / V_pk, rates["C"], W_pk)
             v3, where = sol.delta_max * R, f"steady rolling at {_fmt(V_pk)} m/s"
@@ -264,7 +270,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     from .model import _rest_time_s
 
     rest = _rest_time_s(scenario.time_s, scenario.velocity_m_per_s)
-    C_rest = rates["C"] + rates["k_n"] * rest
+    C_rest = J(rest)
     if C_rest > 0 and (rest > 0 or V_pk == 0):
         a_w = ref.winkler_half_width(C_rest, W_pk)
         v3_rest = 0.5 * a_w * a_w * R
@@ -276,7 +282,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
                    f"the thickness h = {_fmt(h)} m (> {STRAIN_MAX:g}); the linear layer "
                    "(eq. 1.7) assumes small strain")
 
-    if rates["k_n"] > 0:
+    if J(scenario.t_end) > J(0.0):  # the layer creeps
         from .model import _creep_half_width
 
         a_est = disc.a_est_m
@@ -284,7 +290,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
         try:
             a_dw = _creep_half_width(pr, W_pk, dwell, True) * R
         except RuntimeError:  # steady.solve_normal: no convergence
-            a_dw = ref.winkler_half_width(rates["C"] + rates["k_n"] * dwell, W_pk) * R
+            a_dw = ref.winkler_half_width(J(dwell), W_pk) * R
         half_win = 0.5 * disc.n_win * dx
         if a_dw > half_win:
             out.append(f"the contact may outgrow the active window: a base point stays under "
