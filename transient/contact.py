@@ -98,8 +98,13 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         rt = rt - _masked_mean(rt, S)
         den = jnp.sum(jnp.where(S, rt * t, 0.0))
         alpha = jnp.where(den > 0, jnp.sum(jnp.where(S, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
-        Pn = jnp.where(S, P - alpha * t, 0.0)
-        Pn = jnp.maximum(Pn, 0.0)
+        Pn = jnp.maximum(jnp.where(S, P - alpha * t, 0.0), 0.0)
+        # a conjugate step that clips every cell to zero (seen with a stiff, nearly
+        # diagonal A) would "converge" on P = 0: take the Jacobi-scaled steepest step
+        # instead (it keeps the sum over the contact set, so it cannot collapse) and
+        # restart the conjugation
+        collapsed = ~jnp.any(Pn > 0)
+        Pn = jnp.where(collapsed, jnp.maximum(jnp.where(S, P - g / diag, 0.0), 0.0), Pn)
         overlap = (Pn == 0.0) & (g < 0.0)
         any_ol = jnp.any(overlap)
         step = jnp.where(alpha > 0, alpha, 1.0 / diag)
@@ -107,7 +112,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         s = dx * jnp.sum(Pn)
         Pn = Pn * (Wpos / jnp.where(s > 0, s, 1.0))
         err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
-        return Pn, t, Gn, jnp.where(any_ol, 0.0, 1.0), it + 1, err
+        return Pn, t, Gn, jnp.where(any_ol | collapsed, 0.0, 1.0), it + 1, err
 
     def cond(state):
         *_, it, err = state
