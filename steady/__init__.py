@@ -11,6 +11,7 @@ from . import reference
 from .shear import (PressureProfile, ShearSolution, hertz_profile, rigid_profile,
                     solve_shear, solve_shear_simplified)
 from .normal import DEFAULT_N, NormalSolution, solve_normal
+from .layer_normal import LayerNormalSolution, solve_layer_normal
 
 __all__ = [
     "Elastic",
@@ -27,6 +28,8 @@ __all__ = [
     "NormalSolution",
     "solve_normal",
     "DEFAULT_N",
+    "LayerNormalSolution",
+    "solve_layer_normal",
     "PressureProfile",
     "ShearSolution",
     "hertz_profile",
