@@ -28,7 +28,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from transient_cases import E, E_STAR, H, NU, R, load_of, toml_value
@@ -76,29 +75,42 @@ class Rolling:
         return self.M / self.W
 
 
+def _moments(law: Law, v: float, b: float, a: float):
+    """(int P dx, int x P dx) over [-a, b], in closed form: with E = exp(-(a+b)/l),
+    int exp(-(b-x)/l) dx = l (1 - E), int x exp(-(b-x)/l) dx = l b - l^2 + (l a + l^2) E."""
+    W = law.e_inf * (b * b * (a + b) / 2 - (b**3 + a**3) / 6) + law.visc * v * (b * b - a * a) / 2
+    M = (law.e_inf * (b * b * (b * b - a * a) / 4 - (b**4 - a**4) / 8)
+         + law.visc * v * (b**3 + a**3) / 3)
+    for e, tau in zip(law.e, law.tau):
+        ell = v * tau
+        one_m_E = -math.expm1(-(a + b) / ell)
+        E = 1.0 - one_m_E
+        W += e * ell * ((b * b - a * a) / 2 + ell * (a + b) - (b + ell) * ell * one_m_E)
+        J1 = ell * b - ell * ell + (ell * a + ell * ell) * E
+        M += e * ell * ((b**3 + a**3) / 3 + ell * (b * b - a * a) / 2 - (b + ell) * J1)
+    return W, M
+
+
 def rigid_rolling(law: Law, v: float, W: float) -> Rolling:
     """The steady rigid rolling contact at load W (module docstring)."""
 
     def trailing(b):
         f = lambda a: float(rigid_pressure(-a, law, v, b))
+        if f(1e-12 * b) <= 0:
+            return 0.0
         hi = b
         while f(hi) > 0:
             hi *= 2
-        return brentq(f, 1e-12 * b, hi, xtol=1e-15 * b, rtol=1e-15) if f(1e-12 * b) > 0 else 0.0
+        return brentq(f, 1e-12 * b, hi, xtol=1e-15 * b, rtol=1e-15)
 
-    def load(b):
-        a = trailing(b)
-        return quad(lambda x: float(rigid_pressure(x, law, v, b)), -a, b, epsabs=0, epsrel=1e-13,
-                    limit=200)[0]
-
+    load = lambda b: _moments(law, v, b, trailing(b))[0]
     lo, hi = 1e-6, 1e-3
     while load(hi) < W:
         hi *= 2
     b = brentq(lambda b: load(b) - W, lo, hi, xtol=1e-16, rtol=1e-14)
     a = trailing(b)
-    M = quad(lambda x: x * float(rigid_pressure(x, law, v, b)), -a, b, epsabs=0, epsrel=1e-13,
-             limit=200)[0]
-    return Rolling(b=b, a=a, W=load(b), M=M)
+    Wb, M = _moments(law, v, b, a)
+    return Rolling(b=b, a=a, W=Wb, M=M)
 
 
 def layer_scale_Pa() -> float:

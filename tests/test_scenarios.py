@@ -38,7 +38,8 @@ def runs():
 
 
 def test_bundled_set_is_complete():
-    want = {"start-up", "braking", "sliding", "reversal", "reciprocating", "fig2", "fig3", "fig4"}
+    want = {"start-up", "braking", "sliding", "reversal", "reciprocating", "fig2", "fig3", "fig4",
+            "rubber-roll"}
     assert want <= set(NAMES), f"missing scenarios: {want - set(NAMES)}"
     for name in NAMES:
         text = (SCENARIOS / f"{name}.toml").read_text()
@@ -63,6 +64,8 @@ def test_scenario_runs_to_end(runs, name):
     assert abs(s["position_m"][-1] - scn.travel_m) <= bound, \
         f"{name}: X_c(end) {s['position_m'][-1]:.9g} m vs {scn.travel_m:.9g} m (bound {bound:.2g} m)"
     lay = scn.problem.layer
+    if not scn.problem.is_maxwell:  # a general law: its own test (test_rubber_roll_...)
+        return
     zn = res.fields["dashpot_normal_m"][-1]
     w_int = float(np.sum(0.5 * (scn.normal_load_N_per_m[1:] + scn.normal_load_N_per_m[:-1])
                          * np.diff(scn.time_s)))
@@ -200,3 +203,31 @@ def test_figure_runs_land_on_steady(runs, name):
     assert v["pressure_L2_rel"] < 0.02, rep.table()
     if "delta_abs" in v:  # force control: creepage vs steady.solve_shear (0 for free rolling)
         assert abs(v["delta_abs"]) <= 0.05 * abs(v["delta_steady"]), rep.table()
+
+
+def test_rubber_roll_creeps_to_equilibrium_rolls_skids_and_recovers(runs):
+    """The rubber cover (a solid, four branches): at rest the contact creeps to the
+    static one with the equilibrium compliance and stays (steady.solve_normal, K = 0,
+    C = 1/e_inf: the elastic bodies included); rolling reaches a steady rolling friction
+    > 0; the skid has Q = mu w; after unloading the dent heals (a Maxwell layer would keep
+    it)."""
+    scn, res = runs("rubber-roll")
+    s = res.series
+    t = s["time_s"]
+    p = scn.problem
+    e_inf = p.scaled_layer()[0].e_inf
+    W = scn.peak_load / p.force_scale_N_per_m
+    D_eq = solve_normal(0.0, 1.0 / e_inf, W).D
+    dwell = (t > 0.09) & (t < 0.11)
+    half = 0.5 * (s["contact_right_m"][dwell] - s["contact_left_m"][dwell]) / p.radius_m
+    np.testing.assert_allclose(half, D_eq, rtol=0.01)
+    rolling = (t > 0.5) & (t < 0.72)
+    mu_R = s["rolling_friction_coefficient"][rolling]
+    assert np.all(mu_R > 0.005) and np.ptp(mu_R) < 0.01 * np.mean(mu_R), (mu_R.min(), mu_R.max())
+    skid = (t > 0.752) & (t < 0.79)
+    Q, w = s["tangential_force_N_per_m"][skid], s["normal_load_N_per_m"][skid]
+    np.testing.assert_allclose(Q, p.friction_coefficient * w, rtol=1e-8)
+    ft = res.field_time_s
+    v3 = res.fields["dashpot_normal_m"]  # p = 0 after unloading: the layer's displacement
+    i_un = int(np.searchsorted(ft, 0.86))
+    assert v3[-1].max() < 0.01 * v3[i_un].max(), (v3[-1].max(), v3[i_un].max())

@@ -61,6 +61,10 @@ def _reference_groups(scn):
     w = float(m["normal_load_N_per_m"]) or scn.peak_load
     if V == 0:
         V = 1.0  # a static run: K, K1 are then per (m/s); documented in docs/formats.md
+    if not scn.problem.is_maxwell:  # a general layer law has no K, C, K1, C1 (issue 9)
+        p, nan = scn.problem, float("nan")
+        return dict(K=nan, C=nan, W=w / p.force_scale_N_per_m, K1=nan, C1=nan, beta=p.beta,
+                    mu=p.friction_coefficient, V_ref_m_per_s=V, w_ref_N_per_m=w)
     g = scn.problem.groups(velocity_m_per_s=V, normal_load_N_per_m=w)
     return dict(K=g.K, C=g.C, W=g.W, K1=g.K1, C1=g.C1, beta=g.beta, mu=g.mu,
                 V_ref_m_per_s=V, w_ref_N_per_m=w)

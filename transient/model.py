@@ -59,12 +59,15 @@ def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> f
     means what it says); the Hertz/Winkler estimate at rest or if the solve fails.
     A general law (not the paper's Maxwell element): the static contact with the
     creep compliance J over the passage time 2 D R/V (a fixed point, a few sweeps
-    from the instantaneous compliance; an estimate for sizing)."""
+    from the instantaneous compliance; an estimate for sizing); at rest, a solid's
+    equilibrium contact (compliance 1/e_inf), a fluid's instantaneous one."""
     from steady import solve_normal
 
     if not problem.is_maxwell:
         n = problem.scaled_layer()[0]
         D = estimate_half_width(problem, W)
+        if V == 0 and n.e_inf > 0:  # a solid at rest: its steady state is the equilibrium
+            return _static_half_width(problem, W, 1.0 / n.e_inf, elastic)
         if V > 0:
             for _ in range(4):
                 J = creep_compliance(n, 2 * D * problem.radius_m / V)

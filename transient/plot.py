@@ -108,6 +108,8 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
         return None
     scen = parse_scenario(run.scenario_text, source="run file scenario_toml")
     prob = scen.problem
+    if not prob.is_maxwell:  # no steady overlay for a general layer law yet (issue 9)
+        return None
     g = prob.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
     R, ps = prob.radius_m, prob.stress_scale_Pa
     sign = 1.0 if V > 0 else -1.0        # mirror for rolling in -X
