@@ -428,7 +428,8 @@ def creep_spectrum(law) -> dict:
     the fastest pole with a parallel dashpot: "a small root solve"), lam_k = -1/s_k,
     j_k = -1/(s_k Q'(s_k)). Fluid (e_inf = 0): Q = s R(s), rate = 1/eta_0 with
     eta_0 = R(0) = sum e_i tau_i + visc, J_inf = sum e_i tau_i^2/eta_0^2 and a term per
-    root of R, j_k = -1/(s_k^2 R'(s_k)). Kelvin-Voigt: J = (1 - exp(-e t/visc))/e.
+    root of R, j_k = -1/(s_k^2 R'(s_k)). Kelvin-Voigt: J = (1 - exp(-e t/visc))/e; a pure
+    parallel dashpot: J = t/visc.
     """
     from scipy.optimize import brentq
 
@@ -441,6 +442,8 @@ def creep_spectrum(law) -> dict:
     else:
         f = lambda s: e_inf + float(np.sum(e * s / (s + 1.0 / tau))) + visc * s  # Q(s)
         fp = lambda s: float(np.sum(e * (1.0 / tau) / (s + 1.0 / tau) ** 2)) + visc
+    if fluid and e.size == 0:                            # a pure parallel dashpot: u = t/visc
+        return dict(J_inf=0.0, rate=1.0 / visc, j=np.zeros(0), lam=np.zeros(0))
     if not fluid and e.size == 0:
         if visc == 0:
             return dict(J_inf=1.0 / e_inf, rate=0.0, j=np.zeros(0), lam=np.zeros(0))
@@ -473,13 +476,14 @@ def creep_compliance(law, t_s):
     """Creep compliance J(t) of the scaled law (`ScaledProny`) at times t >= 0 [s]:
     the compression u (= v3/R) under a unit step of P at t = 0 (docs/layers.md 3),
     from `creep_spectrum`. J(0) = 1/(e_inf + sum e_i) without a parallel dashpot
-    (glassy), 0 with one; J(inf) = 1/e_inf for a solid."""
+    (glassy), 0 with one; J(inf) = 1/e_inf for a solid. J >= 0: the sum's round-off
+    below 0 at t = 0 (with a dashpot, J(0) = J_inf - sum j_k = 0) is clipped."""
     sp = creep_spectrum(law)
     t = np.asarray(t_s, dtype=float)
     J = sp["J_inf"] + sp["rate"] * t
     for jk, lk in zip(sp["j"], sp["lam"]):
         J = J - jk * np.exp(-t / lk)
-    return J
+    return np.maximum(J, 0.0)
 
 
 def rest_creep_half_width(law, W: float, t_s):
