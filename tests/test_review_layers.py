@@ -224,3 +224,40 @@ def test_compliant_kelvin_voigt_layer_approaches_the_rigid_closed_form():
     assert s.x_leading == pytest.approx(r.b, rel=1e-2)
     assert s.x_trailing == pytest.approx(-r.a, rel=1e-2)
     assert s.mu_R == pytest.approx(r.mu_R, rel=1e-2)
+
+
+# --- shear with a parallel dashpot (J(0) = 0): odd-even oscillation of q in stick --------
+# With J(0) = 0 the stick condition collocated at the cell midpoints has no dq/dx term,
+# so piecewise-linear q has an odd-even null mode; q(1) = 0 at the inlet (P = 0 there)
+# cannot meet the stick value kappa delta (the law's inlet jump), and the mismatch rings
+# through the stick zone. Measured (rigid, V/R = 1/s, delta = 1e-3, n = 400): a pure
+# dashpot (kappa = 1e-4) gives q = 0, 2e-7, 0, 2e-7, ... (exact: kappa delta = 1e-7
+# everywhere in stick; T, the integral, is right); Kelvin-Voigt (e_inf = 1, visc 1e-4)
+# alternates by +-1.6e-7 over the last nodes before the inlet. The Maxwell path with
+# C1 = 0, K1 > 0 gives the same checkerboard (same discretisation).
+
+@pytest.fixture(scope="module")
+def rigid_rubber_pressure():
+    rubber = ScaledProny(5.0, (4.0, 8.0, 20.0, 60.0), (1e-2, 1e-3, 1e-4, 1e-5), 0.0)
+    return solve_layer_normal(rubber, 1.0, W=1e-4, elastic=False)
+
+
+@pytest.mark.xfail(strict=True, reason="shear: odd-even oscillation of q in stick for a "
+                   "shear law with J(0) = 0 (parallel dashpot)")
+def test_pure_dashpot_shear_stick_is_uniform(rigid_rubber_pressure):
+    from steady.shear import solve_shear
+    law, dl = ScaledProny(0.0, (), (), 1e-4), 1e-3
+    s = solve_shear(rigid_rubber_pressure, law=law, V_over_R_per_s=1.0, mu=1.0, delta=dl,
+                    elastic=False, n=400)
+    mid = np.abs(s.xi) < 0.9                     # well inside the stick zone
+    assert np.max(np.abs(s.q[mid] / (1.0 * law.visc * dl) - 1)) < 1e-2
+
+
+@pytest.mark.xfail(strict=True, reason="shear: odd-even oscillation of q in stick for a "
+                   "shear law with J(0) = 0 (parallel dashpot)")
+def test_kelvin_voigt_shear_has_no_odd_even_oscillation(rigid_rubber_pressure):
+    from steady.shear import solve_shear
+    s = solve_shear(rigid_rubber_pressure, law=ScaledProny(1.0, (), (), 1e-4),
+                    V_over_R_per_s=1.0, mu=1.0, delta=1e-3, elastic=False, n=400)
+    dq = np.diff(s.q[s.xi > 0.5])
+    assert np.sum(np.diff(np.sign(dq)) != 0) <= 2     # q smooth up to the inlet slip zone
