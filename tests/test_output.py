@@ -144,9 +144,19 @@ def test_overwrite_refused_unless_asked(tmp_path):
         write(p, 1)
     assert isinstance(RunExistsError("x"), ValueError)  # the CLI turns it into exit 2
     assert_run_equals(read_run(p), 1)
+    # an overwrite that wrote nothing leaves the finished file as it was (issue 13.1)
     RunWriter(p, scenario_text=TOML, version="0", groups={}, x_m=[0.0, 1.0],
               overwrite=True).close(complete=False)
-    assert len(read_run(p).time_s) == 0
+    assert_run_equals(read_run(p), 1) and read_run(p).complete
+    assert sorted(os.listdir(tmp_path)) == ["run.h5"]  # no temporary or lock file left
+    # one that wrote rows replaces it, complete or not
+    w = RunWriter(p, scenario_text=TOML, version="0", groups={}, x_m=[0.0, 1.0], overwrite=True)
+    w.append_series({"time_s": np.array([0.5])})
+    assert read_run(p).complete  # the old file until the new one is closed or checkpointed
+    w.close(complete=False)
+    r = read_run(p)
+    assert len(r.time_s) == 1 and not r.complete
+    assert sorted(os.listdir(tmp_path)) == ["run.h5"]
 
 
 def test_resume_truncates_to_checkpoint_and_continues_identically(tmp_path):

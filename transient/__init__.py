@@ -9,16 +9,14 @@ Modules: `scenario` (TOML input, validation), `kernels` (influence operators),
 diffrax solver), `runner` (chunked runs: `simulate`), `output` (HDF5), `check` (vs steady),
 `cli` (the `viscoroll` command). The JAX-based names are imported on first use, so
 that reading scenarios and files does not start JAX.
+
+Importing the package changes nothing global: no environment variable, no JAX
+setting. `configure_jax` does, explicitly; the CLI calls it before JAX is imported,
+and `build_model`, `simulate` and `run_to_file` call it.
 """
 
 import os
 from importlib import import_module
-
-# Runtime checks inside equinox/diffrax report by NaN instead of a host callback, so
-# that the compiled chunk has no callbacks and JAX's persistent compilation cache can
-# keep it between runs (transient.model); a NaN in a step stops the run with a
-# SimulationError (transient.stepper's NaN check). A user's own setting wins.
-os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 from .output import FIELDS, SERIES, Run, RunExistsError, RunWriter, read_run
 from .scenario import Numerics, Output, Scenario, ScenarioError, load_scenario, parse_scenario
@@ -31,6 +29,8 @@ except Exception:  # not installed (running from a checkout)
     __version__ = "0.1.0"
 
 _LAZY = {
+    "run_to_file": "runner", "RunFileResult": "runner", "RunInterrupted": "runner",
+    "estimate_run": "runner", "RunEstimate": "runner",
     "simulate": "runner", "RunResult": "runner", "SimulationError": "runner",
     "build_model": "model", "Model": "model", "Discretisation": "model",
     "State": "stepper", "step": "stepper", "ContactStep": "stepper", "run_chunk": "stepper",
@@ -41,8 +41,43 @@ _LAZY = {
 __all__ = [
     "FIELDS", "SERIES", "Run", "RunExistsError", "RunWriter", "read_run",
     "Numerics", "Output", "Scenario", "ScenarioError", "load_scenario", "parse_scenario",
-    *_LAZY, "__version__",
+    *_LAZY, "__version__", "configure_jax",
 ]
+
+
+def configure_jax(*, compilation_cache: bool = True) -> None:
+    """Set JAX up for the simulator (idempotent):
+
+    - ``jax_enable_x64``: float64 throughout (the solvers' tolerances need it);
+    - ``EQX_ON_ERROR=nan`` unless the user set it: runtime checks inside equinox and
+      diffrax report by NaN instead of a host callback, so that a compiled chunk has
+      no callback and the persistent cache can keep it (a NaN in a step stops the run
+      with a `SimulationError`). Equinox reads it when it is first imported: call this
+      before importing `transient.model` & co. to have it (the CLI does);
+    - JAX's persistent compilation cache in ``VISCOROLL_JAX_CACHE`` (default
+      ``~/.cache/viscoroll/jax``; "off" disables it): compilation is most of what a
+      short run waits for. ``compilation_cache=False`` leaves JAX's setting as it is.
+    """
+    os.environ.setdefault("EQX_ON_ERROR", "nan")
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    if not compilation_cache or "jax_compilation_cache_dir" in _CONFIGURED:
+        return
+    _CONFIGURED.add("jax_compilation_cache_dir")
+    folder = os.environ.get("VISCOROLL_JAX_CACHE",
+                            os.path.join(os.path.expanduser("~"), ".cache", "viscoroll", "jax"))
+    if folder.lower() in ("", "0", "off", "none"):
+        return
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:
+        return
+    jax.config.update("jax_compilation_cache_dir", folder)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+_CONFIGURED: set = set()
 
 
 def __getattr__(name):

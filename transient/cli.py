@@ -39,11 +39,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="scenario file (TOML; see docs/formats.md)")
     r.add_argument("--out", help="output HDF5 file (required unless --dry-run)")
     r.add_argument("--dry-run", action="store_true",
-                   help="validate, print the discretisation and the warnings; run nothing")
+                   help="validate, print the discretisation, the estimated steps, wall time, "
+                   "file size and peak memory, and the warnings; run nothing")
     g = r.add_mutually_exclusive_group()
     g.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     g.add_argument("--resume", action="store_true", help="continue an interrupted run from its last checkpoint")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--force", action="store_true",
+                   help="run even when the estimated file size or memory exceeds what this "
+                   "machine has free (see --dry-run)")
     r.set_defaults(func=_cmd_run)
 
     c = sub.add_parser("check", help="compare a run's steady end state with the steady solution")
@@ -51,19 +55,6 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=_cmd_check)
     return parser
-
-
-def _reference_groups(scn):
-    """Groups at the run's reference state: the final speed (or the peak speed when
-    it ends at rest) and the final load (or the peak load)."""
-    m = scn.motion_at(scn.t_end)
-    V = abs(float(m["velocity_m_per_s"])) or scn.peak_speed
-    w = float(m["normal_load_N_per_m"]) or scn.peak_load
-    if V == 0:
-        V = 1.0  # a static run: K, K1 are then per (m/s); documented in docs/formats.md
-    g = scn.problem.groups(velocity_m_per_s=V, normal_load_N_per_m=w)
-    return dict(K=g.K, C=g.C, W=g.W, K1=g.K1, C1=g.C1, beta=g.beta, mu=g.mu,
-                V_ref_m_per_s=V, w_ref_N_per_m=w)
 
 
 def _describe(scn, disc) -> str:
@@ -76,13 +67,17 @@ def _describe(scn, disc) -> str:
 
 
 def _cmd_run(args) -> int:
-    """`viscoroll run`: validate (exit 2 on bad input, warnings on stderr), then run,
-    resume (--resume) or only describe (--dry-run); exit 3 when a step fails (every
+    """`viscoroll run`: validate (exit 2 on bad input, warnings on stderr), estimate
+    (steps, wall time, file size, peak memory; exit 2 when it would not fit the
+    machine, unless --force), then run, resume (--resume) or only describe
+    (--dry-run) via `transient.runner.run_to_file`; exit 3 when a step fails (every
     step before it stays in the file, marked incomplete), 130 on Ctrl-C."""
-    from . import __version__
-    from .check import check_result
+    import os
+
+    from . import configure_jax
+
+    configure_jax()  # before JAX and equinox are imported: x64, EQX_ON_ERROR, cache
     from .model import build_model
-    from .output import RunWriter
     from .scenario import ScenarioError, load_scenario
     from .validity import check_scaled, check_size, validity_warnings
 
@@ -102,48 +97,42 @@ def _cmd_run(args) -> int:
                          "numerics.cells_per_contact, window_contact_widths)") from None
     for w in (*scn.warnings, *scaled_warnings, *validity_warnings(scn, model, disc)):
         print(f"viscoroll run: warning: {w}", file=sys.stderr)
+    from .runner import RunInterrupted, SimulationError, estimate_run, fit_problems, run_to_file
+
+    est = estimate_run(scn, disc)
+    folder = os.path.dirname(os.path.abspath(args.out or "."))
+    problems = fit_problems(est, folder) if os.path.isdir(folder) else []
     if args.dry_run:
         print(_describe(scn, disc))
+        print(est.describe())
+        for p in problems:
+            print(f"viscoroll run: warning: {p}", file=sys.stderr)
         return 0
-    from .runner import SimulationError, simulate
-
-    resume = None
-    if args.resume:
-        writer, state, step, _t = RunWriter.resume(args.out, scenario_text=scn.text)
-        resume = (state, step)
-    else:
-        writer = RunWriter(args.out, scenario_text=scn.text, version=__version__,
-                           groups=_reference_groups(scn), x_m=model.x_grid * scn.problem.radius_m,
-                           attrs=dict(dx_m=disc.dx_m, dt_s=disc.dt_s, n_steps=disc.n_steps,
-                                      n_window=disc.n_win, reference_length_m=disc.reference_length_m),
-                           overwrite=args.overwrite)
+    if problems and not args.force:
+        exc = ValueError("; ".join(problems))
+        exc.problems = problems
+        raise exc
     try:
-        result = simulate(scn, writer=writer, progress=not args.quiet, resume=resume)
-    except (SimulationError, ValueError) as exc:
-        # ValueError here: the writer refused a row (NaN/inf); nothing of it was written
-        writer.close(complete=False)
+        res = run_to_file(scn, args.out, resume=args.resume, overwrite=args.overwrite,
+                          progress=not args.quiet, built=(model, disc))
+    except SimulationError as exc:
         print(f"viscoroll run: error: {exc}; the history before the failed step is kept in "
               f"{args.out} (marked incomplete)", file=sys.stderr)
         return 3
-    except KeyboardInterrupt:
-        hint = ("resume with --resume" if writer.has_checkpoint
+    except RunInterrupted as exc:
+        hint = ("resume with --resume" if exc.has_checkpoint
                 else "no checkpoint was written yet: start again with --overwrite")
-        writer.close(complete=False)
         print(f"viscoroll run: interrupted; {hint} (data in {args.out})", file=sys.stderr)
         return 130
-    writer.close(complete=True)
-    print(f"wrote {args.out}: {result.disc.n_steps} steps of {result.disc.dt_s:.4g} s, "
-          f"{result.disc.n_grid} cells of {result.disc.dx_m * 1e6:.4g} um "
-          f"(window {result.disc.n_win}), {result.wall_s:.1f} s wall "
-          f"({result.compile_s:.1f} s first chunk incl. compilation)")
-    if resume is None:
-        try:
-            rep = check_result(scn, result)
-        except ValueError as exc:
-            print(f"no steady comparison: {exc}")
-        else:
-            print("steady state vs `steady` (end of the last constant stretch):")
-            print(rep.table())
+    print(f"wrote {args.out}: {res.disc.n_steps} steps of {res.disc.dt_s:.4g} s, "
+          f"{res.disc.n_grid} cells of {res.disc.dx_m * 1e6:.4g} um "
+          f"(window {res.disc.n_win}), {res.wall_s:.1f} s wall "
+          f"({res.compile_s:.1f} s first chunk incl. compilation)")
+    if res.check is not None:
+        print("steady state vs `steady` (end of the last constant stretch):")
+        print(res.check.table())
+    elif res.resumed_at_step is None and res.check_note:
+        print(f"no steady comparison: {res.check_note}")
     return 0
 
 

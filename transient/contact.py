@@ -63,7 +63,7 @@ class TangentialResult(NamedTuple):
 
 
 def _masked_mean(x, mask):
-    m = jnp.sum(mask)
+    m = jnp.sum(mask, dtype=x.dtype)
     return jnp.where(m > 0, jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(m, 1), 0.0)
 
 
@@ -141,7 +141,7 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
 
     def restore_force(q, free):
         # shift the free cells uniformly so that dx sum q = T (then clip)
-        nf = jnp.sum(free)
+        nf = jnp.sum(free, dtype=q.dtype)
         e = (T / dx - jnp.sum(q)) / jnp.maximum(nf, 1)
         return jnp.clip(jnp.where(free, q + e, q), lo, hi)
 

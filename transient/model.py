@@ -26,29 +26,6 @@ from steady import reference as ref
 from .kernels import default_reference_length, log_kernel_matrix
 from .scenario import Scenario
 
-jax.config.update("jax_enable_x64", True)
-
-
-def _configure_compilation_cache() -> None:
-    """Keep compiled steps on disk between runs (JAX's persistent compilation cache):
-    compilation is most of what a short run waits for. VISCOROLL_JAX_CACHE sets the
-    folder; "off" disables it."""
-    import os
-
-    folder = os.environ.get("VISCOROLL_JAX_CACHE",
-                            os.path.join(os.path.expanduser("~"), ".cache", "viscoroll", "jax"))
-    if folder.lower() in ("", "0", "off", "none"):
-        return
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError:
-        return
-    jax.config.update("jax_compilation_cache_dir", folder)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-
-
-_configure_compilation_cache()
-
 __all__ = ["Model", "Discretisation", "build_model", "estimate_half_width"]
 
 
@@ -174,6 +151,9 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     bodies on the layer, the setting of paper eq. 2.5; a reference mode, not a
     scenario key). Returns the model and a `Discretisation` summary.
     """
+    from . import configure_jax
+
+    configure_jax()  # float64 arrays below
     problem, numerics = scenario.problem, scenario.numerics
     R = problem.radius_m
     Fs = problem.force_scale_N_per_m

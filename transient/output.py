@@ -25,11 +25,25 @@ incomplete file trusts only those committed rows. The file is written with HDF5'
 default (earliest) file format, whose superblock has no "open for writing" flag, so
 a file left by a killed writer opens without h5clear. NaN or inf is never written:
 appends are checked before anything is written. This module is numpy/h5py only.
+
+One writer per file (issue 13.1): a writer (new run or resume) first takes an
+exclusive lock on the sidecar ``.<name>.lock`` in the file's folder (``flock``: the
+operating system drops it when the process dies, SIGKILL included); a second writer
+is refused with `RunBusyError` before it touches the file. Replacing an existing
+file (``overwrite=True``) writes a temporary ``.<name>.new`` in the same folder and
+renames it over the old file (atomic on one file system) at its first checkpoint or
+when it is closed, so that a run killed before it holds anything resumable leaves the
+old file as it was.
+
+Fields are stored chunked and compressed (gzip with byte shuffle, readable by every
+HDF5/netCDF-4 reader): the cells away from the contact hold zeros, so the file grows
+with what the fields carry rather than with the grid.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import fcntl
 import os
 from dataclasses import dataclass
 from typing import Mapping
@@ -43,6 +57,7 @@ __all__ = [
     "RunWriter",
     "Run",
     "RunExistsError",
+    "RunBusyError",
     "read_run",
 ]
 
@@ -112,6 +127,10 @@ _SCALES = {
 _RESERVED = {"scenario_toml", "viscoroll_version", "complete", "series_rows",
              "field_rows", "format", "format_version", "created_utc"}
 _SERIES_CHUNK = 4096
+# One snapshot per chunk: a compressed chunk that is rewritten (grown row by row) can be
+# left corrupt by a kill mid-write, taking flushed rows with it (seen in the SIGKILL
+# tests); a chunk written once cannot.
+_FIELD_COMPRESSION = dict(compression="gzip", compression_opts=1, shuffle=True)
 _CKPT, _CKPT_NEW = "checkpoint", "checkpoint_new"
 
 
@@ -119,10 +138,64 @@ class RunExistsError(FileExistsError, ValueError):
     """The run file exists and neither overwrite nor resume was asked for."""
 
 
+class NonFiniteError(ValueError):
+    """An append held NaN or inf; nothing of it was written."""
+
+
+class RunBusyError(ValueError):
+    """Another process is writing (or resuming) the run file."""
+
+
+def _sidecar(path: str, suffix: str) -> str:
+    folder, name = os.path.split(os.path.abspath(path))
+    return os.path.join(folder, f".{name}.{suffix}")
+
+
+def _lock(path: str):
+    """Take the exclusive writer's lock of run file `path`; returns (fd, lock path).
+
+    Raises `RunBusyError` when another process holds it, ValueError when the lock
+    cannot be created (the folder is missing or not writable)."""
+    lock = _sidecar(path, "lock")
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot write the run file there "
+                             f"({exc.strerror or type(exc).__name__})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            finally:
+                os.close(fd)
+            raise RunBusyError(f"{path}: another process (pid {pid}) is writing this run file; "
+                               "wait for it to finish or choose another --out") from None
+        # the previous holder may have removed the lock file between our open and flock
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(lock))
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, str(os.getpid()).encode(), 0)
+            return fd, lock
+        os.close(fd)
+
+
+def _unlock(fd: int, lock: str) -> None:
+    try:
+        os.unlink(lock)  # while holding it: a waiting writer sees a new inode and retries
+    except OSError:
+        pass
+    os.close(fd)
+
+
 def _finite_check(kind: str, name: str, a: np.ndarray, row0: int) -> None:
     if a.dtype.kind == "f" and a.size and not np.all(np.isfinite(a)):
         flat = np.argmax(~np.isfinite(a).reshape(a.shape[0] if a.ndim else 1, -1).all(axis=1))
-        raise ValueError(f"{kind} {name!r}: non-finite value at row {row0 + int(flat)} "
+        raise NonFiniteError(f"{kind} {name!r}: non-finite value at row {row0 + int(flat)} "
                          f"(row {int(flat)} of this append); nothing was written")
 
 
@@ -173,9 +246,6 @@ class RunWriter:
         path = os.fspath(path)
         if os.path.isdir(path):
             raise ValueError(f"{path}: is a folder; --out names the run file to write (e.g. {path}/run.h5)")
-        if os.path.exists(path) and not overwrite:
-            raise RunExistsError(f"{path}: run file exists; pass --overwrite to replace "
-                                 "it or --resume to continue it")
         x = np.asarray(x_m, dtype=np.float64)
         if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)) or np.any(np.diff(x) <= 0):
             raise ValueError("x_m: must be a 1-D, finite, strictly increasing grid of "
@@ -184,7 +254,17 @@ class RunWriter:
         clash = sorted(k for k in extra if k in _RESERVED or k.startswith("groups_"))
         if clash:
             raise ValueError(f"attrs: reserved attribute names {clash}")
-        f = h5py.File(path, "w", track_order=True)
+        lock = _lock(path)  # before anything looks at or touches the file
+        try:
+            if os.path.exists(path) and not overwrite:
+                raise RunExistsError(f"{path}: run file exists; pass --overwrite to replace "
+                                     "it or --resume to continue it")
+            # never truncate an existing file: write beside it, rename over it later
+            target = _sidecar(path, "new") if os.path.lexists(path) else path
+            f = h5py.File(target, "w", track_order=True)
+        except BaseException:
+            _unlock(*lock)
+            raise
         try:
             a = f.attrs
             a["format"] = FORMAT
@@ -211,10 +291,15 @@ class RunWriter:
             f.flush()
         except BaseException:
             f.close()
+            if target != path:
+                os.unlink(target)
+            _unlock(*lock)
             raise
-        self._init_open(f, path)
+        self._init_open(f, path, lock, pending=target if target != path else None)
 
-    def _init_open(self, f: h5py.File, path: str) -> None:
+    def _init_open(self, f: h5py.File, path: str, lock, pending: str | None = None) -> None:
+        self._lock = lock
+        self._pending = pending  # the temporary file to rename over `path`, or None
         self._f = f
         self._ds: dict[str, h5py.Dataset] = {}  # handles: a group lookup costs ~0.1 ms
         self.path = path
@@ -311,12 +396,12 @@ class RunWriter:
         self._times("field_time_s", t, self._d("field_time_s")[n0 - 1] if n0 else None)
         if self._fields is None:
             self._fields = sorted(names)
-            rows = max(1, min(64, 65536 // self.n_grid))
             for n in self._fields:
                 units, dtype, desc = FIELDS[n]
                 d = self._f.create_dataset(n, shape=(0, self.n_grid),
                                            maxshape=(None, self.n_grid), dtype=dtype,
-                                           chunks=(rows, self.n_grid), track_times=False)
+                                           chunks=(1, self.n_grid), track_times=False,
+                                           **_FIELD_COMPRESSION)
                 d.attrs["units"], d.attrs["description"] = units, desc
                 d.dims[0].attach_scale(self._f["field_time_s"])
                 d.dims[1].attach_scale(self._f["x_m"])
@@ -366,6 +451,13 @@ class RunWriter:
             del f[_CKPT]
         f.move(_CKPT_NEW, _CKPT)
         f.flush()
+        self._commit()
+
+    def _commit(self) -> None:
+        """Rename the temporary file of an overwrite over the old file (once)."""
+        if self._pending is not None:
+            os.replace(self._pending, self.path)  # the open handle follows the inode
+            self._pending = None
 
     def flush(self) -> None:
         """Make everything appended so far durable: data first, then the row counts."""
@@ -375,13 +467,26 @@ class RunWriter:
         self._f.flush()
 
     def close(self, complete: bool) -> None:
-        """Flush and close; ``complete=True`` marks a finished run. Idempotent."""
-        if not self._f.id.valid:
+        """Flush and close; ``complete=True`` marks a finished run. Idempotent.
+
+        An overwrite that wrote nothing (no series row) leaves the old file in place;
+        otherwise its file now replaces the old one. Releases the writer's lock."""
+        if self._lock is None:
             return
-        self.flush()
-        if complete:
-            self._f.attrs["complete"] = np.bool_(True)
-        self._f.close()
+        try:
+            if self._f.id.valid:
+                self.flush()
+                if complete:
+                    self._f.attrs["complete"] = np.bool_(True)
+                empty = self.series_rows == 0 and not complete
+                self._f.close()
+                if self._pending is not None and empty:
+                    os.unlink(self._pending)
+                    self._pending = None
+                self._commit()
+        finally:
+            _unlock(*self._lock)
+            self._lock = None
 
     def __enter__(self) -> "RunWriter":
         return self
@@ -401,9 +506,19 @@ class RunWriter:
         scenario mismatch or a file that is not a run file.
         """
         path = os.fspath(path)
+        lock = _lock(path)
+        try:
+            w = cls._resume_locked(path, scenario_text, lock)
+        except BaseException:
+            _unlock(*lock)
+            raise
+        return w
+
+    @classmethod
+    def _resume_locked(cls, path: str, scenario_text: str | None, lock):
         try:
             f = h5py.File(path, "r+")
-        except OSError as exc:
+        except (OSError, FileNotFoundError) as exc:
             raise ValueError(f"{path}: cannot open the run file to resume: {exc}") from None
         try:
             if f.attrs.get("format") != FORMAT:
@@ -435,7 +550,7 @@ class RunWriter:
                 # inconsistent ("record is not in B-tree"): rebuild the file from its
                 # valid rows and checkpoint instead of editing it in place
                 f.close()
-                return cls._rebuild(path, ns, nf, state, step, t)
+                return cls._rebuild(path, ns, nf, state, step, t, lock)
             for n in list(f):
                 if n in SERIES:
                     f[n].resize((ns,))
@@ -447,12 +562,12 @@ class RunWriter:
             f.close()
             raise
         w = cls.__new__(cls)
-        w._init_open(f, path)
+        w._init_open(f, path, lock)
         w.flush()
         return w, state, step, t
 
     @classmethod
-    def _rebuild(cls, path: str, ns: int, nf: int, state: dict, step: int, t: float):
+    def _rebuild(cls, path: str, ns: int, nf: int, state: dict, step: int, t: float, lock):
         """Write a fresh copy of `path` holding its first ns series rows, nf field rows
         and the given checkpoint, replace `path` with it, and reopen it for writing."""
         with h5py.File(path, "r") as f:
@@ -473,10 +588,11 @@ class RunWriter:
             w.append_fields(ftime, fields)
         w.write_checkpoint(step, t, state)
         w._f.close()
+        _unlock(*w._lock)
         os.replace(tmp, path)
         f = h5py.File(path, "r+")
         w = cls.__new__(cls)
-        w._init_open(f, path)
+        w._init_open(f, path, lock)
         return w, state, step, t
 
 

@@ -20,9 +20,14 @@ from .model import Discretisation, Model, build_model
 from .scenario import Scenario
 from .stepper import DIAG_NAMES, ENERGY_NAMES, FAIL_MESSAGES, State, initial_state, run_chunk
 
-__all__ = ["RunResult", "SimulationError", "simulate", "series_si", "fields_si", "STATE_KEYS"]
+__all__ = ["RunResult", "SimulationError", "simulate", "series_si", "fields_si", "STATE_KEYS",
+           "run_to_file", "RunFileResult", "RunInterrupted", "reference_groups", "estimate_run",
+           "RunEstimate", "fit_problems", "cadence"]
 
 STATE_KEYS = State._fields
+_SERIES_NAMES = ("time_s", "position_m", "velocity_m_per_s", "slip_velocity_m_per_s",
+                 "omega_R_m_per_s", "normal_load_N_per_m", "tangential_force_N_per_m",
+                 "moment_N", "contact_left_m", "contact_right_m")
 
 
 class SimulationError(RuntimeError):
@@ -142,25 +147,14 @@ class _Progress:
             sys.stderr.write("\n")
 
 
-def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic: bool = True,
-             resume: tuple | None = None, stop_after_steps: int | None = None) -> RunResult:
-    """Run a scenario from a virgin, unloaded layer to its end time.
+def cadence(out, dt: float, n_total: int) -> tuple[int, int, int]:
+    """(chunk, snap_every, field_every) in steps for output settings `out` and step dt [s].
 
-    writer: an `transient.output.RunWriter` (or None): series appended and flushed
-    after every chunk, fields at the output cadence, a checkpoint per chunk.
-    resume: (state dict, step) from a checkpoint, to continue a run.
-    elastic: False switches off the bodies' elasticity (reference mode, eq. 2.5).
-    stop_after_steps: stop (cleanly) after this many steps (tests, benchmarks).
-    Raises `SimulationError` when a step fails (after writing what came before).
-    """
-    model, disc = build_model(scenario, elastic=elastic)
-    dt, n_total = disc.dt_s, disc.n_steps
-    out = scenario.output
-    # fields every `field_every` steps. Chunks of chunk_steps >= field_every hold a
-    # multiple of field_every steps, snapshots inside (snap_every = field_every); shorter
-    # chunks keep chunk_steps (a flush and checkpoint each: a run with rare snapshots
-    # must not go unsaved for long), snapshots at chunk ends (snap_every = chunk) with
-    # field_every rounded to a multiple of the chunk.
+    Fields every `field_every` steps. Chunks of chunk_steps >= field_every hold a
+    multiple of field_every steps, snapshots inside (snap_every = field_every); shorter
+    chunks keep chunk_steps (a flush and checkpoint each: a run with rare snapshots
+    must not go unsaved for long), snapshots at chunk ends (snap_every = chunk) with
+    field_every rounded to a multiple of the chunk."""
     field_every = max(1, int(round(out.field_interval_s / dt)))
     if out.chunk_steps >= field_every:
         chunk = field_every * max(1, round(out.chunk_steps / field_every))
@@ -169,6 +163,33 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         chunk = snap_every = out.chunk_steps
         field_every = chunk * max(1, round(field_every / chunk))
     chunk = min(chunk, snap_every * math.ceil(n_total / snap_every))
+    return chunk, snap_every, field_every
+
+
+def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic: bool = True,
+             resume: tuple | None = None, stop_after_steps: int | None = None,
+             keep: bool = True, built: tuple | None = None) -> RunResult:
+    """Run a scenario from a virgin, unloaded layer to its end time.
+
+    writer: an `transient.output.RunWriter` (or None): series appended and flushed
+    after every chunk, fields at the output cadence, a checkpoint per chunk.
+    resume: (state dict, step) from a checkpoint, to continue a run.
+    elastic: False switches off the bodies' elasticity (reference mode, eq. 2.5).
+    stop_after_steps: stop (cleanly) after this many steps (tests, benchmarks).
+    keep: hold the series and field snapshots in memory (``RunResult.series``,
+    ``.fields``); False (with a writer) streams them to the file only, so that the
+    memory does not grow with the run's length (the result's dicts are then empty).
+    built: the (model, disc) of `build_model(scenario, elastic=elastic)`, if built.
+    Sets JAX up for the run (`transient.configure_jax`).
+    Raises `SimulationError` when a step fails (after writing what came before).
+    """
+    from . import configure_jax
+
+    configure_jax()
+    model, disc = built if built is not None else build_model(scenario, elastic=elastic)
+    dt, n_total = disc.dt_s, disc.n_steps
+    out = scenario.output
+    chunk, snap_every, field_every = cadence(out, dt, n_total)
     if resume is not None:
         y = _state_from_numpy(resume[0])
         done = int(resume[1])
@@ -184,8 +205,10 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     compile_s = 0.0
     f8 = jnp.float64
     t_stop = jnp.asarray(n_total * dt, f8)
+    if not keep and writer is None:
+        raise ValueError("keep=False needs a writer (the results would be lost)")
     if done == 0:
-        _append_fields(writer, ftimes, fields, 0.0, fields_si(scenario, y))
+        _append_fields(writer, ftimes, fields, 0.0, fields_si(scenario, y), keep)
     while done < n_total:
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
@@ -205,7 +228,8 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
             good, bad_name = bad
             si = {kk: v[:good] for kk, v in si.items()}
         for name, v in si.items():
-            series.setdefault(name, []).append(v)
+            if keep:
+                series.setdefault(name, []).append(v)
         if writer is not None and good > 0:
             writer.append_series(si)
         # field snapshots inside the chunk (at its every snap_every-th step)
@@ -215,7 +239,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
             snap = State(zn=rawf["zn"][j], zt=rawf["zt"][j], P=rawf["P"][j], q=rawf["q"][j],
                          xc=None, gamma=None, diag=None, energy=None)
             _append_fields(writer, ftimes, fields, t0 + (j + 1) * snap_every * dt,
-                           fields_si(scenario, snap))
+                           fields_si(scenario, snap), keep)
         if bad is not None:  # before any failed step (those rows are not in si)
             if writer is not None:
                 writer.flush()
@@ -241,7 +265,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         y = y_new
         done += k
         if done == n_total and done % field_every:
-            _append_fields(writer, ftimes, fields, t1, fields_si(scenario, y))
+            _append_fields(writer, ftimes, fields, t1, fields_si(scenario, y), keep)
         if writer is not None:
             if out.checkpoint:
                 writer.write_checkpoint(done, t1, _state_to_numpy(y))
@@ -253,6 +277,242 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     return RunResult(series=cat, field_time_s=np.asarray(ftimes),
                      fields={k: np.stack(v) for k, v in fields.items()}, x_m=x_m, final=y,
                      model=model, disc=disc, wall_s=wall, compile_s=compile_s)
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during `run_to_file`: the file was flushed, closed and left incomplete.
+    ``path``; ``has_checkpoint``: whether ``resume=True`` can continue it."""
+
+    def __init__(self, path: str, has_checkpoint: bool):
+        super().__init__(path)
+        self.path, self.has_checkpoint = path, has_checkpoint
+
+
+@dataclass
+class RunFileResult:
+    """What `run_to_file` did: the file, the discretisation, timings [s], the step a
+    resumed run started from (None for a new run) and the comparison of the steady
+    end state with `steady` (a `transient.check.CheckReport`, or None with the reason
+    in ``check_note``)."""
+
+    path: str
+    disc: Discretisation
+    wall_s: float
+    compile_s: float
+    resumed_at_step: int | None = None
+    check: object | None = None
+    check_note: str | None = None
+
+
+def reference_groups(scenario: Scenario) -> dict:
+    """Groups at the run's reference state (stored as the file's ``groups_*``): the
+    final speed (or the peak speed when it ends at rest) and the final load (or the
+    peak load); a static run uses V = 1 m/s (K, K1 per m/s, docs/formats.md)."""
+    m = scenario.motion_at(scenario.t_end)
+    V = abs(float(m["velocity_m_per_s"])) or scenario.peak_speed
+    w = float(m["normal_load_N_per_m"]) or scenario.peak_load
+    if V == 0:
+        V = 1.0
+    g = scenario.problem.groups(velocity_m_per_s=V, normal_load_N_per_m=w)
+    return dict(K=g.K, C=g.C, W=g.W, K1=g.K1, C1=g.C1, beta=g.beta, mu=g.mu,
+                V_ref_m_per_s=V, w_ref_N_per_m=w)
+
+
+def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bool = False,
+                progress: bool = False, check: bool = True, built: tuple | None = None
+                ) -> RunFileResult:
+    """Run a scenario into a run file (what `viscoroll run` does), in bounded memory.
+
+    path: the HDF5 file (docs/formats.md). resume: continue the incomplete file at
+    its last checkpoint; overwrite: replace an existing file (atomically: the old
+    file stays until the new one holds a checkpoint, `transient.output`); neither:
+    an existing file is refused (`RunExistsError`). Another process writing the
+    same file: `RunBusyError` (a ValueError). progress: a progress bar on stderr.
+    check: compare the steady end state with `steady` (new runs only), read back
+    from the file (one snapshot, the series' last rows). built: (model, disc) if the
+    caller built them already. The series and fields go to the file chunk by chunk
+    and are not kept (`simulate(keep=False)`).
+
+    Raises `SimulationError` after closing the file marked incomplete (every step
+    before the failed one is in it), `RunInterrupted` on Ctrl-C (likewise).
+    """
+    from . import __version__, configure_jax
+    from .output import NonFiniteError, RunWriter
+
+    configure_jax()
+    path = str(path)
+    model, disc = built if built is not None else build_model(scenario)
+    start = None
+    if resume:
+        writer, state, step, _t = RunWriter.resume(path, scenario_text=scenario.text)
+        start = (state, step)
+    else:
+        writer = RunWriter(path, scenario_text=scenario.text, version=__version__,
+                           groups=reference_groups(scenario),
+                           x_m=model.x_grid * scenario.problem.radius_m,
+                           attrs=dict(dx_m=disc.dx_m, dt_s=disc.dt_s, n_steps=disc.n_steps,
+                                      n_window=disc.n_win,
+                                      reference_length_m=disc.reference_length_m),
+                           overwrite=overwrite)
+    try:
+        result = simulate(scenario, writer=writer, progress=progress, resume=start, keep=False,
+                          built=(model, disc))
+    except KeyboardInterrupt:
+        has = writer.has_checkpoint
+        writer.close(complete=False)
+        raise RunInterrupted(path, has) from None
+    except NonFiniteError as exc:  # the writer refused a row: nothing of it was written
+        writer.close(complete=False)
+        raise SimulationError(str(exc)) from exc
+    except BaseException:
+        writer.close(complete=False)
+        raise
+    writer.close(complete=True)
+    done = RunFileResult(path=path, disc=disc, wall_s=result.wall_s, compile_s=result.compile_s,
+                         resumed_at_step=None if start is None else int(start[1]))
+    if check and start is None:
+        try:
+            done.check = _check_file(scenario, path)
+        except ValueError as exc:
+            done.check_note = str(exc)
+    return done
+
+
+def _check_file(scenario: Scenario, path: str):
+    """`transient.check.check_result` on the run file, reading only what it compares:
+    the series from shortly before the last snapshot of the last steady stretch to its
+    end, and that snapshot (h5py reads the one row it indexes)."""
+    import h5py
+
+    from .check import check_result, last_steady_stretch
+
+    t0, t1 = last_steady_stretch(scenario)
+    with h5py.File(path, "r") as f:
+        ft = f["field_time_s"][()]
+        tt = f["time_s"]
+        fi = int(np.searchsorted(ft, t1 * (1 + 1e-12) + 1e-15, side="right")) - 1
+        n = tt.shape[0]
+        hi = min(n, int(np.searchsorted(tt[()], t1 * (1 + 1e-12) + 1e-15, side="right")))
+        lo = 0 if fi < 0 else max(0, min(hi - 8, int(np.searchsorted(tt[()], ft[fi])) - 2))
+        series = {k: f[k][lo:n] for k in f if k in _SERIES_NAMES}
+        view = RunResult(series=series, field_time_s=ft, x_m=f["x_m"][()],
+                         fields={k: f[k] for k in ("pressure_Pa", "dashpot_normal_m") if k in f},
+                         final=None, model=None, disc=None)
+        return check_result(scenario, view)
+
+
+@dataclass(frozen=True)
+class RunEstimate:
+    """What a run will take, before it runs (`estimate_run`; `viscoroll run --dry-run`).
+
+    n_steps, n_snapshots (field snapshots, the initial one included), n_chunks;
+    wall_s: estimated wall time [s] (compilation included; this machine's costs);
+    file_bytes: estimated file size (fields compressed: the cells away from the
+    contact and the travel hold zeros); file_bytes_max: without compression;
+    peak_memory_bytes: estimated peak resident memory of the process."""
+
+    n_steps: int
+    n_snapshots: int
+    n_chunks: int
+    wall_s: float
+    file_bytes: float
+    file_bytes_max: float
+    peak_memory_bytes: float
+
+    def describe(self) -> str:
+        """One line, SI with binary prefixes."""
+        return (f"{self.n_steps} steps in {self.n_chunks} chunks, {self.n_snapshots} field "
+                f"snapshots; estimated wall time {self.wall_s:.3g} s, file "
+                f"{_bytes(self.file_bytes)} (at most {_bytes(self.file_bytes_max)} "
+                f"uncompressed), peak memory {_bytes(self.peak_memory_bytes)}")
+
+
+def _bytes(b: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if b < 1024 or unit == "TiB":
+            return f"{b:.3g} {unit}"
+        b /= 1024
+    return f"{b:.3g} TiB"  # pragma: no cover
+
+
+# Cost model of a run on a 2-core x86 machine (benchmarks/bench_run.py measures it):
+# a process with JAX loaded and one chunk compiled; the time per step grows with the
+# window (dense (n_win, n_win) products in the contact iterations); a chunk's and a
+# snapshot's fixed costs (transfer, SI conversion, HDF5 writes); compilation.
+_BASE_RSS = 450e6          # [B]
+_STEP_S = (3.0e-5, 1.0e-8)  # [s] per step: a + b n_win^2
+_CHUNK_S = 2.0e-3          # [s] per chunk
+_SNAP_S = 5.0e-5           # [s] per snapshot, plus its bytes at _WRITE_BPS
+_WRITE_BPS = 200e6         # [B/s] compressing and writing field data
+_COMPILE_S = 6.0           # [s] compiling a chunk (a persistent-cache hit: about 1 s)
+_SERIES_BYTES = 8 * (len(DIAG_NAMES) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
+
+
+def estimate_run(scenario: Scenario, disc: Discretisation) -> RunEstimate:
+    """Steps, wall time, file size and peak memory of `run_to_file` for a scenario
+    discretised as `disc` (`build_model`'s summary); a model of this machine's costs,
+    good to a factor of about 2 (benchmarks/README.md)."""
+    from .output import FIELDS, SERIES
+
+    n = disc.n_steps
+    chunk, snap_every, field_every = cadence(scenario.output, disc.dt_s, n)
+    n_chunks = math.ceil(n / chunk)
+    n_snap = 1 + n // field_every + (1 if n % field_every else 0)
+    lo, hi = scenario.position_range_m
+    travel = min(disc.n_grid, int((hi - lo) / disc.dx_m) + disc.n_win)  # cells the layer creeps on
+    n_f8 = sum(1 for v in FIELDS.values() if v[1] == "f8")
+    row_bytes = sum(np.dtype(v[1]).itemsize for v in FIELDS.values()) * disc.n_grid
+    series_bytes = n * sum(np.dtype(v[1]).itemsize for v in SERIES.values())
+    # compressed: the contact fields (pressure, shear, stick) over the window, the
+    # dashpot fields over the travel; ~300 B of chunk index and header per dataset row
+    packed = 8 * (2 * disc.n_win + (n_f8 - 2) * travel) + disc.n_win + 300 * len(FIELDS)
+    file_bytes = 1e5 + series_bytes + n_snap * min(packed, row_bytes)
+    file_max = 1e5 + series_bytes + n_snap * row_bytes
+    wall = (_COMPILE_S + n * (_STEP_S[0] + _STEP_S[1] * disc.n_win ** 2) + n_chunks * _CHUNK_S
+            + n_snap * (_SNAP_S + row_bytes / _WRITE_BPS))
+    per_chunk = chunk * (_SERIES_BYTES + 8 * len(SERIES)) * 3 \
+        + (chunk // snap_every) * 4 * 8 * disc.n_grid * 2
+    memory = (_BASE_RSS + 4 * 8 * disc.n_win ** 2 + 12 * 8 * disc.n_grid + per_chunk
+              + 2 * row_bytes)
+    return RunEstimate(n_steps=n, n_snapshots=n_snap, n_chunks=n_chunks, wall_s=wall,
+                       file_bytes=file_bytes, file_bytes_max=file_max, peak_memory_bytes=memory)
+
+
+def fit_problems(estimate: RunEstimate, folder: str) -> list[str]:
+    """The reasons a run would not fit this machine: its file against the free space
+    of `folder`, its memory against the available memory; each names the setting to
+    change. Empty when it fits."""
+    import shutil
+
+    problems = []
+    try:
+        free = shutil.disk_usage(folder or ".").free
+    except OSError:
+        free = None
+    if free is not None and estimate.file_bytes > 0.9 * free:
+        problems.append(
+            f"the run file would take about {_bytes(estimate.file_bytes)}, more than the "
+            f"{_bytes(free)} free in {folder or '.'}: raise output.field_interval_s (fewer field "
+            "snapshots) or shorten the run, or pass --force to go ahead")
+    avail = _available_memory()
+    if avail is not None and estimate.peak_memory_bytes > 0.9 * avail:
+        problems.append(
+            f"the run would need about {_bytes(estimate.peak_memory_bytes)} of memory, more than "
+            f"the {_bytes(avail)} available: lower output.chunk_steps or numerics.cells_per_contact "
+            "(or window_contact_widths), or pass --force to go ahead")
+    return problems
+
+
+def _available_memory() -> float | None:
+    """MemAvailable of /proc/meminfo [B], or None where there is none."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
 
 
 # Likely cause and remedy of a non-converged per-step solve (failure codes 1, 2).
@@ -269,9 +529,10 @@ def _first_nonfinite(si: dict):
     return min(rows) if rows else None
 
 
-def _append_fields(writer, ftimes, fields, t, snap):
-    ftimes.append(t)
-    for k, v in snap.items():
-        fields.setdefault(k, []).append(v)
+def _append_fields(writer, ftimes, fields, t, snap, keep=True):
+    if keep:
+        ftimes.append(t)
+        for k, v in snap.items():
+            fields.setdefault(k, []).append(v)
     if writer is not None:
         writer.append_fields(np.array([t]), {k: v[None, :] for k, v in snap.items()})

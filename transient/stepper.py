@@ -54,8 +54,6 @@ from .contact import solve_normal_lcp, solve_tangential_box
 from .kernels import beta_operator
 from .model import Model
 
-jax.config.update("jax_enable_x64", True)
-
 __all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "DIAG_NAMES", "FAIL_MESSAGES"]
 
 # Per-step diagnostics carried in the state (scaled units; converted in `simulate`).
@@ -188,7 +186,7 @@ def step(model: Model, t0, t1, y: State) -> State:
     mid = 0.5 * (y.diag[_D["contact_left"]] + y.diag[_D["contact_right"]])
     i0 = jnp.round((xc1 + mid - model.x0) / dx).astype(jnp.int32) - n // 2
     i0c = jnp.clip(i0, 0, model.n_grid - n)
-    xw = model.x0 + dx * (i0c + jnp.arange(n))
+    xw = model.x0 + dx * (i0c + jnp.arange(n, dtype=jnp.int32)).astype(jnp.float64)
     win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
     P0, q0, zn0, zt0 = win(y.P), win(y.q), win(y.zn), win(y.zt)
     shift = lambda a: _shift(a, (xc1 - y.xc) / dx)
@@ -294,11 +292,11 @@ def step(model: Model, t0, t1, y: State) -> State:
     bad = ~(jnp.all(jnp.isfinite(P1)) & jnp.all(jnp.isfinite(q1)) & jnp.isfinite(c_dt))
     failed = jnp.where(bad, 4, failed)
     failed = jnp.where((failed == 0) & (i0 != i0c), 5, failed)
-    ncont = jnp.maximum(jnp.sum(contact), 1)
+    ncont = jnp.maximum(jnp.sum(contact, dtype=jnp.float64), 1.0)
     diag = jnp.stack([
         W1, V1, c_dt / dt, T_act, moment, gamma1,
         jnp.where(jnp.any(contact), cl - xc1, 0.0), jnp.where(jnp.any(contact), cr - xc1, 0.0),
-        jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick) / ncont,
+        jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick, dtype=jnp.float64) / ncont,
         nres.iterations.astype(float), tres.iterations.astype(float), nres.error, tres.error,
         stored, jnp.max(jnp.where(contact, model.C * P1 + zn1, 0.0)), failed.astype(float),
     ])
@@ -357,7 +355,7 @@ def run_chunk(model: Model, y0: State, t0, dt, t_stop, n_steps: int, field_every
     n_grid)) at every field_every-th step. A failing step stops the chunk (a diffrax
     Event) with its failure code in diag.
     """
-    ts = t0 + dt * jnp.arange(n_steps + 1)
+    ts = t0 + dt * jnp.arange(n_steps + 1, dtype=jnp.float64)
     fts = ts[field_every::field_every]  # the same floats as the step times (within [t0, t1])
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: y),

@@ -1,0 +1,191 @@
+"""`run_to_file` and the run file's safety against other processes (issues 10.5, 11.3,
+13.1): one writer per file, a finished file never destroyed, fields streamed and
+compressed, the dry run's estimates, and the run refused when it would not fit."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from transient.check import check_run
+from transient.cli import main
+from transient.output import FIELDS, RunBusyError, RunWriter, read_run
+from transient.scenario import parse_scenario
+from transient_cases import scenario_text
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# ~20000 steps of ~1 ms, a checkpoint every 100: several seconds of stepping, longer
+# than a second process takes to start and reach its writer
+TEXT = scenario_text(
+    time_s=[0.0, 0.005, 20.0], load_W=[0.0, 1e-5, 1e-5], velocity=[0.1, 0.1, 0.1],
+    tangential=[0.0, 0.0, 0.3], C=0.1, K=10.0, C1=0.26, K1=26.0, V_ref=0.1,
+    numerics=dict(cells_per_contact=12, cells_per_step=1.0),
+    output=dict(chunk_steps=100, field_interval_s=1.0))
+
+
+def _cli(*args, **kw):
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.Popen([sys.executable, "-m", "transient.cli", *args], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def _wait_for(path: Path, proc, timeout=300.0):
+    t0 = time.monotonic()
+    while not path.exists():
+        assert proc.poll() is None, f"the run ended first: {proc.communicate()}"
+        assert time.monotonic() - t0 < timeout, "the writer never started"
+        time.sleep(0.02)
+
+
+def _contents(path: Path) -> dict:
+    out = {}
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda n, o: out.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset) else None)
+        out["attrs"] = {k: v for k, v in f.attrs.items()}
+    return out
+
+
+def test_second_writer_is_refused_and_a_finished_file_survives_another_run(tmp_path):
+    """Two real processes on one file (issue 13.1): the second, started while the first
+    writes, exits 2 with one line and touches nothing; a later --overwrite killed before
+    its first checkpoint leaves the finished file byte for byte as it was."""
+    scn = tmp_path / "s.toml"
+    scn.write_text(TEXT)
+    out = tmp_path / "same.h5"
+    lock = tmp_path / ".same.h5.lock"
+    first = _cli("run", str(scn), "--out", str(out), "--overwrite", "--quiet")
+    try:
+        _wait_for(lock, first)
+        second = _cli("run", str(scn), "--out", str(out), "--overwrite", "--quiet")
+        o2, e2 = second.communicate(timeout=300)
+        assert second.returncode == 2, (o2, e2)
+        lines = e2.strip().splitlines()
+        assert len([ln for ln in lines if "error" in ln]) == 1, e2
+        assert "another process" in lines[-1] and str(out) in lines[-1]
+        assert f"pid {first.pid}" in lines[-1]
+        assert first.poll() is None, "the first run ended before the second was refused"
+        o1, e1 = first.communicate(timeout=600)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert first.returncode == 0, e1
+    assert f"wrote {out}" in o1
+    run = read_run(out)
+    assert run.complete and run.time_s.size > 19000
+    before = out.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml", "same.h5"]
+
+    # a third run replacing it, killed as soon as it holds the lock (still compiling:
+    # no checkpoint yet): the finished file is untouched
+    third = _cli("run", str(scn), "--out", str(out), "--overwrite", "--quiet")
+    try:
+        _wait_for(lock, third)
+        time.sleep(0.2)
+    finally:
+        os.kill(third.pid, signal.SIGKILL)
+        third.communicate()
+    assert out.read_bytes() == before
+    assert read_run(out).complete
+    # its leftovers (a stale lock and temporary file) do not stop the next writer
+    w = RunWriter(out, scenario_text="x", version="0", groups={}, x_m=[0.0, 1.0], overwrite=True)
+    with pytest.raises(RunBusyError, match="another process"):
+        RunWriter(out, scenario_text="x", version="0", groups={}, x_m=[0.0, 1.0], overwrite=True)
+    with pytest.raises(RunBusyError):
+        RunWriter.resume(out)
+    w.close(complete=False)
+    assert out.read_bytes() == before  # it wrote nothing: the old file stays
+
+
+@pytest.fixture(scope="module")
+def streamed(tmp_path_factory):
+    """One run through run_to_file (fields streamed, not kept) and the same run kept in
+    memory by simulate, for comparison."""
+    from transient.runner import run_to_file, simulate
+
+    d = tmp_path_factory.mktemp("streamed")
+    text = scenario_text(
+        time_s=[0.0, 0.005, 0.6], load_W=[0.0, 1e-5, 1e-5], velocity=[0.1, 0.1, 0.1],
+        tangential=[0.0, 0.3, 0.3], C=0.1, K=10.0, C1=0.26, K1=26.0, V_ref=0.1,
+        numerics=dict(cells_per_contact=12, cells_per_step=1.0),
+        output=dict(chunk_steps=100, field_interval_s=0.05))
+    scn = parse_scenario(text, source="s.toml")
+    res = run_to_file(scn, d / "r.h5")
+    return scn, res, d / "r.h5", simulate(scn)
+
+
+def test_run_to_file_streams_what_simulate_keeps(streamed):
+    scn, res, path, mem = streamed
+    run = read_run(path)
+    assert run.complete and res.resumed_at_step is None
+    np.testing.assert_array_equal(run.time_s, mem.series["time_s"])
+    for k, v in run.series.items():
+        np.testing.assert_array_equal(v, mem.series[k], err_msg=k)
+    np.testing.assert_array_equal(run.field_time_s, mem.field_time_s)
+    assert set(run.fields) == set(FIELDS)
+    for k, v in run.fields.items():
+        np.testing.assert_array_equal(v, mem.fields[k].astype(v.dtype), err_msg=k)
+    # the check read back from the file (one snapshot, the last rows) is check_run's
+    assert res.check is not None and res.check.values == check_run(path).values
+
+
+def test_fields_are_compressed_and_open_with_xarray(streamed):
+    xr = pytest.importorskip("xarray")
+    _, _, path, mem = streamed
+    with h5py.File(path, "r") as f:
+        for k in FIELDS:
+            assert f[k].compression == "gzip" and f[k].chunks == (1, f["x_m"].shape[0]), k
+        raw = sum(f[k].size * f[k].dtype.itemsize for k in FIELDS)
+        stored = sum(f[k].id.get_storage_size() for k in FIELDS)
+    assert stored < raw / 3, (stored, raw)  # zeros away from the contact and the travel
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        np.testing.assert_array_equal(ds["pressure_Pa"].values, mem.fields["pressure_Pa"])
+        assert ds["pressure_Pa"].dims == ("field_time_s", "x_m")
+
+
+def test_simulate_without_keeping_needs_a_writer(streamed):
+    from transient.runner import simulate
+
+    with pytest.raises(ValueError, match="writer"):
+        simulate(streamed[0], keep=False)
+
+
+def test_dry_run_prints_the_estimates(tmp_path, capsys):
+    scn = tmp_path / "s.toml"
+    scn.write_text(TEXT)
+    assert main(["run", str(scn), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    from transient.model import build_model
+    from transient.runner import estimate_run
+
+    s = parse_scenario(TEXT, source=str(scn))
+    est = estimate_run(s, build_model(s)[1])
+    assert f"{est.n_steps} steps" in out and "estimated wall time" in out
+    assert "file" in out and "peak memory" in out
+    assert est.n_snapshots == 21  # t = 0 and every 1 s to 20 s
+    assert 0 < est.file_bytes <= est.file_bytes_max
+
+
+def test_a_run_too_big_for_the_disk_is_refused_unless_forced(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    scn = tmp_path / "s.toml"
+    scn.write_text(TEXT)
+    out = tmp_path / "r.h5"
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage",
+                        lambda p: real(p)._replace(free=1000))  # a nearly full disk
+    assert main(["run", str(scn), "--out", str(out), "--quiet"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ": error: " in ln]
+    assert len(err) == 1 and "output.field_interval_s" in err[0] and "--force" in err[0]
+    assert not out.exists()
+    assert main(["run", str(scn), "--dry-run"]) == 0  # the dry run says so, and passes
+    assert "output.field_interval_s" in capsys.readouterr().err
