@@ -1,0 +1,66 @@
+"""The numpy transcription of the step in benchmarks/ (`benchmarks/numpy_step.py`,
+used to time the step's parts) against the JAX step it copies (issue 12.7): the same
+states, step by step, on a force-controlled and a creepage-controlled rolling case with
+a visco-elastic layer and friction, so that the copy cannot drift unnoticed."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from transient.model import build_model
+from transient.scenario import parse_scenario
+from transient.stepper import DIAG_NAMES, initial_state, step
+from transient_cases import scenario_text
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import numpy_step  # noqa: E402
+
+N_STEPS = 60
+CASES = {
+    # load ramp, then a tangential force rising into partial slip
+    "force": dict(tangential=[0.0, 0.0, 0.6]),
+    # load ramp while rolling with a creepage (V - omega R = 2e-4 m/s)
+    "creepage": dict(slip=[0.0, 2e-4, 2e-4]),
+}
+
+
+@pytest.fixture(scope="module")
+def jit_step():
+    return eqx.filter_jit(step)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_numpy_step_follows_the_jax_step(case, jit_step):
+    text = scenario_text(time_s=[0.0, 0.002, 0.006], load_W=[0.0, 1e-5, 1e-5],
+                         velocity=[0.1, 0.1, 0.1], C=0.1, K=10.0, C1=0.26, K1=26.0, V_ref=0.1,
+                         numerics=dict(cells_per_contact=24, cells_per_step=1.0),
+                         **CASES[case])
+    model, disc = build_model(parse_scenario(text, source=case))
+    nm = numpy_step.numpy_model(model)
+    yj = initial_state(model)
+    yn = numpy_step.to_numpy_state(yj)
+    dt = disc.dt_s
+    itn = DIAG_NAMES.index("iterations_normal")
+    contact_steps = 0
+    for i in range(N_STEPS):
+        # times as float64 arrays: traced, one compilation (a Python float would be static)
+        yj = jit_step(model, jnp.asarray(i * dt), jnp.asarray((i + 1) * dt), yj)
+        yn, _ = numpy_step.step(nm, i * dt, (i + 1) * dt, yn)
+        assert float(yj.diag[DIAG_NAMES.index("failed")]) == 0.0
+        contact_steps += bool(np.any(np.asarray(yj.P) > 0))
+        for name in ("P", "q", "zn", "zt"):
+            a, b = np.asarray(getattr(yj, name)), getattr(yn, name)
+            scale = max(float(np.max(np.abs(a))), 1e-300)
+            assert np.max(np.abs(a - b)) <= 1e-9 * scale, (case, i, name)
+        np.testing.assert_allclose(yn.diag, np.asarray(yj.diag), rtol=1e-8, atol=1e-12,
+                                   err_msg=f"{case} step {i}: diag")
+        np.testing.assert_allclose(yn.energy, np.asarray(yj.energy), rtol=1e-8, atol=1e-15,
+                                   err_msg=f"{case} step {i}: energy")
+        assert yn.diag[itn] == float(yj.diag[itn])
+    assert contact_steps > N_STEPS // 2  # the comparison covered the contact, not just zeros
