@@ -18,7 +18,6 @@ and `build_model`, `simulate` and `run_to_file` call it.
 import os
 from importlib import import_module
 
-from .output import FIELDS, SERIES, Run, RunExistsError, RunWriter, read_run
 from .scenario import Numerics, Output, Scenario, ScenarioError, load_scenario, parse_scenario
 
 try:
@@ -29,6 +28,9 @@ except Exception:  # not installed (running from a checkout)
     __version__ = "0.1.0"
 
 _LAZY = {
+    # h5py on first use: `viscoroll steady` needs neither it nor JAX
+    "FIELDS": "output", "SERIES": "output", "Run": "output", "RunExistsError": "output",
+    "RunBusyError": "output", "RunWriter": "output", "read_run": "output",
     "run_to_file": "runner", "RunFileResult": "runner", "RunInterrupted": "runner",
     "estimate_run": "runner", "RunEstimate": "runner",
     "simulate": "runner", "RunResult": "runner", "SimulationError": "runner",
@@ -39,7 +41,6 @@ _LAZY = {
 }
 
 __all__ = [
-    "FIELDS", "SERIES", "Run", "RunExistsError", "RunWriter", "read_run",
     "Numerics", "Output", "Scenario", "ScenarioError", "load_scenario", "parse_scenario",
     *_LAZY, "__version__", "configure_jax",
 ]
