@@ -189,3 +189,17 @@ def test_a_run_too_big_for_the_disk_is_refused_unless_forced(tmp_path, capsys, m
     assert not out.exists()
     assert main(["run", str(scn), "--dry-run"]) == 0  # the dry run says so, and passes
     assert "output.field_interval_s" in capsys.readouterr().err
+
+
+def test_a_chunk_holds_a_bounded_amount_of_field_snapshots():
+    from transient.runner import CHUNK_FIELD_BYTES, cadence
+    from transient.scenario import Output
+
+    out = Output(field_interval_s=1e-3, chunk_steps=500)
+    assert cadence(out, 1e-3, 10**6) == (500, 1, 1)  # no grid given: as the settings say
+    for n_grid in (10, 10**4, 10**5, 10**7):
+        chunk, snap_every, field_every = cadence(out, 1e-3, 10**6, n_grid)
+        assert snap_every == field_every == 1 and chunk >= 1
+        if 32 * n_grid <= CHUNK_FIELD_BYTES:  # else one snapshot per chunk, never fewer
+            assert chunk == 500 or (chunk // snap_every) * 32 * n_grid <= CHUNK_FIELD_BYTES
+        assert chunk == max(1, min(500, CHUNK_FIELD_BYTES // (32 * n_grid)))

@@ -147,17 +147,28 @@ class _Progress:
             sys.stderr.write("\n")
 
 
-def cadence(out, dt: float, n_total: int) -> tuple[int, int, int]:
+# Bytes of field snapshots one chunk may hold (4 float64 state fields of n_grid cells
+# per snapshot, on the device and once more on the host): the chunk is shortened to
+# stay below, so that the memory does not grow with the grid, i.e. with the travel.
+CHUNK_FIELD_BYTES = 16 * 2**20
+
+
+def cadence(out, dt: float, n_total: int, n_grid: int | None = None) -> tuple[int, int, int]:
     """(chunk, snap_every, field_every) in steps for output settings `out` and step dt [s].
 
     Fields every `field_every` steps. Chunks of chunk_steps >= field_every hold a
     multiple of field_every steps, snapshots inside (snap_every = field_every); shorter
     chunks keep chunk_steps (a flush and checkpoint each: a run with rare snapshots
     must not go unsaved for long), snapshots at chunk ends (snap_every = chunk) with
-    field_every rounded to a multiple of the chunk."""
+    field_every rounded to a multiple of the chunk. With n_grid given, a chunk holds
+    at most CHUNK_FIELD_BYTES of snapshots (fewer snapshots per chunk, never fewer
+    than one)."""
     field_every = max(1, int(round(out.field_interval_s / dt)))
     if out.chunk_steps >= field_every:
-        chunk = field_every * max(1, round(out.chunk_steps / field_every))
+        snaps = max(1, round(out.chunk_steps / field_every))
+        if n_grid is not None:
+            snaps = max(1, min(snaps, CHUNK_FIELD_BYTES // (4 * 8 * n_grid)))
+        chunk = field_every * snaps
         snap_every = field_every
     else:
         chunk = snap_every = out.chunk_steps
@@ -189,7 +200,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     model, disc = built if built is not None else build_model(scenario, elastic=elastic)
     dt, n_total = disc.dt_s, disc.n_steps
     out = scenario.output
-    chunk, snap_every, field_every = cadence(out, dt, n_total)
+    chunk, snap_every, field_every = cadence(out, dt, n_total, model.n_grid)
     if resume is not None:
         y = _state_from_numpy(resume[0])
         done = int(resume[1])
@@ -439,7 +450,7 @@ def _bytes(b: float) -> str:
 # a process with JAX loaded and one chunk compiled; the time per step grows with the
 # window (dense (n_win, n_win) products in the contact iterations); a chunk's and a
 # snapshot's fixed costs (transfer, SI conversion, HDF5 writes); compilation.
-_BASE_RSS = 450e6          # [B]
+_BASE_RSS = 600e6          # [B]
 _STEP_S = (3.0e-5, 1.0e-8)  # [s] per step: a + b n_win^2
 _CHUNK_S = 2.0e-3          # [s] per chunk
 _SNAP_S = 5.0e-5           # [s] per snapshot, plus its bytes at _WRITE_BPS
@@ -455,7 +466,7 @@ def estimate_run(scenario: Scenario, disc: Discretisation) -> RunEstimate:
     from .output import FIELDS, SERIES
 
     n = disc.n_steps
-    chunk, snap_every, field_every = cadence(scenario.output, disc.dt_s, n)
+    chunk, snap_every, field_every = cadence(scenario.output, disc.dt_s, n, disc.n_grid)
     n_chunks = math.ceil(n / chunk)
     n_snap = 1 + n // field_every + (1 if n % field_every else 0)
     lo, hi = scenario.position_range_m
