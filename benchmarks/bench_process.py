@@ -105,12 +105,13 @@ for i in range(args.repeat):  # a new scenario of the same size class against a 
 rows["viscoroll run carter-R40mm.toml (new scenario), warm cache"] = new
 
 if args.repeat:
-  print(f"whole-process wall times [s], medians of {args.repeat} (min, max); python {sys.version.split()[0]}, "
-      f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at the end")
-  print("| command | median [s] | min | max |")
-  print("|---|---|---|---|")
-  for k, v in rows.items():
-    print(f"| {k} | {median(v):.2f} | {min(v):.2f} | {max(v):.2f} |")
+    print(f"whole-process wall times [s], medians of {args.repeat} (min, max); python "
+          f"{sys.version.split()[0]}, {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.2f} at the end")
+    print("| command | median [s] | min | max |")
+    print("|---|---|---|---|")
+    for k, v in rows.items():
+        print(f"| {k} | {median(v):.2f} | {min(v):.2f} | {max(v):.2f} |")
 
 if not args.skip_memory:
     text = open(os.path.join(ROOT, "scenarios", "start-up.toml")).read()

@@ -39,7 +39,7 @@ ap.add_argument("--cache", action="store_true",
                      "the compile times are cold ones)")
 args = ap.parse_args()
 if not args.cache:
-    os.environ["VISCOROLL_JAX_CACHE"] = "off"     # read by transient.model at import
+    os.environ["VISCOROLL_JAX_CACHE"] = "off"     # read by transient.configure_jax (build_model calls it)
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, ROOT)
@@ -57,7 +57,7 @@ from transient.model import build_model  # noqa: E402
 from transient.scenario import load_scenario  # noqa: E402
 from transient.runner import simulate  # noqa: E402
 
-jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_enable_x64", True)  # as transient.configure_jax does
 _D = {n: i for i, n in enumerate(stp.DIAG_NAMES)}
 
 
