@@ -475,8 +475,11 @@ def estimate_run(scenario: Scenario, disc: Discretisation) -> RunEstimate:
     row_bytes = sum(np.dtype(v[1]).itemsize for v in FIELDS.values()) * disc.n_grid
     series_bytes = n * sum(np.dtype(v[1]).itemsize for v in SERIES.values())
     # compressed: the contact fields (pressure, shear, stick) over the window, the
-    # dashpot fields over the travel; ~300 B of chunk index and header per dataset row
-    packed = 8 * (2 * disc.n_win + (n_f8 - 2) * travel) + disc.n_win + 300 * len(FIELDS)
+    # dashpot fields over the travel so far (half of it on average), gzip with shuffle
+    # taking smooth float64 data to about half (an upper-side figure: measured 0.1-0.3
+    # on long rolls); ~300 B of chunk index and header per dataset row
+    packed = 0.5 * 8 * (2 * disc.n_win + (n_f8 - 2) * 0.5 * travel) + disc.n_win \
+        + 300 * len(FIELDS)
     file_bytes = 1e5 + series_bytes + n_snap * min(packed, row_bytes)
     file_max = 1e5 + series_bytes + n_snap * row_bytes
     wall = (_COMPILE_S + n * (_STEP_S[0] + _STEP_S[1] * disc.n_win ** 2) + n_chunks * _CHUNK_S
