@@ -32,6 +32,14 @@ TEXT = scenario_text(
     output=dict(chunk_steps=100, field_interval_s=1.0))
 
 
+# ~600 steps, a steady stretch at the end (for the closing check)
+SHORT = scenario_text(
+    time_s=[0.0, 0.005, 0.6], load_W=[0.0, 1e-5, 1e-5], velocity=[0.1, 0.1, 0.1],
+    tangential=[0.0, 0.3, 0.3], C=0.1, K=10.0, C1=0.26, K1=26.0, V_ref=0.1,
+    numerics=dict(cells_per_contact=12, cells_per_step=1.0),
+    output=dict(chunk_steps=100, field_interval_s=0.05))
+
+
 def _cli(*args, **kw):
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return subprocess.Popen([sys.executable, "-m", "transient.cli", *args], cwd=ROOT, env=env,
@@ -112,12 +120,7 @@ def streamed(tmp_path_factory):
     from transient.runner import run_to_file, simulate
 
     d = tmp_path_factory.mktemp("streamed")
-    text = scenario_text(
-        time_s=[0.0, 0.005, 0.6], load_W=[0.0, 1e-5, 1e-5], velocity=[0.1, 0.1, 0.1],
-        tangential=[0.0, 0.3, 0.3], C=0.1, K=10.0, C1=0.26, K1=26.0, V_ref=0.1,
-        numerics=dict(cells_per_contact=12, cells_per_step=1.0),
-        output=dict(chunk_steps=100, field_interval_s=0.05))
-    scn = parse_scenario(text, source="s.toml")
+    scn = parse_scenario(SHORT, source="s.toml")
     res = run_to_file(scn, d / "r.h5")
     return scn, res, d / "r.h5", simulate(scn)
 
@@ -174,11 +177,12 @@ def test_dry_run_prints_the_estimates(tmp_path, capsys):
     assert 0 < est.file_bytes <= est.file_bytes_max
 
 
-def test_a_run_too_big_for_the_disk_is_refused_unless_forced(tmp_path, capsys, monkeypatch):
+def test_a_run_too_big_for_the_disk_is_refused_unless_forced(tmp_path, capsys, monkeypatch,
+                                                             streamed):
     import shutil
 
     scn = tmp_path / "s.toml"
-    scn.write_text(TEXT)
+    scn.write_text(SHORT)
     out = tmp_path / "r.h5"
     real = shutil.disk_usage
     monkeypatch.setattr(shutil, "disk_usage",
@@ -189,6 +193,8 @@ def test_a_run_too_big_for_the_disk_is_refused_unless_forced(tmp_path, capsys, m
     assert not out.exists()
     assert main(["run", str(scn), "--dry-run"]) == 0  # the dry run says so, and passes
     assert "output.field_interval_s" in capsys.readouterr().err
+    assert main(["run", str(scn), "--out", str(out), "--quiet", "--force"]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out and read_run(out).complete
 
 
 def test_a_chunk_holds_a_bounded_amount_of_field_snapshots():
