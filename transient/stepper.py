@@ -63,8 +63,6 @@ from .contact import solve_normal_lcp, solve_tangential_box
 from .kernels import beta_operator
 from .model import Model
 
-jax.config.update("jax_enable_x64", True)
-
 __all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "DIAG_NAMES", "FAIL_MESSAGES",
            "Window", "LayerUpdate", "place_window", "normal_solve", "tangential_solve",
            "advance_layer", "energy_increments", "diagnostics"]
@@ -226,7 +224,7 @@ def place_window(model: Model, t0, t1, y: State) -> Window:
     i0 = jnp.round((xc1 + mid - model.x0) / dx).astype(jnp.int32) - n // 2
     i0c = jnp.clip(i0, 0, model.n_grid - n)
     win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
-    return Window(i0=i0, i0c=i0c, xw=model.x0 + dx * (i0c + jnp.arange(n)), xc1=xc1, V1=V1,
+    return Window(i0=i0, i0c=i0c, xw=model.x0 + dx * (i0c + jnp.arange(n, dtype=jnp.int32)).astype(jnp.float64), xc1=xc1, V1=V1,
                   W0=interp(model.W_tab, t0), W1=interp(model.W_tab, t1),
                   P0=win(y.P), q0=win(y.q), en0=win(y.en), et0=win(y.et))
 
@@ -368,7 +366,7 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     bad = ~(jnp.all(jnp.isfinite(P1)) & jnp.all(jnp.isfinite(q1)) & jnp.isfinite(c_dt))
     failed = jnp.where(bad, 4, failed)
     failed = jnp.where((failed == 0) & (w.i0 != w.i0c), 5, failed)
-    ncont = jnp.maximum(jnp.sum(contact), 1)
+    ncont = jnp.maximum(jnp.sum(contact, dtype=jnp.float64), 1.0)
     W1, V1 = w.W1, w.V1
     # V and the slip velocity c R both at t1 (slip control: the table's value there, not
     # the step mean c_dt/dt, which made a locked cylinder's omega R = -a dt/2)
@@ -376,7 +374,7 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     return jnp.stack([
         W1, V1, c1, T_act, moment, gamma1,
         jnp.where(jnp.any(contact), cl - xc1, 0.0), jnp.where(jnp.any(contact), cr - xc1, 0.0),
-        jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick) / ncont,
+        jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick, dtype=jnp.float64) / ncont,
         nres.iterations.astype(float), tres.iterations.astype(float), nres.error, tres.error,
         stored, jnp.max(jnp.where(contact, en1w, 0.0)), failed.astype(float),
     ])
@@ -473,7 +471,7 @@ def run_chunk(model: Model, y0: State, t0, dt, t_stop, n_steps: int, field_every
     n_grid)) at every field_every-th step. A failing step stops the chunk (a diffrax
     Event) with its failure code in diag.
     """
-    ts = t0 + dt * jnp.arange(n_steps + 1)
+    ts = t0 + dt * jnp.arange(n_steps + 1, dtype=jnp.float64)
     fts = ts[field_every::field_every]  # the same floats as the step times (within [t0, t1])
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: y),
