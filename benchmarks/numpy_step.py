@@ -1,13 +1,18 @@
 """A plain-numpy transcription of `transient.stepper.step`, decoupled mode (for benchmarks only).
 
 Same algorithm, same operators, same stopping rule (tolerance and iteration cap) as
-`transient.contact.solve_normal_lcp` / `solve_tangential_box` and
-`transient.stepper.step`: fixed (base) frame, scaled units of `transient.kernels`
+`transient.contact.solve_normal_lcp` / `solve_tangential_box`, `transient.layer.LayerLaw`
+and `transient.stepper.step`: fixed (base) frame, scaled units of `transient.kernels`
 (lengths over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. The physics
-and its equation references live in those modules' docstrings (MODEL.md sections 4,
-5b, 5.7); this file repeats the arithmetic line by line, with Python loops in place
-of `lax.while_loop`, so that `benchmarks/bench_transient.py` can time it against the
-JAX step and check that both give the same pressure.
+and its equation references live in those modules' docstrings (docs/model.md sections
+1b, 4, 5b, 5.7); this file repeats the arithmetic line by line, with Python loops in
+place of `lax.while_loop`, so that `benchmarks/bench_transient.py` can time it against
+the JAX step and check that both give the same pressure. tests/test_numpy_step.py
+checks it against the JAX step, state, diagnostics and energy, step by step.
+
+The layer is the general Prony law per direction (`NumpyLaw`, from `Model.normal` and
+`Model.shear`, any number of branches): every grid cell's branches are advanced each
+step, with p = 0 outside the active window.
 
 The state is the same `transient.stepper.State` with numpy arrays; `step` returns
 (state, timings) where timings = dict(normal=s, tangential=s, total=s) [s] measured
@@ -21,21 +26,115 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from transient.kernels import beta_operator
 from transient.stepper import DIAG_NAMES, State
 
-__all__ = ["numpy_model", "to_numpy_state", "solve_normal_lcp", "solve_tangential_box", "step"]
+__all__ = ["NumpyLaw", "numpy_model", "to_numpy_state", "solve_normal_lcp", "solve_tangential_box", "step"]
 
 _D = {name: i for i, name in enumerate(DIAG_NAMES)}
 
+# Gauss-Legendre nodes and weights on [0, 1] (4 points), as transient.layer
+_GL_X = 0.5 * (1 + np.array([-0.8611363115940526, -0.3399810435848563,
+                             0.3399810435848563, 0.8611363115940526]))
+_GL_W = 0.5 * np.array([0.3478548451374538, 0.6521451548625461,
+                        0.6521451548625461, 0.3478548451374538])
+
+
+class NumpyLaw:
+    """`transient.layer.LayerLaw` in numpy (one direction of the layer, scaled units):
+    e_inf [-], visc [s] floats; e, tau (nb,) [s]; rule one of transient.layer.RULES.
+    Methods act elementwise on cells: S (nb, n), eps (n,), P (n,)."""
+
+    def __init__(self, law):
+        self.e_inf = float(law.e_inf)
+        self.e = np.asarray(law.e, dtype=np.float64)
+        self.tau = np.asarray(law.tau, dtype=np.float64)
+        self.visc = float(law.visc)
+        self.rule = law.rule
+
+    def weights(self, dt):
+        """(a, g) (nb,) of S^{n+1} = a S^n + e g (eps^{n+1} - eps^n)."""
+        x = dt / self.tau
+        if self.rule == "exponential":
+            a = np.exp(-x)
+            g = np.where(x > 1e-12, -np.expm1(-x) / np.where(x > 1e-12, x, 1.0), 1.0 - 0.5 * x)
+        else:
+            th = 0.5 if self.rule == "trapezoidal" else 1.0
+            a = (1 - (1 - th) * x) / (1 + th * x)
+            g = 1.0 / (1 + th * x)
+        return a, g
+
+    def step_modulus(self, dt):
+        """E_step = e_inf + sum e g + visc/dt."""
+        _, g = self.weights(dt)
+        return self.e_inf + float(np.sum(self.e * g)) + self.visc / dt
+
+    def compliance(self, dt):
+        """c = 1/E_step (0 without a layer)."""
+        E = self.step_modulus(dt)
+        return 1.0 / E if E > 0 else 0.0
+
+    def offset(self, dt, S, eps):
+        """z^n (n,) of eps^{n+1} = c P^{n+1} + z^n."""
+        a, g = self.weights(dt)
+        H = np.sum(a[:, None] * S, axis=0) - float(np.sum(self.e * g)) * eps - self.visc / dt * eps
+        return -self.compliance(dt) * H
+
+    def advance(self, dt, S, eps, P1):
+        """(S^{n+1}, eps^{n+1}) of every cell under the new stress P1."""
+        a, g = self.weights(dt)
+        eps1 = self.compliance(dt) * P1 + self.offset(dt, S, eps)
+        S1 = a[:, None] * S + (self.e * g)[:, None] * (eps1 - eps)[None, :]
+        return S1, eps1
+
+    def instantaneous_compliance(self):
+        """1/(e_inf + sum e) (0 with a parallel dashpot or without a layer)."""
+        E = self.e_inf + float(np.sum(self.e))
+        return 1.0 / E if (E > 0 and self.visc == 0) else 0.0
+
+    def stored(self, S, eps):
+        """Stored energy density (n,): e_inf eps^2/2 + sum S^2/(2 e)."""
+        live = self.e > 0
+        inv = np.where(live, 1.0 / np.where(live, self.e, 1.0), 0.0)
+        return 0.5 * self.e_inf * eps**2 + 0.5 * np.sum(inv[:, None] * S**2, axis=0)
+
+    def dissipation(self, dt, S0, eps0, S1, eps1):
+        """Energy dissipated over the step per cell (n,): the branches' (exact for the
+        exponential rule: closed form when dt/tau > 1/2, 4-point Gauss-Legendre on the
+        smooth S(t) otherwise; the theta rules' booked S_bar dz) plus visc r^2 dt."""
+        r = (eps1 - eps0) / dt
+        live = (self.e > 0)[:, None]
+        et = np.where(live, (self.e * self.tau)[:, None], 1.0)
+        if self.rule == "exponential":
+            tau = self.tau[:, None]
+            x = dt / tau
+            Sinf = self.e[:, None] * tau * r[None, :]
+            d = S0 - Sinf
+            a = np.exp(-x)
+            fast = Sinf**2 * dt + 2 * Sinf * d * tau * (1 - a) + d**2 * tau * 0.5 * (1 - a * a)
+            ts = _GL_X[:, None, None] * dt
+            St = S0[None] * np.exp(-ts / tau[None]) - Sinf[None] * np.expm1(-ts / tau[None])
+            slow = dt * np.sum(_GL_W[:, None, None] * St**2, axis=0)
+            D = np.where(x > 0.5, fast, slow) / et
+        else:
+            th = 0.5 if self.rule == "trapezoidal" else 1.0
+            dz = dt * (th * S1 + (1 - th) * S0) / et
+            D = 0.5 * (S0 + S1) * dz
+        return np.sum(np.where(live, D, 0.0), axis=0) + self.visc * r * r * dt
+
 
 def numpy_model(model) -> SimpleNamespace:
-    """The fields of a `transient.model.Model` as numpy arrays / Python scalars."""
+    """The fields of a `transient.model.Model` as numpy arrays / Python scalars; the
+    layer laws as `NumpyLaw`. Decoupled mode only (ValueError for a coupled model)."""
+    if model.coupled:
+        raise ValueError("numpy_step: numerics.coupling = 'coupled' is not transcribed (decoupled only)")
     names = ("G", "t_tab", "W_tab", "V_tab", "Tc_tab")
-    scal = ("dx", "x0", "C", "C1", "k_n", "k_tau", "beta", "mu")
-    static = ("theta", "n_grid", "n_win", "force_control", "tol", "max_iter")
+    scal = ("dx", "x0", "beta", "mu")
+    static = ("n_grid", "n_win", "force_control", "tol", "max_iter")
     d = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in names}
     d.update({k: float(getattr(model, k)) for k in scal})
     d.update({k: getattr(model, k) for k in static})
+    d.update(normal=NumpyLaw(model.normal), shear=NumpyLaw(model.shear))
     return SimpleNamespace(**d)
 
 
@@ -77,8 +176,11 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
         alpha = float(np.sum(g[S] * t[S])) / den if den > 0 else 0.0
         Pn = np.where(S, P - alpha * t, 0.0)
         np.maximum(Pn, 0.0, out=Pn)
+        collapsed = not bool(np.any(Pn > 0))  # all clipped: the Jacobi-scaled steepest step
+        if collapsed:
+            Pn = np.maximum(np.where(S, P - g / diag, 0.0), 0.0)
         overlap = (Pn == 0.0) & (g < 0.0)
-        any_ol = bool(overlap.any())
+        any_ol = bool(overlap.any()) or collapsed
         stp = alpha if alpha > 0 else 1.0 / diag
         Pn[overlap] -= stp * g[overlap]
         s = dx * Pn.sum()
@@ -188,93 +290,103 @@ def _shift(a, s):
 
 
 def step(m: SimpleNamespace, t0: float, t1: float, y: State):
-    """Advance a numpy `State` from t0 to t1 [s]: `transient.stepper.step` in numpy.
-    Returns (State, timings dict [s])."""
+    """Advance a numpy `State` from t0 to t1 [s]: `transient.stepper.step` (decoupled)
+    in numpy. Returns (State, timings dict [s])."""
     tic = time.perf_counter()
     dt = t1 - t0
-    th, n, dx = m.theta, m.n_win, m.dx
+    n, dx, G = m.n_win, m.dx, m.G
+    ln, ls = m.normal, m.shear
     interp = lambda tab, t: _table(t, m.t_tab, tab)
+    # place_window
     V0, V1 = interp(m.V_tab, t0), interp(m.V_tab, t1)
     W0, W1 = interp(m.W_tab, t0), interp(m.W_tab, t1)
     xc = float(y.xc)
     xc1 = xc + 0.5 * dt * (V0 + V1)
-    from transient.stepper import DIAG_NAMES
-    mid = 0.5 * (y.diag[DIAG_NAMES.index("contact_left")] + y.diag[DIAG_NAMES.index("contact_right")])
+    mid = 0.5 * (y.diag[_D["contact_left"]] + y.diag[_D["contact_right"]])
     i0 = int(np.round((xc1 + mid - m.x0) / dx)) - n // 2
     i0c = min(max(i0, 0), m.n_grid - n)
     xw = m.x0 + dx * (i0c + np.arange(n))
     sl_ = slice(i0c, i0c + n)
-    P0, q0, zn0, zt0 = y.P[sl_], y.q[sl_], y.zn[sl_], y.zt[sl_]
+    P0, q0, en0, et0 = y.P[sl_], y.q[sl_], y.en[sl_], y.et[sl_]
     shift = lambda a: _shift(a, (xc1 - xc) / dx)
-    G = m.G
-
-    f1 = 0.5 * (xw - xc1) ** 2
-    f0 = 0.5 * (xw - xc) ** 2
-    dn = m.C + th * m.k_n * dt
-    An = lambda p: G @ p + dn * p
-    h = f1 + zn0 + (1 - th) * m.k_n * dt * P0
-    t_n = time.perf_counter()
-    P1, gam, it_n, err_n = solve_normal_lcp(An, G[0, 0] + dn, h, W1, dx, shift(P0), m.tol, m.max_iter)
-    t_n = time.perf_counter() - t_n
-    zn1 = zn0 + m.k_n * dt * ((1 - th) * P0 + th * P1)
-
-    dtt = m.C1 + th * m.k_tau * dt
-    At = lambda v: G @ v + dtt * v
-    from transient.kernels import beta_operator
-    dB = beta_operator(P1 - P0, dx)
-    r = G @ q0 + (m.C1 - (1 - th) * m.k_tau * dt) * q0 - m.beta * dB
-    bound = m.mu * P1
     c_prev = float(y.diag[_D["c"]])
+
+    # normal_solve: gap = f + G P + c_n P + z_n - gamma
+    cn = ln.compliance(dt)
+    h = 0.5 * (xw - xc1) ** 2 + ln.offset(dt, y.Sn[:, sl_], en0)
+    An = lambda p: G @ p + cn * p
+    t_n = time.perf_counter()
+    P1, gam, it_n, err_n = solve_normal_lcp(An, G[0, 0] + cn, h, W1, dx, shift(P0), m.tol, m.max_iter)
+    t_n = time.perf_counter() - t_n
+
+    # tangential_solve: S = c dt - A_t q + r
+    ct = ls.compliance(dt)
+    zt_off = ls.offset(dt, y.St[:, sl_], et0)
+    At = lambda v: G @ v + ct * v
+    dB = beta_operator(P1 - P0, dx)
+    r = G @ q0 + (et0 - zt_off) - m.beta * dB
+    bound = m.mu * P1
     t_t = time.perf_counter()
     if m.force_control:
         T_req = interp(m.Tc_tab, t1)
         T1 = min(max(T_req, -m.mu * W1), m.mu * W1)
-        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + dtt, r, bound, dx, shift(q0), None, T1,
+        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, shift(q0), None, T1,
                                                      c_prev * dt, m.tol, m.max_iter)
         if abs(T_req) >= m.mu * W1 and W1 > 0 and m.mu > 0:  # full sliding, as the JAX step
-            q1 = np.sign(T_req or 1.0) * bound
+            q1 = (1.0 if T_req >= 0 else -1.0) * bound
             g_full = At(q1) - r
             c_dt = g_full[P1 > 0].max() if T_req >= 0 else g_full[P1 > 0].min()
     else:
         c_dt = 0.5 * dt * (interp(m.Tc_tab, t0) + interp(m.Tc_tab, t1))
-        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + dtt, r, bound, dx, shift(q0), c_dt, None,
+        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, shift(q0), c_dt, None,
                                                      0.0, m.tol, m.max_iter)
     t_t = time.perf_counter() - t_t
-    zt1 = zt0 + m.k_tau * dt * ((1 - th) * q0 + th * q1)
     S = c_dt + r - At(q1)
 
+    # advance_layer: every cell, p = 0 outside the window
+    Pf, qf = np.zeros_like(y.P), np.zeros_like(y.q)
+    Pf[sl_], qf[sl_] = P1, q1
+    Sn1, en1 = ln.advance(dt, y.Sn, y.en, Pf)
+    St1, et1 = ls.advance(dt, y.St, y.et, qf)
+    en1w = en1[sl_]
+
+    # energy_increments (decoupled)
     Pb, qb = 0.5 * (P0 + P1), 0.5 * (q0 + q1)
-    gamma0 = float(np.min(f0 + zn0)) if np.isnan(y.gamma) else float(y.gamma)
-    gamma1 = gam if W1 > 0 else float(np.min(f1 + zn1))
+    f1 = 0.5 * (xw - xc1) ** 2
+    f0 = 0.5 * (xw - xc) ** 2
+    gamma0 = float(np.min(f0 + en0)) if np.isnan(y.gamma) else float(y.gamma)
+    gamma1 = gam if W1 > 0 else float(np.min(f1 + en1w))
     ext = (0.5 * (W0 + W1) * (gamma1 - gamma0) - dx * np.sum(Pb * (f1 - f0))
            + c_dt * dx * np.sum(qb) - m.beta * dx * np.sum(qb * dB))
-    gap1 = An(P1) + h - gamma1
-    gap0 = G @ P0 + m.C * P0 + f0 + zn0 - gamma0
-    disc = -0.5 * dx * np.sum((q1 - q0) * S) - dx * np.sum(Pb * (gap1 - gap0))
-    energy = y.energy + np.array([ext, dx * np.sum(Pb * (zn1 - zn0)), dx * np.sum(qb * (zt1 - zt0)),
-                                  dx * np.sum(q1 * S), disc])
-    stored = 0.5 * dx * (P1 @ An(P1) - th * m.k_n * dt * P1 @ P1 + q1 @ At(q1) - th * m.k_tau * dt * q1 @ q1)
+    Dn = ln.dissipation(dt, y.Sn, y.en, Sn1, en1)
+    Dt = ls.dissipation(dt, y.St, y.et, St1, et1)
+    Un0, Un1 = ln.stored(y.Sn, y.en), ln.stored(Sn1, en1)
+    Ut0, Ut1 = ls.stored(y.St, y.et), ls.stored(St1, et1)
+    stored = 0.5 * dx * (P1 @ (G @ P1) + q1 @ (G @ q1)) + dx * np.sum(Un1 + Ut1)
+    gap1 = G @ P1 + f1 + en1w - gamma1
+    gap0 = G @ P0 + f0 + en0 - gamma0
+    layer_disc = dx * np.sum(0.5 * (y.P + Pf) * (en1 - y.en) - (Un1 - Un0) - Dn
+                             + 0.5 * (y.q + qf) * (et1 - y.et) - (Ut1 - Ut0) - Dt)
+    disc = -0.5 * dx * np.sum((q1 - q0) * S) - dx * np.sum(Pb * (gap1 - gap0)) + layer_disc
+    energy = y.energy + np.array([ext, dx * np.sum(Dn), dx * np.sum(Dt), dx * np.sum(q1 * S), disc])
 
+    # diagnostics
     contact = P1 > 0
-    cl, cr, _ = _interval(contact, P1, xw, dx, m.C == 0)
+    cl, cr, _ = _interval(contact, P1, xw, dx, ln.step_modulus(dt) == 0)
     margin = bound - np.abs(q1)
     stick = contact & (margin > 1e-9 * bound.max())
-    sl, sr, ns = _interval(stick, margin, xw, dx, m.C1 == 0)
+    sl, sr, ns = _interval(stick, margin, xw, dx, ls.step_modulus(dt) == 0)
     T_act = dx * q1.sum()
     moment = dx * np.sum((xw - xc1) * P1) - T_act
     any_c = bool(contact.any())
-    diag = np.array([W1, V1, c_dt / dt, T_act, moment, gamma1,
+    c1 = c_dt / dt if m.force_control else interp(m.Tc_tab, t1)
+    diag = np.array([W1, V1, c1, T_act, moment, gamma1,
                      cl - xc1 if any_c else 0.0, cr - xc1 if any_c else 0.0,
                      sl - xc1 if ns else 0.0, sr - xc1 if ns else 0.0,
                      stick.sum() / max(contact.sum(), 1), it_n, it_t, err_n, err_t, stored,
-                     float(np.max(np.where(contact, m.C * P1 + zn1, 0.0))), 0.0])
+                     float(np.max(np.where(contact, en1w, 0.0))), 0.0])
 
-    def put(full, w):
-        out = full.copy()
-        out[sl_] = w
-        return out
-
-    z = np.zeros_like(y.P)
-    y1 = State(zn=put(y.zn, zn1), zt=put(y.zt, zt1), P=put(z, P1), q=put(z, q1),
-               xc=np.array(xc1), gamma=np.array(gamma1), diag=diag, energy=energy)
+    y1 = State(zn=en1 - ln.instantaneous_compliance() * Pf, zt=et1 - ls.instantaneous_compliance() * qf,
+               P=Pf, q=qf, xc=np.array(xc1), gamma=np.array(gamma1), diag=diag, energy=energy,
+               en=en1, et=et1, Sn=Sn1, St=St1)
     return y1, dict(normal=t_n, tangential=t_t, total=time.perf_counter() - tic)
