@@ -7,7 +7,12 @@ paper's moving frame, rolling in +x), a load w [N/m] and at most one tangential 
 velocity V - omega R [m/s]; none: free rolling), `operating_point` solves the normal
 problem (paper eqs. 2.1-2.4, `steady.solve_normal`) and, with friction, the shear problem
 (eqs. 3.2-3.5, `steady.solve_shear`), and returns the quantities in the paper's scaled
-units (docs/model.md section 3) and in SI.
+units (docs/model.md section 3) and in SI. A general layer law (a Prony series per
+direction, docs/model.md section 1b; `Problem.is_maxwell` False) goes through the
+general-law solvers instead: `steady.layer_normal.solve_layer_normal` for the normal
+problem and `steady.solve_shear(..., law=, V_over_R_per_s=)` (the shear law's creep
+compliance) for the shear; the paper's groups K, C, K1, C1 do not exist then
+(``groups`` is None) and everything else is the same.
 
 Conventions (docs/model.md sections 2-3):
   - scaled: lengths over R, P = 2p/(pi E*), W = 2w/(pi R E*), T = 2Q/(pi R E*),
@@ -18,6 +23,9 @@ Conventions (docs/model.md sections 2-3):
     friction coefficient mu_R = M/W (eq. 4.2): `rolling_friction`, the one place.
   - the layer's normal penetration v3/R = C P + z_n/R (eq. 1.7, docs/model.md section 3):
     `layer_penetration`, the one place; Delta_max is its maximum over the contact.
+    For a general law C is the instantaneous compliance 1/(e_inf + sum e_i) and z_n the
+    compression beyond it (what a run file stores as ``dashpot_normal_m``):
+    `layer_compliance` gives C for either law.
   - full sliding: |Q| >= mu w under force control (T = mu W sgn Q, creepage undefined:
     NaN) or |delta| >= 1 under slip control (a locked or counter-rotating cylinder;
     T = mu W sgn delta); below |delta| = 1 the shear solver itself finds full sliding
@@ -36,12 +44,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .layer_normal import LayerNormalSolution, solve_layer_normal
 from .normal import NormalSolution, solve_normal
 from .params import Groups, Problem, check_number
 from .shear import ShearSolution, solve_shear
 
 __all__ = ["OperatingPoint", "operating_point", "rolling_friction", "layer_penetration",
-           "max_layer_penetration", "CONTROLS"]
+           "max_layer_penetration", "layer_compliance", "CONTROLS"]
 
 # the tangential controls `operating_point` accepts (keyword: meaning [unit])
 CONTROLS = {
@@ -68,6 +77,21 @@ def layer_penetration(C, P, z_n):
     return C * np.asarray(P) + np.asarray(z_n)
 
 
+def layer_compliance(problem: Problem) -> float:
+    """C [-] of `layer_penetration` for the problem's layer: the paper's C = h pi E*/(2 R
+    lambda_n) (eq. 2.1, `Problem.rates`) for a Maxwell layer, the instantaneous (glassy)
+    compliance 1/(e_inf + sum e_i) of the scaled normal law for a general one
+    (docs/model.md section 1b: the transient's ``dashpot_normal_m`` is the compression
+    beyond it); 0 with a parallel dashpot (no instantaneous response) or no layer."""
+    if problem.layer is None:
+        return 0.0
+    if problem.is_maxwell:
+        return problem.rates()["C"]
+    law = problem.scaled_layer()[0]
+    E = law.e_inf + sum(law.e)
+    return 1.0 / E if E > 0 and law.visc == 0 else 0.0
+
+
 def max_layer_penetration(C, P, z_n, axis=-1):
     """Delta_max = max of `layer_penetration` over the contact (P > 0), along ``axis``;
     -inf where there is no contact."""
@@ -81,13 +105,17 @@ class OperatingPoint:
 
     Inputs: velocity_m_per_s (signed), normal_load_N_per_m, control ("free", "force",
     "ratio", "creepage" or "slip") and control_value (in its unit).
+    law: "none", "maxwell" (the paper's) or "prony" (a general law); W = 2w/(pi R E*),
+    mu: the friction coefficient.
     Scaled, paper's frame: D = (a + b)/(2R), L = (b - a)/(a + b), delta_max (max v3/R),
     M_pressure = D^2 int (xi + L) P, T, T_over_muW (NaN when mu = 0), creepage
     (NaN when undefined: full sliding under force control, or mu = 0 without a given
     creepage), M = M_pressure - T, mu_R = M/W. full_sliding: bool.
     SI, fixed sense: contact_left_m, contact_right_m (relative to the centre), pmax_Pa,
     tangential_force_N_per_m, moment_N, slip_velocity_m_per_s (NaN when creepage is).
-    groups: the `Groups` used; normal, shear: the solutions (shear None without one);
+    groups: the `Groups` used (None for a general law: no K, C, K1, C1); normal: the
+    `NormalSolution` (a `LayerNormalSolution` for a general law), shear: the
+    `ShearSolution` (None without one);
     notes: what was not computed and why.
     """
 
@@ -95,7 +123,10 @@ class OperatingPoint:
     normal_load_N_per_m: float
     control: str
     control_value: float
-    groups: Groups
+    law: str
+    W: float
+    mu: float
+    groups: Groups | None
     D: float
     L: float
     delta_max: float
@@ -112,7 +143,7 @@ class OperatingPoint:
     tangential_force_N_per_m: float
     moment_N: float
     slip_velocity_m_per_s: float
-    normal: NormalSolution = field(repr=False)
+    normal: NormalSolution | LayerNormalSolution = field(repr=False)
     shear: ShearSolution | None = field(repr=False, default=None)
     notes: tuple = ()
 
@@ -167,9 +198,21 @@ def operating_point(problem: Problem, velocity_m_per_s: float, normal_load_N_per
                                 creepage=creepage, slip_velocity_m_per_s=slip_velocity_m_per_s))
     sgn = 1.0 if V > 0 else -1.0
     p = problem
-    g = p.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
-    sol = solve_normal(g.K, g.C, g.W)
-    muW = g.mu * g.W
+    shear_kw = {} if shear_n is None else dict(n=shear_n)
+    if p.is_maxwell:
+        g = p.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
+        W, mu = g.W, g.mu
+        law = "none" if p.layer is None else "maxwell"
+        sol = solve_normal(g.K, g.C, W)
+        shear_kw.update(C1=g.C1, K1=g.K1, beta=g.beta, mu=mu)
+    else:  # a general law: docs/model.md section 1b, the general-law solvers
+        g, law = None, "prony"
+        W, mu = w / p.force_scale_N_per_m, p.friction_coefficient
+        law_n, law_s = p.scaled_layer()
+        vr = abs(V) / p.radius_m
+        sol = solve_layer_normal(law_n, vr, W=W)
+        shear_kw.update(law=law_s, V_over_R_per_s=vr, beta=p.beta, mu=mu)
+    muW = mu * W
     notes = []
     # the control in the paper's frame: T (scaled force) or delta (creepage)
     T_given = delta = None
@@ -183,7 +226,7 @@ def operating_point(problem: Problem, velocity_m_per_s: float, normal_load_N_per
         delta = value / V
     sh = None
     full = False
-    if g.mu == 0.0:
+    if mu == 0.0:
         T = 0.0
         if T_given not in (None, 0.0):
             notes.append("mu = 0: no tangential force can be carried (T = 0)")
@@ -198,8 +241,7 @@ def operating_point(problem: Problem, velocity_m_per_s: float, normal_load_N_per
             delta_out = math.nan
             notes.append("shear not solved (shear=False): creepage not computed")
         else:
-            sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, T=T,
-                             **({} if shear_n is None else dict(n=shear_n)))
+            sh = solve_shear(sol, T=T, **shear_kw)
             delta_out = float(sh.delta)
     else:
         delta_out = delta
@@ -207,18 +249,17 @@ def operating_point(problem: Problem, velocity_m_per_s: float, normal_load_N_per
             T, full = math.copysign(muW, delta), True
             notes.append("full sliding (|delta| >= 1)")
         else:
-            sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, delta=delta,
-                             **({} if shear_n is None else dict(n=shear_n)))
+            sh = solve_shear(sol, delta=delta, **shear_kw)
             T = float(sh.T)
             full = abs(T) >= muW * (1.0 - 1e-9)
-    mu_R = rolling_friction(sol.M, T, g.W)
+    mu_R = rolling_friction(sol.M, T, W)
     R = p.radius_m
     xi = np.linspace(-1.0, 1.0, 2001)
     pmax = p.stress_scale_Pa * float(max(np.max(sol.pressure(xi)), np.max(sol.P)))
     edges = sorted((sgn * R * sol.x_trailing, sgn * R * sol.x_leading))
     return OperatingPoint(
         velocity_m_per_s=V, normal_load_N_per_m=w, control=kind, control_value=value,
-        groups=g, D=sol.D, L=sol.L, delta_max=sol.delta_max, M_pressure=sol.M, T=T,
+        law=law, W=W, mu=mu, groups=g, D=sol.D, L=sol.L, delta_max=sol.delta_max, M_pressure=sol.M, T=T,
         T_over_muW=T / muW if muW > 0 else math.nan, creepage=delta_out,
         M=sol.M - T, mu_R=mu_R, full_sliding=bool(full),
         contact_left_m=edges[0], contact_right_m=edges[1], pmax_Pa=pmax,

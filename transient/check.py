@@ -3,10 +3,13 @@
 The comparison state is the end of the run's last stretch of constant speed, load and
 tangential control (the last table segment where all are constant). Quantities
 (MODEL.md section 3): D = (b + a)/(2R) and L = (b - a)/(a + b) from the contact
-edges; Delta_max = max v3/R with v3 = C R P + z_n (the layer's penetration, MODEL.md
-section 3); mu_R = M/W from the moment (paper eqs. 4.1-4.2); the pressure profile
-in the moving frame (relative L2 difference on the grid); and, with a shear layer or
-friction, T (creepage control) or delta (force control) from `steady.solve_shear`.
+edges; Delta_max = max v3/R with v3 = C R P + z_n (the layer's penetration,
+`steady.operating.layer_penetration`; for a general layer law C is its instantaneous
+compliance and z_n the compression beyond it); mu_R = M/W from the moment (paper eqs.
+4.1-4.2); the pressure profile in the moving frame (relative L2 difference on the
+grid); and, with a shear layer or friction, T (creepage control) or delta (force
+control). The steady side is `steady.operating.operating_point` at the stretch's speed,
+load and control: the paper's Maxwell layer or a general (Prony) law alike.
 Numpy only: no JAX needed to check a file.
 """
 
@@ -17,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from steady import solve_normal, solve_shear
+from steady.operating import (layer_compliance, max_layer_penetration, operating_point,
+                              rolling_friction)
 
 __all__ = ["check_run", "check_result", "CheckReport", "last_steady_stretch", "TOLERANCES"]
 
@@ -145,9 +149,6 @@ def last_steady_stretch(scenario) -> tuple[float, float]:
 
 def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 8) -> CheckReport:
     p = scenario.problem
-    if not p.is_maxwell:  # issue 9: the moving-frame solution of a general law is steady's
-        raise ValueError("check: the layer is a general visco-elastic law (not the paper's "
-                         "Maxwell element); the steady comparison for it is not wired in yet")
     R, Fs, Ms, Ss = p.radius_m, p.force_scale_N_per_m, p.moment_scale_N, p.stress_scale_Pa
     t0, t1 = last_steady_stretch(scenario)
     tt = series["time_s"]
@@ -165,8 +166,21 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
     m = scenario.motion_at(t1)
     V, w = float(m["velocity_m_per_s"]), float(m["normal_load_N_per_m"])
     sgn = 1.0 if V > 0 else -1.0
-    g = p.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
-    sol = solve_normal(g.K, g.C, g.W)
+    force = scenario.tangential_force_N_per_m is not None
+    notes = []
+    # the steady reference (steady.operating: the paper's frame, mirrored for V < 0; a
+    # general layer law through the general-law solvers); a failed shear solve leaves
+    # the shear out of the comparison (T = 0 in mu_R, as free rolling)
+    ctrl = ({"tangential_force_N_per_m": float(m["tangential_force_N_per_m"])} if force
+            else {"slip_velocity_m_per_s": float(m["slip_velocity_m_per_s"])})
+    shear_ok = p.friction_coefficient > 0
+    try:
+        op = operating_point(p, V, w, **ctrl)
+    except (ValueError, RuntimeError) as exc:
+        if not shear_ok:
+            raise
+        notes.append(f"shear not compared: {exc}")
+        op, shear_ok = operating_point(p, V, w, shear=False), False
     sel = slice(-n_avg, None)
     avg = lambda name: float(np.mean(series[name][sel]))
     # edges relative to the centre, mirrored for motion in -x (moving frame of the paper)
@@ -175,68 +189,53 @@ def _compare(scenario, series: dict, x_m, field_time_s, fields, *, n_avg: int = 
         cl, cr = -cr, -cl
     D = 0.5 * (cr - cl)
     L = (cr + cl) / (cr - cl)
-    M = sgn * avg("moment_N") / Ms
-    mu_R = M / g.W
-    notes = []
+    mu_R = rolling_friction(sgn * avg("moment_N") / Ms, 0.0, op.W)  # the run's M includes -T
     if np.any(scenario.velocity_m_per_s[1:] * scenario.velocity_m_per_s[:-1] < 0):
         notes.append("the run reverses: earlier passes' dents are in the layer, which the "
                      "steady solution (virgin layer) does not have")
     vals = {}
-    _judge(vals, "D", D, sol.D, 0.0)
-    _judge(vals, "L", L, sol.L, 1.0)
-    vals.update(D_rel=D / sol.D - 1.0, L_abs=L - sol.L)
-    T_s = None  # the steady tangential force, once known (for M, eq. 4.1)
+    _judge(vals, "D", D, op.D, 0.0)
+    _judge(vals, "L", L, op.L, 1.0)
+    vals.update(D_rel=D / op.D - 1.0, L_abs=L - op.L)
     # profile and layer penetration from the last field snapshot of the stretch
     P = fields["pressure_Pa"][fi] / Ss
     xc = float(np.interp(t_field, tt[:end], series["position_m"])) / R
     x = x_m / R
-    xi = sgn * (x - xc) / sol.D - sol.L
-    Ps = sol.pressure(xi)
+    xi = sgn * (x - xc) / op.D - op.L
+    Ps = op.normal.pressure(xi)
     l2 = float(np.linalg.norm(P - Ps) / np.linalg.norm(Ps))
     vals["pressure_L2_rel"] = l2
     _judge(vals, "pressure_L2", l2, 0.0, 1.0)
     vals.pop("pressure_L2_steady")
-    rates = p.rates()
-    v3 = rates["C"] * P + fields["dashpot_normal_m"][fi] / R
-    dmax = float(np.max(np.where(P > 0, v3, -np.inf)))
-    _judge(vals, "delta_max", dmax, sol.delta_max, 0.5 * sol.D ** 2)
-    vals["delta_max_rel"] = _rel(dmax, sol.delta_max, 0.5 * sol.D ** 2)
-    # shear
+    # Delta_max: the layer's compression C P + z_n/R over the contact (steady.operating)
+    dmax = float(max_layer_penetration(layer_compliance(p), P, fields["dashpot_normal_m"][fi] / R))
+    _judge(vals, "delta_max", dmax, op.delta_max, 0.5 * op.D ** 2)
+    vals["delta_max_rel"] = _rel(dmax, op.delta_max, 0.5 * op.D ** 2)
     if t_field < t1 * (1 - 1e-9):
         notes.append(f"profile and Delta_max from the snapshot at t = {t_field:.6g} s "
                      f"(the stretch ends at {t1:.6g} s)")
-    if p.friction_coefficient > 0:
-        try:
-            if scenario.tangential_force_N_per_m is not None:
-                T = float(m["tangential_force_N_per_m"]) / Fs * sgn
-                if abs(T) < p.friction_coefficient * g.W:
-                    sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, T=T)
-                    delta_t = avg("slip_velocity_m_per_s") / V  # (V - omega R)/V: mirror-invariant
-                    _judge(vals, "creepage", delta_t, sh.delta, g.mu * sol.D)
-                    vals.update(creepage_abs=delta_t - sh.delta,  # deprecated names:
-                                delta_transient=delta_t, delta_steady=sh.delta,
-                                delta_abs=delta_t - sh.delta)
-                    T_s = sh.T
-                else:
-                    T_s = math.copysign(p.friction_coefficient * g.W, T)
-                    notes.append("full sliding (|T| >= mu W): creepage not compared")
-            else:
-                delta = float(m["slip_velocity_m_per_s"]) / V
-                T_t = sgn * avg("tangential_force_N_per_m") / Fs
-                if abs(delta) >= 1.0:  # a locked or counter-rotating cylinder slides fully
-                    T_s = math.copysign(p.friction_coefficient * g.W, delta)
-                    notes.append("full sliding (|delta| >= 1): T = mu W compared")
-                else:
-                    T_s = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, delta=delta).T
-                T_scale = g.mu * g.W if g.mu > 0 else g.W
-                _judge(vals, "T", T_t, T_s, T_scale)
-                vals.update(T_rel=_rel(T_t, T_s, T_scale), T_abs=T_t - T_s)
-        except ValueError as exc:
-            notes.append(f"shear not compared: {exc}")
+    # shear: the creepage under force control, T under slip control
+    T_s = op.T if shear_ok else 0.0
+    if shear_ok and force:
+        if op.full_sliding:
+            notes.append("full sliding (|T| >= mu W): creepage not compared")
+        else:
+            delta_t = avg("slip_velocity_m_per_s") / V  # (V - omega R)/V: mirror-invariant
+            d_s = op.creepage
+            _judge(vals, "creepage", delta_t, d_s, op.mu * op.D)
+            vals.update(creepage_abs=delta_t - d_s,  # deprecated names:
+                        delta_transient=delta_t, delta_steady=d_s, delta_abs=delta_t - d_s)
+    elif shear_ok:
+        if op.full_sliding and op.shear is None:
+            notes.append("full sliding (|delta| >= 1): T = mu W compared")
+        T_t = sgn * avg("tangential_force_N_per_m") / Fs
+        T_scale = op.mu * op.W if op.mu > 0 else op.W
+        _judge(vals, "T", T_t, T_s, T_scale)
+        vals.update(T_rel=_rel(T_t, T_s, T_scale), T_abs=T_t - T_s)
     # steady moment with the tangential force: M = D^2 int (xi + L) P dxi - T (eq. 4.1)
-    mu_R_s = (sol.M - (T_s or 0.0)) / g.W
-    _judge(vals, "mu_R", mu_R, mu_R_s, sol.D)
-    vals.update(mu_R_rel=_rel(mu_R, mu_R_s, sol.D), mu_R_abs=mu_R - mu_R_s)
+    mu_R_s = rolling_friction(op.M_pressure, T_s, op.W)
+    _judge(vals, "mu_R", mu_R, mu_R_s, op.D)
+    vals.update(mu_R_rel=_rel(mu_R, mu_R_s, op.D), mu_R_abs=mu_R - mu_R_s)
     vals["passed"] = all(vals[f"{q}_pass"] for q in TOLERANCES if f"{q}_pass" in vals)
     return CheckReport(values=vals, notes=tuple(notes))
 

@@ -97,14 +97,14 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
     run's last steady stretch (`transient.check.last_steady_stretch`: e.g. the free
     rolling before a brake), or at its last row when it has none; else None.
 
-    The groups come from the scenario text (`transient.scenario.parse_scenario`,
-    `steady.params.Problem.groups`), the tangential loading from the run's last
-    row: T = Q/(pi R E*/2) when the scenario controls the force, delta = (V - omega
-    R)/V when it controls the slip velocity (eq. 1.3, 4.1), from that row. |T| >= mu W is full
-    sliding, q = mu P sgn(T) (eq. 3.4). A shear solve that fails leaves the shear out.
+    The problem comes from the scenario text (`transient.scenario.parse_scenario`), the
+    tangential loading from that row: the force Q when the scenario controls the force,
+    the slip velocity V - omega R when it controls the slip (eq. 1.3, 4.1); the steady
+    solution is `steady.operating.operating_point` there (the paper's Maxwell layer or a
+    general law). Full sliding (|Q| >= mu w, or |delta| >= 1): tau = sgn(Q) mu p
+    (eq. 3.4). A shear solve that fails leaves the shear out.
     """
-    from steady.normal import solve_normal
-    from steady.shear import solve_shear
+    from steady.operating import operating_point
     from .scenario import parse_scenario
 
     from .check import last_steady_stretch
@@ -129,55 +129,50 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
     if V == 0.0 or w <= 0.0:
         return None
     prob = scen.problem
-    if not prob.is_maxwell:  # no steady overlay for a general layer law yet (issue 9)
-        return None
-    g = prob.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
     R, ps = prob.radius_m, prob.stress_scale_Pa
     sign = 1.0 if V > 0 else -1.0        # mirror for rolling in -X
+    if scen.slip_velocity_m_per_s is not None:
+        ctrl = dict(slip_velocity_m_per_s=float(s["slip_velocity_m_per_s"][-1]))
+    else:
+        ctrl = dict(tangential_force_N_per_m=float(s["tangential_force_N_per_m"][-1]))
+    # the steady reference (steady.operating: mirrored for V < 0, any layer law); a
+    # shear solve that fails leaves the shear out (free rolling's normal solution)
+    note = ""
     try:
-        ns = solve_normal(g.K, g.C, g.W)
+        try:
+            op = operating_point(prob, V, w, **ctrl)
+        except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
+            if prob.friction_coefficient == 0.0:
+                raise
+            note = f"shear not computed ({str(exc).splitlines()[0][:60]})"
+            op = operating_point(prob, V, w, shear=False)
     except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
         warnings.warn(f"viscoroll plot: no steady overlay: the steady normal solve failed "
-                      f"for K = {g.K:g}, C = {g.C:g}, W = {g.W:g}: {exc}", RuntimeWarning,
-                      stacklevel=2)
+                      f"at V = {V:g} m/s, w = {w:g} N/m: {exc}", RuntimeWarning, stacklevel=2)
         return None
+    ns = op.normal
     xi = np.linspace(-1.0, 1.0, 401)
     x = sign * R * ns.D * (ns.L + xi)     # x/R = D (L + xi), moving frame
     p = ps * np.asarray(ns.pressure(xi), dtype=float)
-    left, right = sorted((sign * R * ns.x_trailing, sign * R * ns.x_leading))
-    out = dict(x_m=x, pressure_Pa=p, contact_left_m=left, contact_right_m=right,
-               moment_N=prob.moment_scale_N * ns.M, mu_R=ns.mu_R, creepage=None,
-               velocity_m_per_s=V, normal_load_N_per_m=w, shear_x_m=None, shear_Pa=None,
-               note="", stretch_s=stretch, mu_R_rolling=ns.mu_R)
-    mu = g.mu
-    try:
-        if scen.slip_velocity_m_per_s is not None:
-            kw = dict(delta=float(s["slip_velocity_m_per_s"][-1]) / V)
-        else:
-            # mirrored problem: T' = -T (x -> -x)
-            kw = dict(T=sign * float(s["tangential_force_N_per_m"][-1]) / prob.force_scale_N_per_m)
-        if mu == 0.0:
-            out.update(shear_x_m=x, shear_Pa=np.zeros_like(x), creepage=None,
-                       note="mu = 0: no shear")
-        elif "T" in kw and abs(kw["T"]) >= mu * g.W * (1.0 - 1e-9):
-            # q' = mu P sgn(T') in the mirrored frame (eq. 3.4); tau = sign * q' = sgn(T) mu p
-            T_eff = math.copysign(mu * g.W, kw["T"])
-            out.update(shear_x_m=x, shear_Pa=sign * math.copysign(mu, kw["T"]) * p,
-                       note="full sliding: tau = mu p",
-                       moment_N=prob.moment_scale_N * (ns.M - T_eff),
-                       mu_R=(ns.M - T_eff) / g.W)
-        else:
-            sh = solve_shear(ns, C1=g.C1, K1=g.K1, beta=g.beta, mu=mu, **kw)
-            out.update(shear_x_m=sign * R * ns.D * (ns.L + sh.xi),
-                       shear_Pa=sign * ps * sh.q, creepage=float(sh.delta),
-                       moment_N=prob.moment_scale_N * sh.M, mu_R=float(sh.mu_R))
-    except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
-        out["note"] = f"shear not computed ({str(exc).splitlines()[0][:60]})"
     # moments: the steady M is in the rolling sense (paper frame); the run's m is in the
     # fixed sense, m = int (X - X_c) p dX - R Q (transient.stepper, eq. 4.1): m = sign M'
-    out["moment_N"] *= sign
-    out["mu_R"] *= sign
-    out["mu_R_rolling"] *= sign
+    mu_R_rolling = sign * ns.mu_R
+    out = dict(x_m=x, pressure_Pa=p, contact_left_m=op.contact_left_m,
+               contact_right_m=op.contact_right_m, moment_N=prob.moment_scale_N * ns.M * sign,
+               mu_R=mu_R_rolling, creepage=None, velocity_m_per_s=V, normal_load_N_per_m=w,
+               shear_x_m=None, shear_Pa=None, note=note, stretch_s=stretch,
+               mu_R_rolling=mu_R_rolling)
+    if note:  # the shear failed: free rolling's normal solution only
+        return SteadyOverlay(**out)
+    if op.mu == 0.0:
+        out.update(shear_x_m=x, shear_Pa=np.zeros_like(x), note="mu = 0: no shear")
+    elif op.shear is None:  # full sliding: q' = mu P sgn(T') (eq. 3.4); tau = sgn(Q) mu p
+        out.update(shear_x_m=x, shear_Pa=sign * math.copysign(op.mu, op.T) * p,
+                   note="full sliding: tau = mu p", moment_N=op.moment_N, mu_R=op.sign * op.mu_R)
+    else:
+        sh = op.shear
+        out.update(shear_x_m=sign * R * ns.D * (ns.L + sh.xi), shear_Pa=sign * ps * sh.q,
+                   creepage=float(op.creepage), moment_N=op.moment_N, mu_R=op.sign * op.mu_R)
     return SteadyOverlay(**out)
 
 

@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from steady import solve_normal, solve_shear
+from steady.operating import layer_compliance, max_layer_penetration, operating_point
 
 from .check import last_steady_stretch
 from .scenario import Scenario, parse_scenario
@@ -151,33 +151,29 @@ def steady_target(scenario: Scenario, velocity_m_per_s: float, load_N_per_m: flo
                   control: str, value: float) -> tuple[dict, object, list]:
     """The steady moving-frame values (paper's frame, V > 0) for speed V [m/s] (sign
     mirrored), load w [N/m] and the tangential control (``"force"``: Q [N/m], or
-    ``"slip"``: V - omega R [m/s]). Returns (values, NormalSolution, notes); values has
-    D, L, delta_max, mu_R = (M_p - T)/W (eq. 4.1-4.2) and T or delta when mu > 0."""
+    ``"slip"``: V - omega R [m/s]), from `steady.operating.operating_point` (the paper's
+    Maxwell layer or a general law). Returns (values, normal solution, notes); values
+    has D, L, delta_max, mu_R = (M_p - T)/W (eq. 4.1-4.2) and T (slip control) or delta
+    (force control, below full sliding) when mu > 0."""
     p = scenario.problem
-    V = abs(velocity_m_per_s)
-    sgn = 1.0 if velocity_m_per_s > 0 else -1.0
-    g = p.groups(velocity_m_per_s=V, normal_load_N_per_m=load_N_per_m)
-    sol = solve_normal(g.K, g.C, g.W)
-    out = dict(D=sol.D, L=sol.L, delta_max=sol.delta_max)
+    mu = p.friction_coefficient
+    if control == "force":
+        op = operating_point(p, velocity_m_per_s, load_N_per_m, tangential_force_N_per_m=value,
+                             shear=mu > 0)
+    else:  # |delta| >= 1 slides fully (T = mu W sgn delta), as the shear solve at delta = +-1
+        op = operating_point(p, velocity_m_per_s, load_N_per_m, slip_velocity_m_per_s=value)
+    out = dict(D=op.D, L=op.L, delta_max=op.delta_max)
     notes = []
-    T_s = 0.0
-    if g.mu > 0:
+    if mu > 0:
         if control == "force":
-            T = sgn * value / p.force_scale_N_per_m
-            T_s = T
-            if abs(T) < g.mu * g.W:
-                sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu, T=T)
-                out["delta"] = sh.delta
-            else:
+            if op.full_sliding:
                 notes.append("full sliding under force control (|Q| >= mu w): creepage not compared")
+            else:
+                out["delta"] = op.creepage
         else:
-            delta = value / velocity_m_per_s  # (V - omega R)/V: the same in the mirrored frame
-            sh = solve_shear(sol, C1=g.C1, K1=g.K1, beta=g.beta, mu=g.mu,
-                             delta=float(np.clip(delta, -1.0, 1.0)))
-            out["T"] = sh.T
-            T_s = sh.T
-    out["mu_R"] = (sol.M - T_s) / g.W
-    return out, sol, notes
+            out["T"] = op.T
+    out["mu_R"] = op.mu_R
+    return out, op.normal, notes
 
 
 def convergence_scenario(scenario: Scenario, *, velocity_m_per_s: float | None = None,
@@ -231,10 +227,21 @@ def convergence_scenario(scenario: Scenario, *, velocity_m_per_s: float | None =
     new = parse_scenario(text, source=f"{scenario.source} (convergence)")
     if overrides:
         new = new.with_overrides(**overrides)
-    g = p.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=w)
-    De = g.C / (g.K * sol.D) if g.K > 0 else math.inf
+    De = _deborah(p, abs(V), sol.D)
     return new, dict(V=V, w=w, control=control, value=value, steady=target, D=sol.D,
                      width_m=width, De=De, t_ramp_s=t_ramp, notes=notes)
+
+
+def _deborah(problem, V: float, D: float) -> float:
+    """The Deborah number of the normal layer at speed V [m/s] > 0 and contact size D:
+    C/(K D) = V tau_n/(R D) for the paper's Maxwell layer (tau_n = eta_n/lambda_n), for a
+    general law the same with its longest relaxation time; inf without relaxation (no
+    layer dashpot, or a law without branches)."""
+    if problem.is_maxwell:
+        g = problem.groups(velocity_m_per_s=V, normal_load_N_per_m=1.0)  # De does not need w
+        return g.C / (g.K * D) if g.K > 0 else math.inf
+    tau = problem.scaled_layer()[0].tau
+    return V * max(tau) / (problem.radius_m * D) if tau else math.inf
 
 
 def _measure(q: str, x: np.ndarray, s: float, steady: dict, mu: float, W: float):
@@ -298,7 +305,7 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
     V = info["V"]
     sgn = 1.0 if V > 0 else -1.0
     width = info["width_m"]
-    g = p.groups(velocity_m_per_s=abs(V), normal_load_N_per_m=info["w"])
+    mu, W = p.friction_coefficient, info["w"] / Fs
     se = res.series
     t = se["time_s"]
     n_avg = max(1, int(round(1.0 / scn.numerics.cells_per_step)))  # one cell of travel (MODEL 5b)
@@ -319,10 +326,8 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
         values["delta"] = avg(se["slip_velocity_m_per_s"]) / V
     dist_steps = np.abs(se["position_m"]) / width - info["t_ramp_s"] * abs(V) / width
     # Delta_max from the field snapshots: v3/R = C P + z_n/R over the contact (MODEL.md 3)
-    C = p.rates()["C"]
     P = res.fields["pressure_Pa"] / Ss
-    v3 = C * P + res.fields["dashpot_normal_m"] / R
-    dmax = np.max(np.where(P > 0, v3, -np.inf), axis=1)
+    dmax = max_layer_penetration(layer_compliance(p), P, res.fields["dashpot_normal_m"] / R, axis=1)
     ft = res.field_time_s
     dist_fields = np.abs(np.asarray(scn.position_at(ft))) / width - info["t_ramp_s"] * abs(V) / width
     out = dict(distance={}, value={}, deviation={}, measure={}, within={}, final_deviation={})
@@ -337,7 +342,7 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
         dist, x = dist[keep], x[keep]
         if q != "delta_max" and dist.size > 2:
             x = _despike(dist, x)
-        dev, desc = _measure(q, x, info["steady"][q], info["steady"], g.mu, g.W)
+        dev, desc = _measure(q, x, info["steady"][q], info["steady"], mu, W)
         out["distance"][q], out["value"][q], out["deviation"][q] = dist, x, dev
         out["measure"][q] = desc
         # distances to 1e-6 contact widths (the sampling is coarser): no float noise in JSON
