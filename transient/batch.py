@@ -27,6 +27,8 @@ import math
 
 import numpy as np
 
+from steady.operating import rolling_friction
+
 __all__ = ["run_batch", "batch_models"]
 
 
@@ -72,7 +74,7 @@ def batch_models(scenarios: list):
     import jax.numpy as jnp
 
     from .kernels import default_reference_length, log_kernel_matrix
-    from .model import Model, build_model
+    from .model import build_model
 
     built = [build_model(s) for s in scenarios]
     num = scenarios[0].numerics
@@ -99,12 +101,10 @@ def batch_models(scenarios: list):
         dts.append(t_end / n)
         steps.append(n)
         Gi = jnp.zeros(()) if shared else jnp.asarray(log_kernel_matrix(n_win, dx, ell))
-        models.append(Model(
-            G=Gi, t_tab=m.t_tab, W_tab=m.W_tab, V_tab=m.V_tab, Tc_tab=m.Tc_tab,
-            dx=jnp.asarray(dx, jnp.float64), x0=jnp.asarray(x0, jnp.float64), C=m.C, C1=m.C1,
-            k_n=m.k_n, k_tau=m.k_tau, beta=m.beta, mu=m.mu, theta=m.theta, coupled=m.coupled,
-            n_grid=n_grid, n_win=n_win, force_control=m.force_control, tol=m.tol,
-            max_iter=m.max_iter))
+        # the point's own model (its layer laws, tables, friction) on the shared grid
+        models.append(dataclasses.replace(
+            m, G=Gi, dx=jnp.asarray(dx, jnp.float64), x0=jnp.asarray(x0, jnp.float64),
+            n_grid=n_grid, n_win=n_win))
     return models, np.array(dts), np.array(steps), G
 
 
@@ -234,7 +234,7 @@ def _end_state(scn, info, op, r: dict, P_end, despike, measure, within) -> dict:
     M = sgn * avg(r["moment"])                # step's moment includes -T (eq. 4.1): rolling sense
     mu = p.friction_coefficient
     muW = mu * W
-    vals = dict(D=D, L=L, delta_max=avg(r["v3_max"]), mu_R=M / W,
+    vals = dict(D=D, L=L, delta_max=avg(r["v3_max"]), mu_R=rolling_friction(M, 0.0, W),
                 contact_left_m=cl * R, contact_right_m=cr * R,
                 pmax_Pa=float(np.max(P_end)) * p.stress_scale_Pa,
                 tangential_force_N_per_m=T_fixed * p.force_scale_N_per_m,
@@ -249,7 +249,7 @@ def _end_state(scn, info, op, r: dict, P_end, despike, measure, within) -> dict:
         cls, crs = -crs, -cls
     with np.errstate(invalid="ignore", divide="ignore"):
         series = dict(D=0.5 * (crs - cls), L=(crs + cls) / (crs - cls),
-                      mu_R=sgn * run(r["moment"]) / r["W"])
+                      mu_R=rolling_friction(sgn * run(r["moment"]), 0.0, r["W"]))
     width = info["width_m"]
     dist = np.abs(r["xc"] * R) / width - info["t_ramp_s"] * abs(V) / width
     steady = dict(D=op.D, L=op.L, mu_R=op.mu_R)

@@ -139,11 +139,9 @@ def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.
     C + extra_compliance (dashpot creep; a general law: its instantaneous compliance);
     used only to size the grid and window."""
     aH = ref.hertz_half_width(W)
-    if problem.is_maxwell:
-        C = problem.rates()["C"]
-    else:
-        C = instantaneous_compliance(problem.scaled_layer()[0])
-    Ceff = C + extra_compliance
+    from steady.operating import layer_compliance
+
+    Ceff = layer_compliance(problem) + extra_compliance
     aW = ref.winkler_half_width(Ceff, W) if Ceff > 0 else 0.0
     return 1.1 * max(aH, aW)
 

@@ -52,7 +52,8 @@ from pathlib import Path
 
 import numpy as np
 
-from steady.operating import layer_compliance, max_layer_penetration, operating_point
+from steady.operating import (layer_compliance, max_layer_penetration, operating_point,
+                              rolling_friction)
 
 from .check import last_steady_stretch
 from .scenario import Scenario, parse_scenario
@@ -318,7 +319,7 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
         L = (cr + cl) / (cr - cl)
     Wt = se["normal_load_N_per_m"] / Fs
     with np.errstate(invalid="ignore", divide="ignore"):
-        mu_R = sgn * avg(se["moment_N"]) / Ms / Wt
+        mu_R = rolling_friction(sgn * avg(se["moment_N"]) / Ms, 0.0, Wt)  # M includes -T
     values = dict(D=D, L=L, mu_R=mu_R)
     if "T" in info["steady"]:
         values["T"] = sgn * avg(se["tangential_force_N_per_m"]) / Fs

@@ -270,7 +270,8 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     - the layer is not thin against the contact: h / a > H_OVER_A_MAX, with a the
       smallest contact half-width at a loaded table entry;
     - layer penetration beyond small strain: v3 / h > STRAIN_MAX, v3 the steady
-      Delta_max R at the peak load and speed (MODEL.md 3), and at rest the Winkler
+      Delta_max R at the peak load and speed (MODEL.md 3; `steady.operating`, either
+      layer law), and at rest the Winkler
       penetration a^2/(2R) with the compliance grown over the time at rest (an
       upper bound: the bodies' elasticity widens the contact and lowers p);
     - the contact may grow beyond the active window: the static contact (elastic
@@ -278,7 +279,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
       creep over the longest pressure-weighted dwell (`dwell_time_s`) is wider than
       half the window.
     """
-    from steady import solve_normal
+    from steady.operating import operating_point
 
     from .layer import creep_compliance, layer_rates
 
@@ -341,10 +342,10 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     W_pk, V_pk = scenario.peak_load / Fs, scenario.peak_speed
     v3 = 0.0
     where = ""
-    if V_pk > 0 and pr.is_maxwell and (rates["C"] > 0 or rates["k_n"] > 0):
-        try:
-            sol = solve_normal(rates["k_n"] * R / V_pk, rates["C"], W_pk)
-            v3, where = sol.delta_max * R, f"steady rolling at {_fmt(V_pk)} m/s"
+    if V_pk > 0 and pr.layer is not None and (rates["C"] > 0 or rates["k_n"] > 0):
+        try:  # the steady Delta_max (steady.operating: either layer law)
+            op = operating_point(pr, V_pk, scenario.peak_load, shear=False)
+            v3, where = op.delta_max * R, f"steady rolling at {_fmt(V_pk)} m/s"
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError):
             pass
     from .model import _rest_time_s
