@@ -168,7 +168,8 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
         out.update(shear_x_m=x, shear_Pa=np.zeros_like(x), note="mu = 0: no shear")
     elif op.shear is None:  # full sliding: q' = mu P sgn(T') (eq. 3.4); tau = sgn(Q) mu p
         out.update(shear_x_m=x, shear_Pa=sign * math.copysign(op.mu, op.T) * p,
-                   note="full sliding: tau = mu p", moment_N=op.moment_N, mu_R=op.sign * op.mu_R)
+                   note="full sliding: tau = mu p", moment_N=op.moment_N, mu_R=op.sign * op.mu_R,
+                   creepage=None if math.isnan(op.creepage) else float(op.creepage))
     else:
         sh = op.shear
         out.update(shear_x_m=sign * R * ns.D * (ns.L + sh.xi), shear_Pa=sign * ps * sh.q,
