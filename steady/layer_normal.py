@@ -35,10 +35,17 @@ passage included, are resolved.
 
 The parallel dashpot (visc > 0, kappa = V visc/R) is solved in the integrated form
 P = e_inf u + sum S_i + kappa theta at the nodes: with elastic bodies a dominant
-(Carleman-type) equation whose bounded solution has P(+-1) = 0 with power-law edges
-(as C = 0 in `steady.normal`, which a pure dashpot reproduces); in the rigid mode the
-pressure jumps to kappa theta(1) at the inlet, the extra equation there. Convergence in
-n is slower than without the dashpot (about a factor 10 per two nodes, docs/layers.md).
+(Carleman-type) equation whose bounded solution has P(+-1) = 0 with power-law edges,
+(1 - xi)^a at the inlet and (1 + xi)^(1 - a) at the trailing edge, cot(pi a) =
+1/(pi kappa) (the dashpot dominates at the inlet, where u = S_i = 0; for a pure dashpot
+this is `steady.normal`'s C = 0 closed form with K = 1/kappa). For a weak dashpot
+a ~ kappa: a near-jump to the rigid roll's inlet pressure that no polynomial follows.
+So P = int_{-1}^xi F + c w, w = (1 - xi)^a (1 + xi)^(1 - a), with the edge amplitude c
+one more unknown: the Cauchy transform of w is exact (the closed form), the extra
+equation is theta(1) = 0 (P = u = S_i = 0 at the inlet), and the panel part F is then
+regular enough for exponential convergence at every kappa (docs/layers.md section 4).
+In the rigid mode the pressure jumps to kappa theta(1) at the inlet, the extra equation
+there.
 """
 
 from __future__ import annotations
@@ -48,7 +55,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .normal import DEFAULT_N, _check_n, _operators, _Piecewise, _legendre_table
+from .normal import DEFAULT_N, _check_n, _operators, _Closed, _Piecewise, _legendre_table, _log_moments
 from .params import ScaledProny, check_number
 
 __all__ = ["LayerNormalSolution", "solve_layer_normal"]
@@ -101,6 +108,46 @@ def _exp_volterra(ops, c):
         E[sl] = rows[:n]
         R = rows[n]
     return E, R
+
+
+def _log_row_at_inlet(ops):
+    """Row r (N,) with r . F = int F(s) ln(1 - s) ds for the panel interpolant of F.
+
+    Per panel (x = mid + half t) as in `steady.normal._operators`:
+    h [ln h sum gw f + sum_m I_m(tau) c_m], tau = (1 - mid)/half; on the last panel
+    tau = 1 and I_0 = 2 ln 2 - 2, I_m = -2/(m (m + 1)) (m >= 1), exactly."""
+    n, br = ops.n, ops.breaks
+    mid = 0.5 * (br[1:] + br[:-1])
+    half = 0.5 * (br[1:] - br[:-1])
+    gw = np.polynomial.legendre.leggauss(n)[1]
+    tau = (1.0 - mid) / half
+    m = np.arange(n)
+    I = np.empty((tau.size, n))
+    I[-1] = np.where(m == 0, 2 * math.log(2.0) - 2.0, -2.0 / np.maximum(m * (m + 1), 1))
+    I[:-1] = np.einsum("mq,pq->pm", _legendre_table(_T, n - 1) * _GW[None, :],
+                       np.log(tau[:-1, None] - _T[None, :]))
+    near = tau[:-1] <= 1.5
+    if np.any(near):
+        I[:-1][near] = _log_moments(tau[:-1][near], n - 1).T
+    row = half[:, None] * (I @ ops.to_leg + np.log(half)[:, None] * gw[None, :])
+    return row.ravel()
+
+
+def _inlet_exponent(kappa):
+    """a with cot(pi a) = 1/(pi kappa): the exponent of P ~ (1 - xi)^a at the inlet and
+    (1 + xi)^(1 - a) at the trailing edge when the parallel dashpot dominates there
+    (Carleman; steady.normal's C = 0 solution with K = 1/kappa)."""
+    return math.atan(math.pi * kappa) / math.pi
+
+
+class _Sum:
+    """f(x) + g(x) for two vectorised callables."""
+
+    def __init__(self, f, g):
+        self.f, self.g = f, g
+
+    def __call__(self, x):
+        return self.f(x) + self.g(x)
 
 
 @dataclass(frozen=True)
@@ -171,32 +218,51 @@ def _branches(law, vr):
 
 
 def _system(ops, law, vr, D, elastic):
-    """Assemble and solve for fixed D: returns F, L, theta operators for packaging."""
+    """Assemble and solve for fixed D. Returns F, L, theta (at the nodes), Es, Vr and
+    edge = (c, a) or None: with a parallel dashpot and elastic bodies the pressure is
+    P = int_{-1}^xi F + c w(xi), w = (1 - xi)^a (1 + xi)^(1 - a) (F the panel part)."""
     e_inf, e, l, kappa = _branches(law, vr)
     N = ops.xi.size
     Tm = -ops.logk if elastic else np.zeros((N, N))     # theta = Tm F + D (L + xi)
     Vr = ops.wq[None, :] - ops.volt                     # int_xi^1
     Es = [_exp_volterra(ops, D / li) for li in l]
-    A = np.zeros((N + 1, N + 1))
-    rhs = np.zeros(N + 1)
     one = np.ones(N)
+    edge = None
     if kappa > 0:
-        # integrated form P = e_inf u + sum S_i + kappa theta; with elastic bodies a
-        # dominant (Carleman-type) equation, power-law edges as C = 0 in steady.normal
+        # integrated form P = e_inf u + sum S_i + kappa theta, collocated: P - Q theta = 0
         Q = e_inf * D * Vr + kappa * np.eye(N)
         for ei, (Ei, _) in zip(e, Es):
             Q = Q + ei * D * Ei
+        m = N + 2 if elastic else N + 1
+        A = np.zeros((m, m))
+        rhs = np.zeros(m)
         A[:N, :N] = ops.volt - Q @ Tm
         A[:N, N] = -D * (Q @ one)
         rhs[:N] = D * (Q @ ops.xi)
         A[N, :N] = ops.wq
-        if not elastic:
+        if elastic:
+            # Carleman-type (kappa theta holds the Cauchy term of P): the inlet is a
+            # near-jump P ~ (1 - xi)^a, a ~ kappa (docs/layers.md section 4), which
+            # polynomials cannot follow; it is carried by the edge function c w, whose
+            # Cauchy transform is exact: CPV int w/(xi - s) ds = (pi/sin(pi a))
+            # (xi + 1 - 2a) - pi cot(pi a) w. theta gets -c of it; the extra equation is
+            # theta(1) = 0 (u = S_i = 0 and P = 0 at the inlet), scaled by kappa.
+            a = _inlet_exponent(kappa)
+            s = math.sqrt(1.0 + (math.pi * kappa) ** 2)       # kappa pi/sin(pi a)
+            w = (1.0 - ops.xi) ** a * (1.0 + ops.xi) ** (1.0 - a)
+            Hw = (s * (ops.xi + 1.0 - 2.0 * a) - w) / kappa
+            A[:N, N + 1] = w + Q @ Hw
+            A[N + 1, :N] = -kappa * _log_row_at_inlet(ops)
+            A[N + 1, N] = kappa * D
+            A[N + 1, N + 1] = -s * (2.0 - 2.0 * a)
+            rhs[N + 1] = -kappa * D
+        else:
             # rigid: P(1) = int F = kappa theta(1) = kappa D (L + 1), the inlet jump
             A[N, N] = -kappa * D
             rhs[N] = kappa * D
-        # elastic bodies: a jump would make theta log-singular at the inlet, so the
-        # bounded solution has P(1) = int F = 0 (as for C = 0 in steady.normal)
     else:
+        A = np.zeros((N + 1, N + 1))
+        rhs = np.zeros(N + 1)
         eg = e_inf + e.sum()
         Q = -np.eye(N)
         a1 = 0.0
@@ -215,7 +281,21 @@ def _system(ops, law, vr, D, elastic):
     sol = np.linalg.solve(A, rhs)
     F, L = sol[:N], float(sol[N])
     theta = Tm @ F + D * (L + ops.xi)
-    return F, L, theta, Es, Vr
+    if A.shape[0] == N + 2:
+        edge = (float(sol[N + 1]), a)
+        theta = theta - edge[0] * Hw
+    return F, L, theta, Es, Vr, edge
+
+
+def _edge_integrals(edge):
+    """(int w, int xi w) over [-1, 1] times c, exactly (beta functions); 0 without edge."""
+    if edge is None:
+        return 0.0, 0.0
+    from scipy.special import beta
+
+    c, a = edge
+    i0 = 4.0 * beta(a + 1.0, 2.0 - a)
+    return c * i0, c * (8.0 * beta(a + 1.0, 3.0 - a) - i0)
 
 
 def solve_layer_normal(law: ScaledProny, V_over_R_per_s: float, W: float | None = None, *,
@@ -241,8 +321,8 @@ def solve_layer_normal(law: ScaledProny, V_over_R_per_s: float, W: float | None 
     ops = _operators(n)
 
     def at(Dv):
-        F, L, theta, Es, Vr = _system(ops, law, vr, Dv, elastic)
-        return F, L, theta, Es, Vr, Dv * float(ops.wq @ (ops.volt @ F))
+        F, L, theta, Es, Vr, edge = _system(ops, law, vr, Dv, elastic)
+        return F, L, theta, Es, Vr, edge, Dv * (float(ops.wq @ (ops.volt @ F)) + _edge_integrals(edge)[0])
 
     if D is not None:
         D = check_number("D", D, "", low=0.0, low_open=True)
@@ -254,10 +334,10 @@ def solve_layer_normal(law: ScaledProny, V_over_R_per_s: float, W: float | None 
         guess = rigid_winkler(law, vr, W=W).D
         if elastic:
             guess = max(guess, math.sqrt(2.0 * W))
-        D = _find_D(lambda Dv: at(Dv)[5], W, guess, rtol)
+        D = _find_D(lambda Dv: at(Dv)[6], W, guess, rtol)
         out = at(D)
-    F, L, theta, Es, Vr, Wv = out
-    return _package(ops, law, vr, Wv, D, F, L, theta, Es, Vr, elastic)
+    F, L, theta, Es, Vr, edge, Wv = out
+    return _package(ops, law, vr, Wv, D, F, L, theta, Es, Vr, edge, elastic)
 
 
 def _find_D(load, W, guess, rtol):
@@ -285,7 +365,7 @@ def _find_D(load, W, guess, rtol):
     return math.exp(brentq(f, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=100))
 
 
-def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, elastic):
+def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, edge, elastic):
     from .reference import wake_dissipation
 
     e_inf, e, l, kappa = _branches(law, vr)
@@ -293,6 +373,10 @@ def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, elastic):
     npan = ops.breaks.size - 1
     P = ops.volt @ F
     M = D**2 * float(ops.wq @ ((ops.xi + L) * P))
+    if edge is not None:       # the edge function, integrated exactly
+        i0, i1 = _edge_integrals(edge)
+        P = P + edge[0] * (1.0 - ops.xi) ** edge[1] * (1.0 + ops.xi) ** (1.0 - edge[1])
+        M += D**2 * (i1 + L * i0)
     u = D * (Vr @ theta)
     S = np.array([ei * D * (Ei @ theta) for ei, (Ei, _) in zip(e, Es)]).reshape(e.size, ops.xi.size)
     S_exit = np.array([ei * D * float(el @ theta) for ei, (_, el) in zip(e, Es)])
@@ -304,6 +388,8 @@ def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, elastic):
     Fc = F.reshape(npan, n) @ ops.to_leg.T
     Fp = _Piecewise(ops.breaks, Fc)
     Pp = Fp.antiderivative()
+    if edge is not None:
+        Fp, Pp = _Sum(Fp, _Closed(*edge, "F")), _Sum(Pp, _Closed(*edge, "P"))
     # Delta_max: u is stationary where theta = 0; nodes, then roots of theta's panel series
     th = _Piecewise(ops.breaks, theta.reshape(npan, n) @ ops.to_leg.T)
     Th = th.antiderivative()
@@ -326,4 +412,4 @@ def _package(ops, law, vr, W, D, F, L, theta, Es, Vr, elastic):
         law=law, V_over_R_per_s=vr, W=W, D=D, L=L, delta_max=best, xi_delta_max=best_x,
         M=M, mu_R=M / W, elastic=bool(elastic), n=n,
         dissipation=dict(contact=contact, wake=wake, total=contact + wake),
-        xi=ops.xi, wq=ops.wq, P=P, F=F, theta=theta, u=u, S=S, _P=Pp, _F=Fp)
+        xi=ops.xi, wq=ops.wq, P=P, F=F if edge is None else F + _Closed(*edge, "F")(ops.xi), theta=theta, u=u, S=S, _P=Pp, _F=Fp)

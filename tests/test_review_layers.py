@@ -191,17 +191,16 @@ def test_rest_creep_half_width_against_time_stepping(law):
     assert np.max(np.abs(a / ref.rest_creep_half_width(law, 1e-4, t) - 1)) < 3e-4
 
 
-# --- the parallel dashpot with elastic bodies: a weak dashpot is not resolved -----------
+# --- the parallel dashpot with elastic bodies: a weak dashpot -------------------------
 # With elastic bodies the dashpot makes the equation of Carleman type; its bounded
 # solution's inlet exponent tends to 0 as kappa = V visc/R -> 0 (towards the rigid
-# roll's jump P(b) = kappa b), which the polynomial panels cannot represent. Measured
-# (n = 12): a pure dashpot at K = 300, 3000 gives L = 1.19, 8.3 (steady.normal: 0.9933,
-# 0.9993) and min P = -13 %, -6 % of max P; Kelvin-Voigt e_inf = 1e-3, kappa = 1e-3,
-# W = 1e-6 gives min P = -14 % of max P and mu_R 25 % above the rigid closed form, which
-# a layer this compliant must approach (e_inf = 1e-3: bodies' effect ~ 1e-3).
+# roll's jump P(b) = kappa b), which the polynomial panels cannot represent. Found in
+# review (n = 12, before the fix): a pure dashpot at K = 300, 3000 gave L = 1.19, 8.3
+# (steady.normal: 0.9933, 0.9993) and min P = -13 %, -6 % of max P; Kelvin-Voigt
+# e_inf = 1e-3, kappa = 1e-3, W = 1e-6 gave min P = -14 % of max P and mu_R 25 % above
+# the rigid closed form, which a layer this compliant must approach (e_inf = 1e-3:
+# bodies' effect ~ 1e-3). Fixed by the inlet edge function of steady.layer_normal.
 
-@pytest.mark.xfail(strict=True, reason="layer_normal: a weak parallel dashpot with elastic "
-                   "bodies is not resolved (negative pressure, wrong edges)")
 def test_pure_dashpot_with_elastic_bodies_matches_the_maxwell_solver_at_large_K():
     K = 300.0
     a = solve_normal(K, 0.0, W=1e-3)
@@ -213,8 +212,11 @@ def test_pure_dashpot_with_elastic_bodies_matches_the_maxwell_solver_at_large_K(
     assert b.D == pytest.approx(a.D, rel=1e-5)
 
 
-@pytest.mark.xfail(strict=True, reason="layer_normal: a weak parallel dashpot with elastic "
-                   "bodies is not resolved (negative pressure, wrong edges)")
+@pytest.mark.xfail(strict=True, reason="x_trailing only: the rigid trailing edge a = 9.7e-4 "
+                   "is 2 % of the contact width 2D = 0.045; the bodies move it by 4.6 % of a "
+                   "(2e-3 of D), the same in the independent stiff-fast-branch solution (to "
+                   "1.5e-7): the rel=1e-2 expectation on a, not the solver; P >= 0, "
+                   "x_leading (4.9e-4) and mu_R (1.5e-3) pass")
 def test_compliant_kelvin_voigt_layer_approaches_the_rigid_closed_form():
     law, vr, Wl = ScaledProny(1e-3, (), (), 1e-5), 1e2, 1e-6
     s = solve_layer_normal(law, vr, Wl)
