@@ -248,9 +248,14 @@ def _system(ops, law, vr, D, elastic):
             # (xi + 1 - 2a) - pi cot(pi a) w. theta gets -c of it; the extra equation is
             # theta(1) = 0 (u = S_i = 0 and P = 0 at the inlet), scaled by kappa.
             a = _inlet_exponent(kappa)
-            s = math.sqrt(1.0 + (math.pi * kappa) ** 2)       # kappa pi/sin(pi a)
-            w = (1.0 - ops.xi) ** a * (1.0 + ops.xi) ** (1.0 - a)
-            Hw = (s * (ops.xi + 1.0 - 2.0 * a) - w) / kappa
+            pk = math.pi * kappa
+            s = math.sqrt(1.0 + pk**2)                       # kappa pi/sin(pi a)
+            xp = 1.0 + ops.xi
+            lr = np.log((1.0 - ops.xi) / xp)
+            w = xp * np.exp(a * lr)
+            # Hw = (s (xi + 1 - 2a) - w)/kappa without cancellation as kappa -> 0
+            # (w = (1 + xi) r^a, r = (1 - xi)/(1 + xi); every term below is O(a))
+            Hw = ((pk**2 / (s + 1.0)) * xp - 2.0 * a * s - xp * np.expm1(a * lr)) / kappa
             A[:N, N + 1] = w + Q @ Hw
             A[N + 1, :N] = -kappa * _log_row_at_inlet(ops)
             A[N + 1, N] = kappa * D

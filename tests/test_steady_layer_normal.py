@@ -167,11 +167,11 @@ def test_weak_dashpot_agrees_with_a_stiff_fast_branch(kappa):
     assert P.min() > -1e-12 * P.max()
 
 
-@pytest.mark.parametrize("kappa", [1e-6, 1e-5, 1e-4])
+@pytest.mark.parametrize("kappa", [1e-8, 1e-6, 1e-5, 1e-4])
 def test_compliant_kelvin_voigt_with_a_weak_dashpot_is_near_the_rigid_roll(kappa):
     """e_inf = 1e-3 (D/D0 ~ 70): the bodies change mu_R by O(1e-4) from the rigid closed
-    form (measured -1.7e-4, -1.8e-4, -2.4e-4; before the edge function +0.6 %, +7 %, and
-    P < 0 at 1e-4), the same at n = 8 and 16 to 1e-12."""
+    form (measured -1.72e-4 at 1e-8 and 1e-6, -1.8e-4, -2.4e-4; before the edge function
+    +0.6 % at 1e-6, +7 % at 1e-5, P < 0 at 1e-4), the same at n = 8 and 16 to 1e-12."""
     law = ScaledProny(1e-3, (), (), kappa / 1e2)
     r = ref.rigid_winkler(law, 1e2, W=1e-6)
     s8 = solve_layer_normal(law, 1e2, 1e-6)
