@@ -72,7 +72,7 @@ def batch_models(scenarios: list):
     import jax.numpy as jnp
 
     from .kernels import default_reference_length, log_kernel_matrix
-    from .model import Model, build_model
+    from .model import build_model
 
     built = [build_model(s) for s in scenarios]
     num = scenarios[0].numerics
@@ -99,12 +99,10 @@ def batch_models(scenarios: list):
         dts.append(t_end / n)
         steps.append(n)
         Gi = jnp.zeros(()) if shared else jnp.asarray(log_kernel_matrix(n_win, dx, ell))
-        models.append(Model(
-            G=Gi, t_tab=m.t_tab, W_tab=m.W_tab, V_tab=m.V_tab, Tc_tab=m.Tc_tab,
-            dx=jnp.asarray(dx, jnp.float64), x0=jnp.asarray(x0, jnp.float64), C=m.C, C1=m.C1,
-            k_n=m.k_n, k_tau=m.k_tau, beta=m.beta, mu=m.mu, theta=m.theta, coupled=m.coupled,
-            n_grid=n_grid, n_win=n_win, force_control=m.force_control, tol=m.tol,
-            max_iter=m.max_iter))
+        # the point's own model on the shared grid (its layer laws, tables, mu, beta kept)
+        models.append(dataclasses.replace(
+            m, G=Gi, dx=jnp.asarray(dx, jnp.float64), x0=jnp.asarray(x0, jnp.float64),
+            n_grid=n_grid, n_win=n_win))
     return models, np.array(dts), np.array(steps), G
 
 
