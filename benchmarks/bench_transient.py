@@ -58,7 +58,7 @@ from transient.scenario import load_scenario  # noqa: E402
 from transient.runner import simulate  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)  # as transient.configure_jax does
-_D = {n: i for i, n in enumerate(stp.DIAG_NAMES)}
+_D = {n: i for i, n in enumerate(stp.Diagnostics._fields)}  # columns of the diag rows
 
 
 def block(tree):
@@ -91,7 +91,7 @@ def run_chunked(call, y0, n_steps, chunk):
         else:
             ts.append(el)
         ends.append(y)
-        diags.append(np.asarray(diag))
+        diags.append(np.stack([np.asarray(a, np.float64) for a in diag], axis=-1))  # (k, fields)
         done += chunk
     return np.array(ts), ends, np.concatenate(diags)[:n_steps], first
 
@@ -186,7 +186,7 @@ for i in range(n_steps):
     y, tm = numpy_step.step(nm, i * dt, (i + 1) * dt, y)
     for k_, v in tm.items():
         parts[k_].append(v)
-    it_mis += int(y.diag[_D["iterations_normal"]] != diag[i, _D["iterations_normal"]])
+    it_mis += int(y.diag.iterations_normal != diag[i, _D["iterations_normal"]])
     if (i + 1) % K == 0:
         chunk_np.append(time.perf_counter() - tc)
         Pj = np.asarray(res["scan"]["ends"][(i + 1) // K - 1].P)

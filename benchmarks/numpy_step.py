@@ -27,11 +27,9 @@ from types import SimpleNamespace
 import numpy as np
 
 from transient.kernels import beta_operator
-from transient.stepper import DIAG_NAMES, State
+from transient.stepper import Diagnostics, State
 
 __all__ = ["NumpyLaw", "numpy_model", "to_numpy_state", "solve_normal_lcp", "solve_tangential_box", "step"]
-
-_D = {name: i for i, name in enumerate(DIAG_NAMES)}
 
 # Gauss-Legendre nodes and weights on [0, 1] (4 points), as transient.layer
 _GL_X = 0.5 * (1 + np.array([-0.8611363115940526, -0.3399810435848563,
@@ -139,8 +137,10 @@ def numpy_model(model) -> SimpleNamespace:
 
 
 def to_numpy_state(y: State) -> State:
-    """A `State` with every leaf as a float64 numpy array (0-d for scalars)."""
-    return State(*(np.array(v, dtype=np.float64) for v in y))
+    """A `State` with every leaf as a numpy array (0-d for scalars; float64, the
+    diagnostics' integer fields int32 as in the JAX state)."""
+    return State(*(Diagnostics(*(np.array(d) for d in v)) if isinstance(v, Diagnostics)
+                   else np.array(v, dtype=np.float64) for v in y))
 
 
 def _masked_mean(x, mask):
@@ -302,14 +302,14 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     W0, W1 = interp(m.W_tab, t0), interp(m.W_tab, t1)
     xc = float(y.xc)
     xc1 = xc + 0.5 * dt * (V0 + V1)
-    mid = 0.5 * (y.diag[_D["contact_left"]] + y.diag[_D["contact_right"]])
+    mid = 0.5 * (y.diag.contact_left + y.diag.contact_right)
     i0 = int(np.round((xc1 + mid - m.x0) / dx)) - n // 2
     i0c = min(max(i0, 0), m.n_grid - n)
     xw = m.x0 + dx * (i0c + np.arange(n))
     sl_ = slice(i0c, i0c + n)
     P0, q0, en0, et0 = y.P[sl_], y.q[sl_], y.en[sl_], y.et[sl_]
     shift = lambda a: _shift(a, (xc1 - xc) / dx)
-    c_prev = float(y.diag[_D["c"]])
+    c_prev = float(y.diag.c)
 
     # normal_solve: gap = f + G P + c_n P + z_n - gamma
     cn = ln.compliance(dt)
@@ -380,11 +380,14 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     moment = dx * np.sum((xw - xc1) * P1) - T_act
     any_c = bool(contact.any())
     c1 = c_dt / dt if m.force_control else interp(m.Tc_tab, t1)
-    diag = np.array([W1, V1, c1, T_act, moment, gamma1,
-                     cl - xc1 if any_c else 0.0, cr - xc1 if any_c else 0.0,
-                     sl - xc1 if ns else 0.0, sr - xc1 if ns else 0.0,
-                     stick.sum() / max(contact.sum(), 1), it_n, it_t, err_n, err_t, stored,
-                     float(np.max(np.where(contact, en1w, 0.0))), 0.0])
+    f8, i4 = np.float64, np.int32
+    diag = Diagnostics(W=f8(W1), V=f8(V1), c=f8(c1), T=f8(T_act), moment=f8(moment), gamma=f8(gamma1),
+                       contact_left=f8(cl - xc1 if any_c else 0.0), contact_right=f8(cr - xc1 if any_c else 0.0),
+                       stick_left=f8(sl - xc1 if ns else 0.0), stick_right=f8(sr - xc1 if ns else 0.0),
+                       stick_fraction=f8(stick.sum() / max(contact.sum(), 1)),
+                       iterations_normal=i4(it_n), iterations_tangential=i4(it_t),
+                       error_normal=f8(err_n), error_tangential=f8(err_t), stored=f8(stored),
+                       v3_max=f8(np.max(np.where(contact, en1w, 0.0))), failed=i4(0))
 
     y1 = State(zn=en1 - ln.instantaneous_compliance() * Pf, zt=et1 - ls.instantaneous_compliance() * qf,
                P=Pf, q=qf, xc=np.array(xc1), gamma=np.array(gamma1), diag=diag, energy=energy,

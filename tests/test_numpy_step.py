@@ -20,7 +20,7 @@ import pytest
 
 from transient.model import build_model
 from transient.scenario import parse_scenario
-from transient.stepper import DIAG_NAMES, initial_state, step
+from transient.stepper import Diagnostics, Failure, initial_state, step
 from layer_cases import Law, general_text
 from transient_cases import scenario_text
 
@@ -62,21 +62,21 @@ def test_numpy_step_follows_the_jax_step(case, jit_step):
     yj = initial_state(model)
     yn = numpy_step.to_numpy_state(yj)
     dt = disc.dt_s
-    itn = DIAG_NAMES.index("iterations_normal")
     contact_steps = 0
     for i in range(N_STEPS):
         # times as float64 arrays: traced, one compilation (a Python float would be static)
         yj = jit_step(model, jnp.asarray(i * dt), jnp.asarray((i + 1) * dt), yj)
         yn, _ = numpy_step.step(nm, i * dt, (i + 1) * dt, yn)
-        assert float(yj.diag[DIAG_NAMES.index("failed")]) == 0.0
+        assert Failure(int(yj.diag.failed)) == Failure.NONE
         contact_steps += bool(np.any(np.asarray(yj.P) > 0))
         for name in ("P", "q", "zn", "zt", "en", "et", "Sn", "St"):
             a, b = np.asarray(getattr(yj, name)), getattr(yn, name)
             scale = max(float(np.max(np.abs(a))), 1e-300)
             assert np.max(np.abs(a - b)) <= 1e-9 * scale, (case, i, name)
-        np.testing.assert_allclose(yn.diag, np.asarray(yj.diag), rtol=1e-8, atol=1e-12,
-                                   err_msg=f"{case} step {i}: diag")
+        for name in Diagnostics._fields:
+            np.testing.assert_allclose(getattr(yn.diag, name), np.asarray(getattr(yj.diag, name)),
+                                       rtol=1e-8, atol=1e-12, err_msg=f"{case} step {i}: diag {name}")
         np.testing.assert_allclose(yn.energy, np.asarray(yj.energy), rtol=1e-8, atol=1e-15,
                                    err_msg=f"{case} step {i}: energy")
-        assert yn.diag[itn] == float(yj.diag[itn])
+        assert yn.diag.iterations_normal == int(yj.diag.iterations_normal)
     assert contact_steps > N_STEPS // 2  # the comparison covered the contact, not just zeros

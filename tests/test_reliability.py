@@ -29,6 +29,7 @@ from transient.cli import main
 from transient.model import build_model
 from transient.output import read_run
 from transient.scenario import parse_scenario
+from transient.stepper import Failure
 from transient.validity import check_grid, validity_warnings, window_index_range
 
 from transient_cases import H, R, scenario_text
@@ -320,6 +321,7 @@ def test_non_convergence_stops_with_time_step_residual_and_cause(tmp_path, capsy
     assert int(m.group(1)) == k and float(m.group(2)) == pytest.approx(k * disc.dt_s, rel=1e-5)
     assert float(m.group(3)) > s.numerics.tolerance
     assert "numerics.max_iterations = 1" in err and "raise max_iterations" in err
+    assert Failure.NORMAL_NOT_CONVERGED.message in err
     assert f"kept in {out}" in err
     run = read_run(out)
     assert not run.complete

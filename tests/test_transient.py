@@ -14,6 +14,7 @@ from steady import solve_normal
 from transient.check import check_result
 from transient.scenario import parse_scenario
 from transient.runner import simulate
+from transient.stepper import Diagnostics, Failure
 
 from transient_cases import R, rolling_text, scenario_text
 
@@ -235,6 +236,36 @@ def test_carter_rolling(carter_runs):
     x, P, q, xc = scaled(scn, res)
     q_ex = ref.carter_shear(x - xc, W, mu, T)
     assert np.linalg.norm(q - q_ex) < 0.04 * np.linalg.norm(q_ex)
+
+
+def test_typed_diagnostics_round_trip_and_the_stick_mask_is_the_steps(carter_runs):
+    """The state's diagnostics are typed (int32 counts and failure code), survive the
+    checkpoint's float vector exactly, and the fields' stick mask is the step's stick
+    set (its fraction of the contact cells is the step's stick_fraction)."""
+    W, mu, ratio, runs = carter_runs
+    scn, res = runs[None]
+    d = res.final.diag
+    assert isinstance(d, Diagnostics)
+    for k in ("iterations_normal", "iterations_tangential", "failed"):
+        assert np.asarray(getattr(d, k)).dtype == np.int32, k
+    assert Failure(int(d.failed)) is Failure.NONE and int(d.iterations_normal) >= 1
+    back = Diagnostics.from_vector(d.to_vector())
+    for k, a, b in zip(Diagnostics._fields, back, d):
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), k
+    with pytest.raises(ValueError, match="'diag'"):
+        Diagnostics.from_vector(np.zeros(3))
+    assert res.field_time_s[-1] == pytest.approx(res.series["time_s"][-1], rel=1e-12)  # the last step
+    stick, P = res.fields["stick_mask"][-1], res.fields["pressure_Pa"][-1]
+    assert 0 < stick.sum() < (P > 0).sum() and np.all(P[stick == 1] > 0)
+    assert stick.sum() / (P > 0).sum() == res.series["stick_fraction"][-1]
+
+
+def test_failure_codes_carry_distinct_messages():
+    assert [int(f) for f in Failure] == list(range(len(Failure)))
+    msgs = [f.message for f in Failure]
+    assert len(set(msgs)) == len(msgs) and all(msgs)
+    assert "numerics.window_contact_widths" in Failure(3).message
 
 
 def test_coulomb_law_holds(carter_runs):

@@ -36,7 +36,7 @@ _LAZY = {
     "simulate": "runner", "RunResult": "runner", "SimulationError": "runner",
     "build_model": "model", "Model": "model", "Discretisation": "model",
     "State": "stepper", "step": "stepper", "ContactStep": "stepper", "run_chunk": "stepper",
-    "initial_state": "stepper", "LayerLaw": "layer",
+    "initial_state": "stepper", "Diagnostics": "stepper", "Failure": "stepper", "LayerLaw": "layer",
     "check_run": "check", "check_result": "check", "CheckReport": "check",
 }
 

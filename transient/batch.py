@@ -141,7 +141,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     jax.config.update("jax_enable_x64", True)  # float64 everywhere (explicit entry point)
     import jax.numpy as jnp
 
-    from .stepper import _D, FAIL_MESSAGES, initial_state
+    from .stepper import Failure, initial_state
     from .study import _despike, _measure, _within
     from .sweep import STATUS, _nan_values
 
@@ -173,7 +173,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     while done < n_max:
         t0 = jnp.asarray(done * dts, f8)
         y_new, raw, _ = run(G, mb, y, t0, dt_j, t_stop, chunk, chunk)
-        diag = np.asarray(raw["diag"])
+        diag = jax.tree_util.tree_map(np.asarray, raw["diag"])  # Diagnostics of (B, chunk)
         xc = np.asarray(raw["xc"])
         keep = np.ones(B, bool)
         for i in range(B):
@@ -181,17 +181,17 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
                 keep[i] = False
                 continue
             k = int(np.clip(steps[i] - done, 0, chunk))
-            d = diag[i, :k]
-            bad = d[:, _D["failed"]] > 0
-            nonfinite = ~np.all(np.isfinite(d[:, [_D[c] for c in cols]]), axis=1)
+            d = jax.tree_util.tree_map(lambda a: a[i, :k], diag)
+            bad = d.failed != Failure.NONE
+            nonfinite = ~np.all([np.isfinite(getattr(d, c)) for c in cols], axis=0)
             stop = bad | nonfinite
             good = int(np.argmax(stop)) if stop.any() else k
             for c in cols:
-                rows[i][c].append(d[:good, _D[c]])
+                rows[i][c].append(getattr(d, c)[:good])
             rows[i]["xc"].append(xc[i, :good])
             if stop.any():
-                code = int(d[good, _D["failed"]])
-                msg = (FAIL_MESSAGES.get(code, "unknown failure") if code else
+                code = Failure(int(d.failed[good]))
+                msg = (code.message if code != Failure.NONE else
                        "a non-finite value (NaN or inf) in the step's results")
                 fail[i] = f"step {done + good + 1} at t = {(done + good + 1) * dts[i]:.6g} s: {msg}"
                 keep[i] = False

@@ -128,7 +128,8 @@ CHECKPOINT: dict[str, tuple[str, str]] = {
     "q": ("1 (Pa / (pi E*/2))", "scaled shear q = 2 tau/(pi E*), every grid cell"),
     "xc": ("1 (m / R)", "cylinder centre X_c over R"),
     "gamma": ("1 (m / R)", "approach over R (NaN before contact)"),
-    "diag": ("mixed, scaled", "the last step's diagnostics, transient.stepper.DIAG_NAMES"),
+    "diag": ("mixed, scaled", "the last step's diagnostics, the fields of "
+             "transient.stepper.Diagnostics in order (Diagnostics.to_vector)"),
     "energy": ("1 (J/m / (pi E* R^2/2))", "cumulative energy terms, transient.stepper.ENERGY_NAMES"),
 }
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from .model import Discretisation, Model, build_model
 from .scenario import Scenario
-from .stepper import DIAG_NAMES, ENERGY_NAMES, FAIL_MESSAGES, State, initial_state, run_chunk
+from .stepper import ENERGY_NAMES, Diagnostics, Failure, State, initial_state, run_chunk, stick_mask
 
 __all__ = ["RunResult", "SimulationError", "simulate", "series_si", "fields_si", "STATE_KEYS",
            "run_to_file", "RunFileResult", "RunInterrupted", "reference_groups", "estimate_run",
@@ -58,10 +58,11 @@ class RunResult:
 
 
 def series_si(scenario: Scenario, raw: dict) -> dict:
-    """Per-step raw chunk output (scaled) -> the SI series of the HDF5 layout."""
+    """Per-step raw chunk output (scaled: t, xc, diag a `Diagnostics` of (n,) arrays,
+    energy) -> the SI series of the HDF5 layout."""
     p = scenario.problem
     R, Fs, Ms = p.radius_m, p.force_scale_N_per_m, p.moment_scale_N
-    d = {k: raw["diag"][:, i] for i, k in enumerate(DIAG_NAMES)}
+    d = raw["diag"]._asdict()
     e = {k: raw["energy"][:, i] for i, k in enumerate(ENERGY_NAMES)}
     stored = d["stored"] * Ms
     ext = e["external"] * Ms
@@ -96,15 +97,13 @@ def series_si(scenario: Scenario, raw: dict) -> dict:
     }
 
 
-def fields_si(scenario: Scenario, y: State) -> dict:
-    """Field snapshot of a state on the whole grid, SI (n_grid,) each."""
+def fields_si(scenario: Scenario, model: Model, y: State) -> dict:
+    """Field snapshot of a state on the whole grid, SI (n_grid,) each; the stick mask
+    is the step's (`transient.stepper.stick_mask`)."""
     p = scenario.problem
     S = p.stress_scale_Pa
     P, q = np.asarray(y.P), np.asarray(y.q)
-    mu = p.friction_coefficient
-    bound = mu * P
-    # the same stick test as the step's diagnostics (transient.stepper.step)
-    stick = (P > 0) & (bound - np.abs(q) > 1e-9 * (bound.max() if bound.size else 0.0))
+    stick = np.asarray(stick_mask(model, P, q))
     return {
         "pressure_Pa": P * S,
         "shear_Pa": q * S,
@@ -115,11 +114,14 @@ def fields_si(scenario: Scenario, y: State) -> dict:
 
 
 def _state_to_numpy(y: State) -> dict:
-    return {k: np.asarray(v) for k, v in zip(STATE_KEYS, y)}
+    """The state as the checkpoint's arrays (the diagnostics as one float64 vector,
+    `Diagnostics.to_vector`: the checkpoint format of docs/formats.md)."""
+    return {k: (v.to_vector() if k == "diag" else np.asarray(v)) for k, v in zip(STATE_KEYS, y)}
 
 
 def _state_from_numpy(d: dict) -> State:
-    return State(*(jnp.asarray(d[k]) for k in STATE_KEYS))
+    return State(*(Diagnostics.from_vector(d[k]) if k == "diag" else jnp.asarray(d[k])
+                   for k in STATE_KEYS))
 
 
 class _Progress:
@@ -219,21 +221,21 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     if not keep and writer is None:
         raise ValueError("keep=False needs a writer (the results would be lost)")
     if done == 0:
-        _append_fields(writer, ftimes, fields, 0.0, fields_si(scenario, y), keep)
+        _append_fields(writer, ftimes, fields, 0.0, fields_si(scenario, model, y), keep)
     while done < n_total:
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
         tc = _time.perf_counter()
         y_new, raw, rawf = run_chunk(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
                                      chunk, snap_every)
-        raw = {kk: np.asarray(v)[:k] for kk, v in raw.items()}
+        raw = jax.tree_util.tree_map(lambda v: np.asarray(v)[:k], raw)
         if compile_s == 0.0:
             compile_s = _time.perf_counter() - tc
-        failed = raw["diag"][:, DIAG_NAMES.index("failed")] > 0
+        failed = raw["diag"].failed != Failure.NONE
         nd = int(np.argmax(failed)) + 1 if failed.any() else k
-        fail = int(raw["diag"][nd - 1, DIAG_NAMES.index("failed")])
-        good = nd if fail == 0 else nd - 1
-        si = series_si(scenario, {kk: v[:good] for kk, v in raw.items()})
+        fail = Failure(int(raw["diag"].failed[nd - 1]))
+        good = nd if fail == Failure.NONE else nd - 1
+        si = series_si(scenario, jax.tree_util.tree_map(lambda v: v[:good], raw))
         bad = _first_nonfinite(si)  # a non-finite result the failure codes missed
         if bad is not None:
             good, bad_name = bad
@@ -250,7 +252,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
             snap = State(zn=rawf["zn"][j], zt=rawf["zt"][j], P=rawf["P"][j], q=rawf["q"][j],
                          xc=None, gamma=None, diag=None, energy=None)
             _append_fields(writer, ftimes, fields, t0 + (j + 1) * snap_every * dt,
-                           fields_si(scenario, snap), keep)
+                           fields_si(scenario, model, snap), keep)
         if bad is not None:  # before any failed step (those rows are not in si)
             if writer is not None:
                 writer.flush()
@@ -260,23 +262,24 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
                 f"(NaN or inf) in {bad_name}; it was not written; likely cause: the scaled "
                 "problem overflows (extreme moduli, loads or rates: see `viscoroll run "
                 "--dry-run` warnings)")
-        if fail:
+        if fail != Failure.NONE:
             t_fail = float(raw["t"][nd - 1])
-            d = raw["diag"][nd - 1]
-            res = (d[DIAG_NAMES.index("error_normal")], d[DIAG_NAMES.index("error_tangential")])
+            d = jax.tree_util.tree_map(lambda v: v[nd - 1], raw["diag"])
+            res = (d.error_normal, d.error_tangential)
             if writer is not None:
                 writer.flush()
             bar.close()
             raise SimulationError(
-                f"step {done + nd} at t = {t_fail:.6g} s: {FAIL_MESSAGES.get(fail, 'unknown failure')} "
+                f"step {done + nd} at t = {t_fail:.6g} s: {fail.message} "
                 f"(normal residual {res[0]:.3g}, tangential residual {res[1]:.3g}; "
-                f"normal iterations {int(d[DIAG_NAMES.index('iterations_normal')])}, stick/slip "
-                f"iterations {int(d[DIAG_NAMES.index('iterations_tangential')])})"
-                + (_SOLVER_HINT.format(n=scenario.numerics) if fail in (1, 2) else ""))
+                f"normal iterations {int(d.iterations_normal)}, stick/slip "
+                f"iterations {int(d.iterations_tangential)})"
+                + (_SOLVER_HINT.format(n=scenario.numerics) if fail in (Failure.NORMAL_NOT_CONVERGED,
+                                                                  Failure.TANGENTIAL_NOT_CONVERGED) else ""))
         y = y_new
         done += k
         if done == n_total and done % field_every:
-            _append_fields(writer, ftimes, fields, t1, fields_si(scenario, y), keep)
+            _append_fields(writer, ftimes, fields, t1, fields_si(scenario, model, y), keep)
         if writer is not None:
             if out.checkpoint:
                 writer.write_checkpoint(done, t1, _state_to_numpy(y))
@@ -490,7 +493,7 @@ _CHUNK_S = 2.0e-3          # [s] per chunk
 _SNAP_S = 5.0e-5           # [s] per snapshot, plus its bytes at _WRITE_BPS
 _WRITE_BPS = 200e6         # [B/s] compressing and writing field data
 _COMPILE_S = 6.0           # [s] compiling a chunk (a persistent-cache hit: about 1 s)
-_SERIES_BYTES = 8 * (len(DIAG_NAMES) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
+_SERIES_BYTES = 8 * (len(Diagnostics._fields) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
 
 
 def estimate_run(scenario: Scenario, disc: Discretisation) -> RunEstimate:

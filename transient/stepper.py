@@ -52,43 +52,139 @@ zero for one Maxwell branch under the theta rules).
 
 from __future__ import annotations
 
+import enum
 from typing import NamedTuple
 
 import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .contact import solve_normal_lcp, solve_tangential_box
 from .kernels import beta_operator
 from .model import Model
 
-__all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "DIAG_NAMES", "FAIL_MESSAGES",
-           "Window", "LayerUpdate", "place_window", "normal_solve", "tangential_solve",
+__all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "Diagnostics", "Failure",
+           "stick_mask", "Window", "LayerUpdate", "place_window", "normal_solve", "tangential_solve",
            "advance_layer", "energy_increments", "diagnostics"]
 
-# Per-step diagnostics carried in the state (scaled units; converted in `simulate`).
-DIAG_NAMES = (
-    "W", "V", "c", "T", "moment", "gamma",
-    "contact_left", "contact_right", "stick_left", "stick_right", "stick_fraction",
-    "iterations_normal", "iterations_tangential", "error_normal", "error_tangential",
-    "stored", "v3_max", "failed",
-)
-_D = {name: i for i, name in enumerate(DIAG_NAMES)}
 ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction", "discretisation")
 
 # coupled mode: sweeps of the fixed point between the normal and tangential problems
 COUPLING_SWEEPS = 4
 
-FAIL_MESSAGES = {
-    1: "the normal contact iteration did not converge",
-    2: "the stick/slip iteration did not converge",
-    3: "the contact reached the edge of the active window (increase numerics.window_contact_widths)",
-    4: "a NaN or inf appeared in the pressure, shear or slip (likely: extreme parameters "
-       "overflow the scaled groups: lower numerics.dt_s or cells_per_step)",
-    5: "the active window reached the end of the grid (the grid is sized from the travel and "
-       "checked before the run: please report this)",
+
+class Failure(enum.IntEnum):
+    """Why a step failed (as diffrax's RESULTS): the code is carried in the compiled
+    state as `Diagnostics.failed` (int32); ``Failure(code).message`` says it in words.
+    0 (``NONE``): the step succeeded."""
+
+    NONE = 0
+    NORMAL_NOT_CONVERGED = 1
+    TANGENTIAL_NOT_CONVERGED = 2
+    WINDOW_EDGE = 3
+    NONFINITE = 4
+    GRID_END = 5
+
+    @property
+    def message(self) -> str:
+        """What went wrong, and the setting to change where there is one."""
+        return _FAILURE_MESSAGES[self]
+
+
+_FAILURE_MESSAGES = {
+    Failure.NONE: "no failure",
+    Failure.NORMAL_NOT_CONVERGED: "the normal contact iteration did not converge",
+    Failure.TANGENTIAL_NOT_CONVERGED: "the stick/slip iteration did not converge",
+    Failure.WINDOW_EDGE: "the contact reached the edge of the active window (increase "
+                         "numerics.window_contact_widths)",
+    Failure.NONFINITE: "a NaN or inf appeared in the pressure, shear or slip (likely: extreme "
+                       "parameters overflow the scaled groups: lower numerics.dt_s or cells_per_step)",
+    Failure.GRID_END: "the active window reached the end of the grid (the grid is sized from the "
+                      "travel and checked before the run: please report this)",
 }
+
+
+class Diagnostics(NamedTuple):
+    """One step's diagnostics, at the step's end t1 (a pytree of scalars; a run's
+    chunk output stacks them to (n_steps,) arrays). Fixed (base) frame, scaled units
+    (MODEL.md section 3: lengths over R, forces per length over pi R E*/2, moments and
+    energies per length over pi E* R^2/2); `transient.runner.series_si` converts to SI.
+
+    W: normal load (scaled, W = 2 w/(pi E* R)); V: speed V/R [1/s];
+    c: slip velocity (V - omega R)/R [1/s] (force control: the step's mean, c dt/dt;
+    slip control: the prescribed value at t1);
+    T: tangential force dx sum q (scaled like W);
+    moment: moment about the centre, paper eq. 4.1 (dx sum (x - X_c) P - T, scaled);
+    gamma: approach over R (as `State.gamma`);
+    contact_left, contact_right: the contact's edges relative to the centre X_c, over R
+    (sub-cell, 0 without contact); stick_left, stick_right: the stick zone's edges
+    likewise (0 without stick); stick_fraction: stick cells over contact cells (1);
+    iterations_normal, iterations_tangential: the solvers' iterations (int32);
+    error_normal, error_tangential: their last relative change (1);
+    stored: stored elastic energy (scaled); v3_max: the layer's largest normal
+    displacement v3/R in the contact (1);
+    failed: a `Failure` code (int32), 0 for a good step.
+    """
+
+    W: jax.Array
+    V: jax.Array
+    c: jax.Array
+    T: jax.Array
+    moment: jax.Array
+    gamma: jax.Array
+    contact_left: jax.Array
+    contact_right: jax.Array
+    stick_left: jax.Array
+    stick_right: jax.Array
+    stick_fraction: jax.Array
+    iterations_normal: jax.Array
+    iterations_tangential: jax.Array
+    error_normal: jax.Array
+    error_tangential: jax.Array
+    stored: jax.Array
+    v3_max: jax.Array
+    failed: jax.Array
+
+    @classmethod
+    def zeros(cls) -> "Diagnostics":
+        """The diagnostics of the initial state (no step yet): all zero."""
+        return cls(**{k: jnp.zeros((), _DIAG_DTYPES.get(k, jnp.float64)) for k in cls._fields})
+
+    def to_vector(self) -> np.ndarray:
+        """The fields as one float64 vector in field order (the checkpoint's ``diag``
+        dataset, docs/formats.md; the integer fields are exact in float64)."""
+        return np.array([np.asarray(v, np.float64) for v in self], np.float64)
+
+    def typed(self) -> "Diagnostics":
+        """The fields in their own dtypes (float64; int32 for the iteration counts and
+        `failed`). diffrax promotes every leaf of its state to the time's dtype
+        (float64), so the state inside `run_chunk` carries them as exact float64;
+        `run_chunk` gives them back typed."""
+        return Diagnostics(**{k: jnp.asarray(v).astype(_DIAG_DTYPES.get(k, jnp.float64))
+                              for k, v in self._asdict().items()})
+
+    @classmethod
+    def from_vector(cls, v) -> "Diagnostics":
+        """Inverse of `to_vector` (a checkpoint's ``diag`` back into the state)."""
+        v = np.asarray(v, np.float64)
+        if v.shape != (len(cls._fields),):
+            raise ValueError(f"checkpoint 'diag': {len(cls._fields)} values expected "
+                             f"(transient.stepper.Diagnostics), got shape {v.shape}")
+        return cls(**{k: jnp.asarray(x, _DIAG_DTYPES.get(k, jnp.float64))
+                      for k, x in zip(cls._fields, v)})
+
+
+_DIAG_DTYPES = dict(iterations_normal=jnp.int32, iterations_tangential=jnp.int32, failed=jnp.int32)
+
+
+def stick_mask(model: Model, P, q):
+    """The stick cells of a pressure and shear (scaled, any shape): in contact and
+    below the friction bound |q| < mu P by more than 1e-9 of its largest value (the
+    test of `diagnostics`)."""
+    bound = model.mu * P
+    return (P > 0) & (bound - jnp.abs(q) > 1e-9 * jnp.max(bound))
 
 
 class State(NamedTuple):
@@ -98,7 +194,7 @@ class State(NamedTuple):
     instantaneous elastic part (`LayerLaw.viscous_displacement`: the paper's dashpot
     displacements for a Maxwell layer; derived, for output);
     P, q (n_grid,): last pressure and shear (scaled); xc: centre position over R;
-    gamma: approach over R; diag (len(DIAG_NAMES),): last step's diagnostics;
+    gamma: approach over R; diag: the last step's `Diagnostics`;
     energy (len(ENERGY_NAMES),): cumulative work and dissipations;
     en, et (n_grid,): the layer's strains v3/R, u3/R at the base points;
     Sn, St (nb, n_grid): the branch stresses of the normal and shear laws
@@ -111,7 +207,7 @@ class State(NamedTuple):
     q: jax.Array
     xc: jax.Array
     gamma: jax.Array
-    diag: jax.Array
+    diag: Diagnostics
     energy: jax.Array
     en: jax.Array = None
     et: jax.Array = None
@@ -124,7 +220,7 @@ def initial_state(model: Model) -> State:
     f8 = jnp.float64  # strong types: the chunk's output state must match its input
     z = jnp.zeros(model.n_grid, f8)
     return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(0.0, f8), gamma=jnp.asarray(jnp.nan, f8),
-                 diag=jnp.zeros(len(DIAG_NAMES), f8), energy=jnp.zeros(len(ENERGY_NAMES), f8),
+                 diag=Diagnostics.zeros(), energy=jnp.zeros(len(ENERGY_NAMES), f8),
                  en=z, et=z, Sn=jnp.zeros((model.normal.n_branches, model.n_grid), f8),
                  St=jnp.zeros((model.shear.n_branches, model.n_grid), f8))
 
@@ -220,7 +316,7 @@ def place_window(model: Model, t0, t1, y: State) -> Window:
     interp = lambda tab, t: _table(t, model.t_tab, tab)
     V0, V1 = interp(model.V_tab, t0), interp(model.V_tab, t1)
     xc1 = y.xc + 0.5 * dt * (V0 + V1)
-    mid = 0.5 * (y.diag[_D["contact_left"]] + y.diag[_D["contact_right"]])
+    mid = 0.5 * (y.diag.contact_left + y.diag.contact_right)
     i0 = jnp.round((xc1 + mid - model.x0) / dx).astype(jnp.int32) - n // 2
     i0c = jnp.clip(i0, 0, model.n_grid - n)
     win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
@@ -350,7 +446,7 @@ def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, n
 
 
 def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt, bound, gamma1, stored):
-    """Sub-step 6: the diagnostics vector (DIAG_NAMES) of the step."""
+    """Sub-step 6: the step's `Diagnostics`."""
     dx, xw, xc1 = model.dx, w.xw, w.xc1
     contact = P1 > 0
     # bare half-plane (no layer): square-root edges (Hertz, Carter)
@@ -371,13 +467,17 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     # V and the slip velocity c R both at t1 (slip control: the table's value there, not
     # the step mean c_dt/dt, which made a locked cylinder's omega R = -a dt/2)
     c1 = c_dt / dt if model.force_control else _table(t1, model.t_tab, model.Tc_tab)
-    return jnp.stack([
-        W1, V1, c1, T_act, moment, gamma1,
-        jnp.where(jnp.any(contact), cl - xc1, 0.0), jnp.where(jnp.any(contact), cr - xc1, 0.0),
-        jnp.where(ns > 0, sl - xc1, 0.0), jnp.where(ns > 0, sr - xc1, 0.0), jnp.sum(stick, dtype=jnp.float64) / ncont,
-        nres.iterations.astype(float), tres.iterations.astype(float), nres.error, tres.error,
-        stored, jnp.max(jnp.where(contact, en1w, 0.0)), failed.astype(float),
-    ])
+    return Diagnostics(
+        W=W1, V=V1, c=c1, T=T_act, moment=moment, gamma=gamma1,
+        contact_left=jnp.where(jnp.any(contact), cl - xc1, 0.0),
+        contact_right=jnp.where(jnp.any(contact), cr - xc1, 0.0),
+        stick_left=jnp.where(ns > 0, sl - xc1, 0.0), stick_right=jnp.where(ns > 0, sr - xc1, 0.0),
+        stick_fraction=jnp.sum(stick, dtype=jnp.float64) / ncont,
+        iterations_normal=nres.iterations.astype(jnp.int32),
+        iterations_tangential=tres.iterations.astype(jnp.int32),
+        error_normal=nres.error, error_tangential=tres.error,
+        stored=stored, v3_max=jnp.max(jnp.where(contact, en1w, 0.0)), failed=failed.astype(jnp.int32),
+    )
 
 
 def step(model: Model, t0, t1, y: State) -> State:
@@ -388,7 +488,7 @@ def step(model: Model, t0, t1, y: State) -> State:
     w = place_window(model, t0, t1, y)
     shift = lambda a: _shift(a, (w.xc1 - y.xc) / model.dx)
     Gq0 = model.G @ w.q0  # the explicit part of the slip, the same in every sweep
-    c_prev = y.diag[_D["c"]]
+    c_prev = y.diag.c
 
     def solve_pair(q_est, P_warm, q_warm, c_warm):
         """Normal problem with the shear estimate q_est, then the stick/slip problem."""
@@ -439,7 +539,10 @@ class ContactStep(diffrax.AbstractSolver):
     def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
         # args = t_stop: steps that end after it leave the state as it is
         live = t1 <= args + 0.5 * (t1 - t0)
-        y1 = jax.lax.cond(live, lambda y: step(self.model, t0, t1, y), lambda y: y, y0)
+        # y0 as diffrax holds it (every leaf promoted to float64): the step's integer
+        # diagnostics are stored in it exactly, `run_chunk` types them back
+        like = lambda y: jax.tree_util.tree_map(lambda a, b: a.astype(b.dtype), y, y0)
+        y1 = jax.lax.cond(live, lambda y: like(step(self.model, t0, t1, y)), lambda y: y, y0)
         return y1, None, dict(y0=y0, y1=y1), None, diffrax.RESULTS.successful
 
     def func(self, terms, t0, y0, args):
@@ -455,7 +558,7 @@ def _fields(t, y, args):
 
 
 def _failed(t, y, args, **kwargs):
-    return y.diag[_D["failed"]] > 0
+    return y.diag.failed != Failure.NONE
 
 
 @eqx.filter_jit
@@ -466,10 +569,11 @@ def run_chunk(model: Model, y0: State, t0, dt, t_stop, n_steps: int, field_every
     of a run, the last included, has one compiled shape.
 
     Returns (y_end, series, fields): series is a dict of per-step arrays (t, xc,
-    diag, energy; rows for steps ending after t_stop or after a failure are to be
-    dropped by the caller); fields a dict (P, q, zn, zt: (n_steps // field_every,
-    n_grid)) at every field_every-th step. A failing step stops the chunk (a diffrax
-    Event) with its failure code in diag.
+    energy (n_steps, len(ENERGY_NAMES)), and diag: a `Diagnostics` of (n_steps,)
+    arrays; rows for steps ending after t_stop or after a failure are to be dropped
+    by the caller); fields a dict (P, q, zn, zt: (n_steps // field_every, n_grid)) at
+    every field_every-th step. A failing step stops the chunk (a diffrax Event) with
+    its `Failure` code in ``diag.failed``.
     """
     ts = t0 + dt * jnp.arange(n_steps + 1, dtype=jnp.float64)
     fts = ts[field_every::field_every]  # the same floats as the step times (within [t0, t1])
@@ -487,4 +591,6 @@ def run_chunk(model: Model, y0: State, t0, dt, t_stop, n_steps: int, field_every
     )
     series, fields, final = sol.ys
     y_end = jax.tree_util.tree_map(lambda a: a[-1], final)
+    y_end = y_end._replace(diag=y_end.diag.typed())
+    series = dict(series, diag=series["diag"].typed())  # (rows after the last step: junk)
     return y_end, series, fields
