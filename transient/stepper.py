@@ -158,11 +158,53 @@ def _edge(v, idx, direction):
     return jnp.clip(u, 0.0, 1.0)
 
 
-def _interval(mask, value, xw, dx, sqrt_type):
-    """Left and right sub-cell edges (scaled x) of the longest run of `mask`,
-    from the quantity `value` (> 0 inside) that vanishes at the edges linearly
-    or, where `sqrt_type` (a traced bool), like a square root; (0, 0) when empty.
-    Returns (left, right, run length in cells)."""
+def _edge_law(v, i, direction, L, alpha):
+    """Sub-cell edge (cells beyond cell i, towards `direction`) of a value v (n,) that
+    follows, at the distance s inside the edge (cells), the edge law
+
+        v(s) = A ((s + L)^alpha - L^alpha)
+
+    (`_interval`): A from the two cells next to the edge (the ratio v_i/v_(i-direction)
+    fixes u, bisection), then the zero of the linearised w = (v/A + L^alpha)^(1/alpha) - L
+    (= s under the law) from the three-point quadratic of `_edge`, which keeps the
+    outer profile's curvature. Where v_i/v_(i-direction) > 2^-alpha no such zero lies
+    within the next cell: the value jumps at the edge, taken at the cell boundary."""
+    n = v.shape[0]
+    v0, v1 = v[i], v[jnp.clip(i - direction, 0, n - 1)]
+    r = v0 / jnp.where(v1 > 0, v1, 1.0)
+    g = lambda s: (s + L) ** alpha - L ** alpha
+
+    def bisect(_, lohi):  # u = t/(1 - t), t in [0, 1): g(u)/g(u+1) rises with u
+        lo, hi = lohi
+        t = 0.5 * (lo + hi)
+        u = t / (1 - t)
+        up = g(u) < r * g(u + 1)
+        return jnp.where(up, t, lo), jnp.where(up, hi, t)
+
+    lo, hi = jax.lax.fori_loop(0, 50, bisect, (jnp.zeros_like(r), jnp.ones_like(r) * (1 - 1e-9)))
+    t = 0.5 * (lo + hi)
+    A = v1 / jnp.maximum(g(t / (1 - t) + 1), 1e-300)
+    w = jnp.maximum(v / jnp.where(A > 0, A, 1.0) + L ** alpha, 0.0) ** (1 / alpha) - L
+    u = _edge(jnp.where(v > 0, w, 0.0), i, direction)
+    return jnp.where(r > 2.0 ** -alpha, 0.5, u)
+
+
+def _interval(mask, value, xw, dx, ell=0.0, theta=0.0):
+    """Left and right sub-cell edges (scaled x) of the longest run of `mask`, from
+    the quantity `value` (> 0 inside) that vanishes at the edges; (0, 0) when empty.
+    Returns (left, right, run length in cells).
+
+    The edge law (docs/model.md section 5b, sub-cell edges; derived here). Near an
+    edge the layer on the half-plane acts as v3 = c P + K_e int P dX (moving frame,
+    the integral from the leading edge; c: the instantaneous compliance, K_e = J'(0)/V
+    the creep rate over the speed, J the creep compliance), the half-plane as G P:
+    Fourier symbol c + pi/|k| + i K_e/k. Below ell = c/pi the layer's spring
+    dominates: a linear zero (the Winkler edge). Above ell the two homogeneous terms
+    pi/|k| + i K_e/k give the zero s^(1/2 -+ theta), theta = arctan(K_e/pi)/pi, at the
+    leading (-) and trailing (+) edge (Hertz and Carter: theta = 0, the square root;
+    a parallel dashpot: K_e -> inf at ell = 0, the leading edge's exponent -> 0, a
+    jump). The law v = A ((s + ell)^alpha - ell^alpha) has both limits and no other
+    parameter (`_edge_law`). theta > 0: the right edge leads (travel to +x)."""
     n = mask.shape[0]
     idx = jnp.arange(n)
     last_gap = jax.lax.cummax(jnp.where(mask, -1, idx), axis=0)
@@ -171,11 +213,24 @@ def _interval(mask, value, xw, dx, sqrt_type):
     nrun = length[ir]
     il = ir - nrun + 1
     v = jnp.where(mask, value, 0.0)
-    v = jnp.where(sqrt_type, v * v, v)
-    left = xw[il] - dx * _edge(v, il, -1)
-    right = xw[ir] + dx * _edge(v, ir, 1)
+    L = ell / dx
+    left = xw[il] - dx * _edge_law(v, il, -1, L, 0.5 + theta)
+    right = xw[ir] + dx * _edge_law(v, ir, 1, L, 0.5 - theta)
     has = nrun > 0
     return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
+
+
+def _edge_groups(law, V):
+    """(ell, theta) of the edge law (`_interval`) for a layer law (`transient.layer`)
+    at the speed V [1/s]: ell = J(0)/pi [scaled x], theta = arctan(K_e/pi)/pi signed
+    with V, K_e = J'(0)/|V|; J(0) = 1/E0, J'(0) = sum(e/tau)/E0^2 (E0 = e_inf + sum e),
+    J'(0) = 1/visc with a parallel dashpot; no layer: (0, 0)."""
+    E0 = law.e_inf + jnp.sum(law.e)
+    rate = jnp.where(law.visc > 0, 1.0 / jnp.where(law.visc > 0, law.visc, 1.0),
+                     jnp.sum(law.e / law.tau) / jnp.where(E0 > 0, E0, 1.0) ** 2)
+    Ke = rate / jnp.maximum(jnp.abs(V), 1e-300)
+    theta = jnp.where(V != 0, jnp.sign(V) * jnp.arctan(Ke / jnp.pi) / jnp.pi, 0.0)
+    return law.instantaneous_compliance() / jnp.pi, theta
 
 
 def _table(t, tt, vv):
@@ -355,11 +410,11 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     """Sub-step 6: the diagnostics vector (DIAG_NAMES) of the step."""
     dx, xw, xc1 = model.dx, w.xw, w.xc1
     contact = P1 > 0
-    # bare half-plane (no layer): square-root edges (Hertz, Carter)
-    cl, cr, _ = _interval(contact, P1, xw, dx, model.normal.step_modulus(dt) == 0)
+    # the edge laws (`_interval`); the stick edges: the shear spring only (theta = 0)
+    cl, cr, _ = _interval(contact, P1, xw, dx, *_edge_groups(model.normal, w.V1))
     margin = bound - jnp.abs(q1)
     stick = contact & (margin > 1e-9 * jnp.max(bound))
-    sl, sr, ns = _interval(stick, margin, xw, dx, model.shear.step_modulus(dt) == 0)
+    sl, sr, ns = _interval(stick, margin, xw, dx, model.shear.instantaneous_compliance() / jnp.pi)
     T_act = dx * jnp.sum(q1)
     moment = dx * jnp.sum((xw - xc1) * P1) - T_act          # paper eq. 4.1, scaled
     failed = jnp.where(~nres.converged, 1, 0)
