@@ -158,53 +158,50 @@ def _edge(v, idx, direction):
     return jnp.clip(u, 0.0, 1.0)
 
 
-def _edge_law(v, i, direction, L, alpha):
-    """Sub-cell edge (cells beyond cell i, towards `direction`) of a value v (n,) that
-    follows, at the distance s inside the edge (cells), the edge law
-
-        v(s) = A ((s + L)^alpha - L^alpha)
-
-    (`_interval`): A from the two cells next to the edge (the ratio v_i/v_(i-direction)
-    fixes u, bisection), then the zero of the linearised w = (v/A + L^alpha)^(1/alpha) - L
-    (= s under the law) from the three-point quadratic of `_edge`, which keeps the
-    outer profile's curvature. Where v_i/v_(i-direction) > 2^-alpha no such zero lies
-    within the next cell: the value jumps at the edge, taken at the cell boundary."""
-    n = v.shape[0]
-    v0, v1 = v[i], v[jnp.clip(i - direction, 0, n - 1)]
-    r = v0 / jnp.where(v1 > 0, v1, 1.0)
-    g = lambda s: (s + L) ** alpha - L ** alpha
-
-    def bisect(_, lohi):  # u = t/(1 - t), t in [0, 1): g(u)/g(u+1) rises with u
-        lo, hi = lohi
-        t = 0.5 * (lo + hi)
-        u = t / (1 - t)
-        up = g(u) < r * g(u + 1)
-        return jnp.where(up, t, lo), jnp.where(up, hi, t)
-
-    lo, hi = jax.lax.fori_loop(0, 50, bisect, (jnp.zeros_like(r), jnp.ones_like(r) * (1 - 1e-9)))
-    t = 0.5 * (lo + hi)
-    A = v1 / jnp.maximum(g(t / (1 - t) + 1), 1e-300)
-    w = jnp.maximum(v / jnp.where(A > 0, A, 1.0) + L ** alpha, 0.0) ** (1 / alpha) - L
-    u = _edge(jnp.where(v > 0, w, 0.0), i, direction)
-    return jnp.where(r > 2.0 ** -alpha, 0.5, u)
+# the largest P_edge/P_next of a zero inside the next cell for any edge law between
+# linear and square root ((u/(u+1))^(1/2) at u = 1): beyond it, a pressure jump
+_JUMP_RATIO = 2.0 ** -0.5
 
 
-def _interval(mask, value, xw, dx, ell=0.0, theta=0.0):
+def _edge_shape(v0, v1, L):
+    """The edge law P(s) = A (sqrt(s + L) - sqrt(L)) through v0 = P(u), v1 = P(u + 1)
+    (s: distance inside the edge, in cells; L: the boundary-layer length in cells,
+    `_interval`): returns (u, B) with B = 2 A sqrt(L), so that P^2 + B P = A^2 s is
+    linear in s. Closed form (r = v0/v1 < 1, k = (1 + r)/(1 - r), l = sqrt(L)):
+    sqrt(u + 1 + L) = (r l + sqrt(L + k))/(1 + r), A = v1 (1 - r) (sqrt(L + k) + l)."""
+    r = jnp.clip(v0 / jnp.where(v1 > 0, v1, 1.0), 0.0, 1.0 - 1e-12)
+    l = jnp.sqrt(L)
+    root = jnp.sqrt(L + (1 + r) / (1 - r))
+    b = (r * l + root) / (1 + r)                    # sqrt(u + 1 + L)
+    b_minus_l = 1.0 / ((1 - r) * (root + l))        # b - l, without cancellation
+    u = b_minus_l * (b + l) - 1.0
+    return u, 2.0 * l * v1 / b_minus_l
+
+
+def _interval(mask, value, xw, dx, ell):
     """Left and right sub-cell edges (scaled x) of the longest run of `mask`, from
     the quantity `value` (> 0 inside) that vanishes at the edges; (0, 0) when empty.
     Returns (left, right, run length in cells).
 
     The edge law (docs/model.md section 5b, sub-cell edges; derived here). Near an
-    edge the layer on the half-plane acts as v3 = c P + K_e int P dX (moving frame,
-    the integral from the leading edge; c: the instantaneous compliance, K_e = J'(0)/V
-    the creep rate over the speed, J the creep compliance), the half-plane as G P:
-    Fourier symbol c + pi/|k| + i K_e/k. Below ell = c/pi the layer's spring
-    dominates: a linear zero (the Winkler edge). Above ell the two homogeneous terms
-    pi/|k| + i K_e/k give the zero s^(1/2 -+ theta), theta = arctan(K_e/pi)/pi, at the
-    leading (-) and trailing (+) edge (Hertz and Carter: theta = 0, the square root;
-    a parallel dashpot: K_e -> inf at ell = 0, the leading edge's exponent -> 0, a
-    jump). The law v = A ((s + ell)^alpha - ell^alpha) has both limits and no other
-    parameter (`_edge_law`). theta > 0: the right edge leads (travel to +x)."""
+    edge the layer acts as a spring of the instantaneous compliance c = J(0)
+    (`LayerLaw.instantaneous_compliance`; its creep acts through the history, an
+    integral that vanishes faster at the edge) on the half-plane G: the operator
+    c + G, Fourier symbol c + pi/|k| = (pi/|k|)(1 + ell |k|), so the edge has a
+    boundary layer of length ell = c/pi [scaled x]. Below ell the spring dominates
+    (a linear zero, the Winkler edge), above it the half-plane (a square-root zero,
+    Hertz, Carter). The law P = A (sqrt(s + ell) - sqrt(ell)) (s: distance inside the
+    edge) has both limits and no other parameter; P^2 + 2 A sqrt(ell) P is then
+    linear in s, and its zero is taken from the three-point quadratic (`_edge`), A
+    from the two cells next to the edge (`_edge_shape`). ell = 0 gives the bare
+    half-plane's square root exactly, ell >> dx the linear zero. (A creep rate K_e =
+    J'(0)/V turns the outer exponent into 1/2 -+ arctan(K_e/pi)/pi at the leading and
+    trailing edge; at 64 cells per width that did not help, measured: the rolling
+    profile leaves the asymptote within a cell or two.) Where the edge cell's value
+    is not small against its neighbour's (ratio above 2^-1/2: no zero between linear
+    and square root fits inside the next cell) the value jumps at the edge (a
+    parallel dashpot, a branch much faster than the step): the edge is the cell's
+    boundary."""
     n = mask.shape[0]
     idx = jnp.arange(n)
     last_gap = jax.lax.cummax(jnp.where(mask, -1, idx), axis=0)
@@ -214,23 +211,17 @@ def _interval(mask, value, xw, dx, ell=0.0, theta=0.0):
     il = ir - nrun + 1
     v = jnp.where(mask, value, 0.0)
     L = ell / dx
-    left = xw[il] - dx * _edge_law(v, il, -1, L, 0.5 + theta)
-    right = xw[ir] + dx * _edge_law(v, ir, 1, L, 0.5 - theta)
+
+    def side(i, direction):
+        v0, v1 = v[i], v[jnp.clip(i - direction, 0, n - 1)]
+        _, B = _edge_shape(v0, v1, L)
+        u = _edge(v * v + B * v, i, direction)
+        return jnp.where(v0 > _JUMP_RATIO * v1, 0.5, u)
+
+    left = xw[il] - dx * side(il, -1)
+    right = xw[ir] + dx * side(ir, 1)
     has = nrun > 0
     return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
-
-
-def _edge_groups(law, V):
-    """(ell, theta) of the edge law (`_interval`) for a layer law (`transient.layer`)
-    at the speed V [1/s]: ell = J(0)/pi [scaled x], theta = arctan(K_e/pi)/pi signed
-    with V, K_e = J'(0)/|V|; J(0) = 1/E0, J'(0) = sum(e/tau)/E0^2 (E0 = e_inf + sum e),
-    J'(0) = 1/visc with a parallel dashpot; no layer: (0, 0)."""
-    E0 = law.e_inf + jnp.sum(law.e)
-    rate = jnp.where(law.visc > 0, 1.0 / jnp.where(law.visc > 0, law.visc, 1.0),
-                     jnp.sum(law.e / law.tau) / jnp.where(E0 > 0, E0, 1.0) ** 2)
-    Ke = rate / jnp.maximum(jnp.abs(V), 1e-300)
-    theta = jnp.where(V != 0, jnp.sign(V) * jnp.arctan(Ke / jnp.pi) / jnp.pi, 0.0)
-    return law.instantaneous_compliance() / jnp.pi, theta
 
 
 def _table(t, tt, vv):
@@ -410,8 +401,8 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     """Sub-step 6: the diagnostics vector (DIAG_NAMES) of the step."""
     dx, xw, xc1 = model.dx, w.xw, w.xc1
     contact = P1 > 0
-    # the edge laws (`_interval`); the stick edges: the shear spring only (theta = 0)
-    cl, cr, _ = _interval(contact, P1, xw, dx, *_edge_groups(model.normal, w.V1))
+    # the edges' boundary layers (`_interval`): ell = J(0)/pi of each direction's law
+    cl, cr, _ = _interval(contact, P1, xw, dx, model.normal.instantaneous_compliance() / jnp.pi)
     margin = bound - jnp.abs(q1)
     stick = contact & (margin > 1e-9 * jnp.max(bound))
     sl, sr, ns = _interval(stick, margin, xw, dx, model.shear.instantaneous_compliance() / jnp.pi)
