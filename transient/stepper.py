@@ -252,11 +252,50 @@ def _edge(v, idx, direction):
     return jnp.clip(u, 0.0, 1.0)
 
 
-def _interval(mask, value, xw, dx, sqrt_type):
-    """Left and right sub-cell edges (scaled x) of the longest run of `mask`,
-    from the quantity `value` (> 0 inside) that vanishes at the edges linearly
-    or, where `sqrt_type` (a traced bool), like a square root; (0, 0) when empty.
-    Returns (left, right, run length in cells)."""
+# the largest P_edge/P_next of a zero inside the next cell for any edge law between
+# linear and square root ((u/(u+1))^(1/2) at u = 1): beyond it, a pressure jump
+_JUMP_RATIO = 2.0 ** -0.5
+
+
+def _edge_shape(v0, v1, L):
+    """The edge law P(s) = A (sqrt(s + L) - sqrt(L)) through v0 = P(u), v1 = P(u + 1)
+    (s: distance inside the edge, in cells; L: the boundary-layer length in cells,
+    `_interval`): returns (u, B) with B = 2 A sqrt(L), so that P^2 + B P = A^2 s is
+    linear in s. Closed form (r = v0/v1 < 1, k = (1 + r)/(1 - r), l = sqrt(L)):
+    sqrt(u + 1 + L) = (r l + sqrt(L + k))/(1 + r), A = v1 (1 - r) (sqrt(L + k) + l)."""
+    r = jnp.clip(v0 / jnp.where(v1 > 0, v1, 1.0), 0.0, 1.0 - 1e-12)
+    l = jnp.sqrt(L)
+    root = jnp.sqrt(L + (1 + r) / (1 - r))
+    b = (r * l + root) / (1 + r)                    # sqrt(u + 1 + L)
+    b_minus_l = 1.0 / ((1 - r) * (root + l))        # b - l, without cancellation
+    u = b_minus_l * (b + l) - 1.0
+    return u, 2.0 * l * v1 / b_minus_l
+
+
+def _interval(mask, value, xw, dx, ell):
+    """Left and right sub-cell edges (scaled x) of the longest run of `mask`, from
+    the quantity `value` (> 0 inside) that vanishes at the edges; (0, 0) when empty.
+    Returns (left, right, run length in cells).
+
+    The edge law (docs/model.md section 5b, sub-cell edges; derived here). Near an
+    edge the layer acts as a spring of the instantaneous compliance c = J(0)
+    (`LayerLaw.instantaneous_compliance`; its creep acts through the history, an
+    integral that vanishes faster at the edge) on the half-plane G: the operator
+    c + G, Fourier symbol c + pi/|k| = (pi/|k|)(1 + ell |k|), so the edge has a
+    boundary layer of length ell = c/pi [scaled x]. Below ell the spring dominates
+    (a linear zero, the Winkler edge), above it the half-plane (a square-root zero,
+    Hertz, Carter). The law P = A (sqrt(s + ell) - sqrt(ell)) (s: distance inside the
+    edge) has both limits and no other parameter; P^2 + 2 A sqrt(ell) P is then
+    linear in s, and its zero is taken from the three-point quadratic (`_edge`), A
+    from the two cells next to the edge (`_edge_shape`). ell = 0 gives the bare
+    half-plane's square root exactly, ell >> dx the linear zero. (A creep rate K_e =
+    J'(0)/V turns the outer exponent into 1/2 -+ arctan(K_e/pi)/pi at the leading and
+    trailing edge; at 64 cells per width that did not help, measured: the rolling
+    profile leaves the asymptote within a cell or two.) Where the edge cell's value
+    is not small against its neighbour's (ratio above 2^-1/2: no zero between linear
+    and square root fits inside the next cell) the value jumps at the edge (a
+    parallel dashpot, a branch much faster than the step): the edge is the cell's
+    boundary."""
     n = mask.shape[0]
     idx = jnp.arange(n)
     last_gap = jax.lax.cummax(jnp.where(mask, -1, idx), axis=0)
@@ -265,9 +304,16 @@ def _interval(mask, value, xw, dx, sqrt_type):
     nrun = length[ir]
     il = ir - nrun + 1
     v = jnp.where(mask, value, 0.0)
-    v = jnp.where(sqrt_type, v * v, v)
-    left = xw[il] - dx * _edge(v, il, -1)
-    right = xw[ir] + dx * _edge(v, ir, 1)
+    L = ell / dx
+
+    def side(i, direction):
+        v0, v1 = v[i], v[jnp.clip(i - direction, 0, n - 1)]
+        _, B = _edge_shape(v0, v1, L)
+        u = _edge(v * v + B * v, i, direction)
+        return jnp.where(v0 > _JUMP_RATIO * v1, 0.5, u)
+
+    left = xw[il] - dx * side(il, -1)
+    right = xw[ir] + dx * side(ir, 1)
     has = nrun > 0
     return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
 
@@ -449,11 +495,11 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     """Sub-step 6: the step's `Diagnostics`."""
     dx, xw, xc1 = model.dx, w.xw, w.xc1
     contact = P1 > 0
-    # bare half-plane (no layer): square-root edges (Hertz, Carter)
-    cl, cr, _ = _interval(contact, P1, xw, dx, model.normal.step_modulus(dt) == 0)
+    # the edges' boundary layers (`_interval`): ell = J(0)/pi of each direction's law
+    cl, cr, _ = _interval(contact, P1, xw, dx, model.normal.instantaneous_compliance() / jnp.pi)
     margin = bound - jnp.abs(q1)
     stick = contact & (margin > 1e-9 * jnp.max(bound))
-    sl, sr, ns = _interval(stick, margin, xw, dx, model.shear.step_modulus(dt) == 0)
+    sl, sr, ns = _interval(stick, margin, xw, dx, model.shear.instantaneous_compliance() / jnp.pi)
     T_act = dx * jnp.sum(q1)
     moment = dx * jnp.sum((xw - xc1) * P1) - T_act          # paper eq. 4.1, scaled
     failed = jnp.where(~nres.converged, 1, 0)
