@@ -8,9 +8,9 @@ numerics overridden so that about 128 cells are in contact (the grid is sized fr
 an estimate of the contact width; the actual count in contact at the end is
 printed, with a warning when it is far from 128). Timed, all on the same steps:
 
-  diffrax   transient.stepper.run_chunk (diffeqsolve + the custom ContactStep solver),
+  diffrax   transient.core.stepper.run_chunk (diffeqsolve + the custom ContactStep solver),
             the run cut into chunks of --chunk steps (one compiled shape);
-  scan      a bare jax.lax.scan over transient.stepper.step (the framework's overhead);
+  scan      a bare jax.lax.scan over transient.core.stepper.step (the framework's overhead);
   numpy     benchmarks/numpy_step.py (the same algorithm, tolerance and iteration cap
             in plain numpy), checked to give the same pressure;
   simulate  transient.runner.simulate end to end (build, compile, chunks, output
@@ -51,8 +51,8 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import numpy_step  # noqa: E402
-import transient.stepper as stp  # noqa: E402
-from transient.contact import NormalResult, TangentialResult  # noqa: E402
+import transient.core.stepper as stp  # noqa: E402
+from transient.core.contact import NormalResult, TangentialResult  # noqa: E402
 from transient.model import build_model  # noqa: E402
 from transient.scenario import load_scenario  # noqa: E402
 from transient.runner import simulate  # noqa: E402

@@ -1,8 +1,8 @@
-"""A plain-numpy transcription of `transient.stepper.step`, decoupled mode (for benchmarks only).
+"""A plain-numpy transcription of `transient.core.stepper.step`, decoupled mode (for benchmarks only).
 
 Same algorithm, same operators, same stopping rule (tolerance and iteration cap) as
-`transient.contact.solve_normal_lcp` / `solve_tangential_box`, `transient.layer.LayerLaw`
-and `transient.stepper.step`: fixed (base) frame, scaled units of `transient.kernels`
+`transient.core.contact.solve_normal_lcp` / `solve_tangential_box`, `transient.core.layer.LayerLaw`
+and `transient.core.stepper.step`: fixed (base) frame, scaled units of `transient.core.kernels`
 (lengths over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. The physics
 and its equation references live in those modules' docstrings (docs/model.md sections
 1b, 4, 5b, 5.7); this file repeats the arithmetic line by line, with Python loops in
@@ -14,7 +14,7 @@ The layer is the general Prony law per direction (`NumpyLaw`, from `Model.normal
 `Model.shear`, any number of branches): every grid cell's branches are advanced each
 step, with p = 0 outside the active window.
 
-The state is the same `transient.stepper.State` with numpy arrays; `step` returns
+The state is the same `transient.core.stepper.State` with numpy arrays; `step` returns
 (state, timings) where timings = dict(normal=s, tangential=s, total=s) [s] measured
 with `time.perf_counter`, for the per-part breakdown.
 """
@@ -26,12 +26,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from transient.kernels import beta_operator
-from transient.stepper import Diagnostics, State
+from transient.core.kernels import beta_operator
+from transient.core.stepper import Diagnostics, State
 
 __all__ = ["NumpyLaw", "numpy_model", "to_numpy_state", "solve_normal_lcp", "solve_tangential_box", "step"]
 
-# Gauss-Legendre nodes and weights on [0, 1] (4 points), as transient.layer
+# Gauss-Legendre nodes and weights on [0, 1] (4 points), as transient.core.layer
 _GL_X = 0.5 * (1 + np.array([-0.8611363115940526, -0.3399810435848563,
                              0.3399810435848563, 0.8611363115940526]))
 _GL_W = 0.5 * np.array([0.3478548451374538, 0.6521451548625461,
@@ -39,8 +39,8 @@ _GL_W = 0.5 * np.array([0.3478548451374538, 0.6521451548625461,
 
 
 class NumpyLaw:
-    """`transient.layer.LayerLaw` in numpy (one direction of the layer, scaled units):
-    e_inf [-], visc [s] floats; e, tau (nb,) [s]; rule one of transient.layer.RULES.
+    """`transient.core.layer.LayerLaw` in numpy (one direction of the layer, scaled units):
+    e_inf [-], visc [s] floats; e, tau (nb,) [s]; rule one of transient.core.layer.RULES.
     Methods act elementwise on cells: S (nb, n), eps (n,), P (n,)."""
 
     def __init__(self, law):
@@ -149,7 +149,7 @@ def _masked_mean(x, mask):
 
 
 def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
-    """Polonsky-Keer CG, as `transient.contact.solve_normal_lcp`.
+    """Polonsky-Keer CG, as `transient.core.contact.solve_normal_lcp`.
     Returns (P (n,), gamma, iterations, error)."""
     n = h.shape[0]
     Wpos = max(W, 0.0)
@@ -193,7 +193,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
 
 
 def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter):
-    """Projected CG for the Coulomb box, as `transient.contact.solve_tangential_box`
+    """Projected CG for the Coulomb box, as `transient.core.contact.solve_tangential_box`
     (c given: creepage control; T given (c None): force control).
     Returns (q (n,), c, iterations, error)."""
     force = T is not None
@@ -206,7 +206,7 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter
         return np.clip(np.where(free, q + e, q), lo, hi)
 
     q = np.clip(q0, lo, hi)
-    if force:  # on the warm start's free cells (as transient.contact)
+    if force:  # on the warm start's free cells (as transient.core.contact)
         interior = (q > lo) & (q < hi)
         q = restore_force(q, interior if interior.any() else bound > 0)
 
@@ -245,7 +245,7 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter
 
 
 def _edge(v, idx, direction):
-    """As `transient.stepper._edge` (sub-cell zero, in cells beyond idx)."""
+    """As `transient.core.stepper._edge` (sub-cell zero, in cells beyond idx)."""
     n = v.shape[0]
     v0 = v[idx]
     v1 = v[min(max(idx - direction, 0), n - 1)]
@@ -261,7 +261,7 @@ def _edge(v, idx, direction):
 
 
 def _interval(mask, value, xw, dx, sqrt_type):
-    """As `transient.stepper._interval`: sub-cell edges of the longest run of mask."""
+    """As `transient.core.stepper._interval`: sub-cell edges of the longest run of mask."""
     m = np.concatenate([[0], mask.astype(np.int8), [0]])
     dm = np.diff(m)
     starts, ends = np.flatnonzero(dm == 1), np.flatnonzero(dm == -1) - 1
@@ -276,21 +276,21 @@ def _interval(mask, value, xw, dx, sqrt_type):
 
 
 def _table(t, tt, vv):
-    """As `transient.stepper._table`: piecewise-linear table, constant outside."""
+    """As `transient.core.stepper._table`: piecewise-linear table, constant outside."""
     i = min(max(int(np.sum(t >= tt)) - 1, 0), tt.shape[0] - 2)
     w = min(max((t - tt[i]) / (tt[i + 1] - tt[i]), 0.0), 1.0)
     return float(vv[i] + w * (vv[i + 1] - vv[i]))
 
 
 def _shift(a, s):
-    """As `transient.stepper._shift`: a moved by s cells, linear between cells."""
+    """As `transient.core.stepper._shift`: a moved by s cells, linear between cells."""
     k = int(np.floor(s))
     f = s - k
     return (1 - f) * np.roll(a, k) + f * np.roll(a, k + 1)
 
 
 def step(m: SimpleNamespace, t0: float, t1: float, y: State):
-    """Advance a numpy `State` from t0 to t1 [s]: `transient.stepper.step` (decoupled)
+    """Advance a numpy `State` from t0 to t1 [s]: `transient.core.stepper.step` (decoupled)
     in numpy. Returns (State, timings dict [s])."""
     tic = time.perf_counter()
     dt = t1 - t0

@@ -1,5 +1,5 @@
 """The general layer law in the transient simulator (issue 9, items 1-3 and 7; issue 12,
-item 4): the branch update (`transient.layer`) against exact solutions, the scenario
+item 4): the branch update (`transient.core.layer`) against exact solutions, the scenario
 keys, the rigid-body transient against the closed forms of tests/layer_cases.py for
 every special kind of law (branches far faster than the step included), the Maxwell
 keys against a one-branch series, creep that saturates at the equilibrium compliance,
@@ -18,7 +18,7 @@ import pytest
 
 from steady import reference as ref
 from steady.params import ScaledProny
-from transient.layer import LayerLaw, creep_compliance
+from transient.core.layer import LayerLaw, creep_compliance
 from transient.model import build_model
 from transient.runner import simulate
 from transient.scenario import ScenarioError, parse_scenario

@@ -20,7 +20,7 @@ import pytest
 
 from transient.model import build_model
 from transient.scenario import parse_scenario
-from transient.stepper import Diagnostics, Failure, initial_state, step
+from transient.core.stepper import Diagnostics, Failure, initial_state, step
 from layer_cases import Law, general_text
 from transient_cases import scenario_text
 

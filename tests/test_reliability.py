@@ -29,7 +29,7 @@ from transient.cli import main
 from transient.model import build_model
 from transient.output import read_run
 from transient.scenario import parse_scenario
-from transient.stepper import Failure
+from transient.core.stepper import Failure
 from transient.validity import check_grid, validity_warnings, window_index_range
 
 from transient_cases import H, R, scenario_text

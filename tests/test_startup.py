@@ -47,7 +47,7 @@ def test_run_does_not_import_matplotlib(tmp_path):
 def test_importing_the_package_changes_nothing_global():
     r = _python("import os, sys, json\n"
                 "env = dict(os.environ)\n"
-                "import transient, transient.model, transient.stepper, transient.runner\n"
+                "import transient, transient.model, transient.core.stepper, transient.runner\n"
                 "import jax\n"
                 "same_env = dict(os.environ) == env\n"
                 "x64 = bool(jax.config.jax_enable_x64)\n"

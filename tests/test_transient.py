@@ -14,7 +14,7 @@ from steady import solve_normal
 from transient.check import check_result
 from transient.scenario import parse_scenario
 from transient.runner import simulate
-from transient.stepper import Diagnostics, Failure
+from transient.core.stepper import Diagnostics, Failure
 
 from transient_cases import R, rolling_text, scenario_text
 
@@ -336,7 +336,7 @@ def test_unlike_bodies_pressed_at_rest_carry_no_net_shear():
     """A cylinder pressed at rest onto an unlike base (beta != 0), with no rigid slip:
     the normal-tangential coupling gives an antisymmetric shear and no net force, by
     symmetry (Johnson, Contact Mechanics, section 5.4; the beta operator's reference,
-    transient.kernels)."""
+    transient.core.kernels)."""
     W = 1e-3
     text = scenario_text(time_s=[0, 1, 2], load_W=[0, W, W], velocity=[0, 0, 0], slip=[0, 0, 0],
                          mu=0.3, base=(210e9, 0.0), numerics=dict(cells_per_contact=32, dt_s=0.1))

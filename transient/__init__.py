@@ -1,14 +1,18 @@
 """transient: the fixed-frame time-domain simulator (JAX + diffrax).
 
-Integrates the layer's Maxwell equations (paper eq. 1.7) on a grid of base material
-points while the cylinder moves, solving the normal contact and the stick/slip
-problem at each step (MODEL.md section 4); checks the steady state against `steady`.
+Integrates the layer's law (the paper's Maxwell element, eq. 1.7, or a Prony series per
+direction) on a grid of base material points while the cylinder moves, solving the
+normal contact and the stick/slip problem at each step (docs/model.md section 4); checks
+the steady state against `steady`.
 
-Modules: `scenario` (TOML input, validation), `kernels` (influence operators),
-`contact` (per-step solvers), `model` (discretisation), `stepper` (the step and the
-diffrax solver), `runner` (chunked runs: `simulate`), `output` (HDF5), `check` (vs steady),
-`cli` (the `viscoroll` command). The JAX-based names are imported on first use, so
-that reading scenarios and files does not start JAX.
+Layers: `core/` is the pure numerical core (`kernels`: influence operators, `contact`:
+per-step solvers, `layer`: the layer's law over a step, `model`: the discrete model,
+`stepper`: the step and its diffrax driver), importing no I/O and no tool. Around it:
+input/output (`scenario`: TOML input and validation, `output`: HDF5 run files), the
+bridge from a scenario to the core (`model.build_model`) and the run loop (`runner`:
+`simulate`, `run_to_file`), and the tools (`check` vs steady, `validity`, `study`,
+`batch` and `sweep`, `plot`, `cli`: the `viscoroll` command). The JAX-based names are
+imported on first use, so that reading scenarios and files does not start JAX.
 
 Importing the package changes nothing global: no environment variable, no JAX
 setting. `configure_jax` does, explicitly; the CLI calls it before JAX is imported,
@@ -35,8 +39,8 @@ _LAZY = {
     "estimate_run": "runner", "RunEstimate": "runner",
     "simulate": "runner", "RunResult": "runner", "SimulationError": "runner",
     "build_model": "model", "Model": "model", "Discretisation": "model",
-    "State": "stepper", "step": "stepper", "ContactStep": "stepper", "run_chunk": "stepper",
-    "initial_state": "stepper", "Diagnostics": "stepper", "Failure": "stepper", "LayerLaw": "layer",
+    "State": "core.stepper", "step": "core.stepper", "ContactStep": "core.stepper", "run_chunk": "core.stepper",
+    "initial_state": "core.stepper", "Diagnostics": "core.stepper", "Failure": "core.stepper", "LayerLaw": "core.layer",
     "check_run": "check", "check_result": "check", "CheckReport": "check",
 }
 

@@ -2,7 +2,7 @@
 
 `run_batch` runs the convergence study's protocol (the tables of
 `transient.study.convergence_scenario`: virgin layer, load ramp, rolling at constant speed) for a batch of points through
-`jax.vmap` of `transient.stepper.run_chunk`. The points share the grid (scaled units,
+`jax.vmap` of `transient.core.stepper.run_chunk`. The points share the grid (scaled units,
 docs/model.md section 4): the cell dx = 2 min(a_est)/cells_per_contact (the finest
 contact of the batch meets numerics.cells_per_contact), the window from the largest
 contact, the grid from the union of the travels; each point keeps its own parameters
@@ -73,7 +73,7 @@ def batch_models(scenarios: list):
     or None when the points' reference lengths differ (then each model keeps its own)."""
     import jax.numpy as jnp
 
-    from .kernels import default_reference_length, log_kernel_matrix
+    from .core.kernels import default_reference_length, log_kernel_matrix
     from .model import build_model
 
     built = [build_model(s) for s in scenarios]
@@ -118,7 +118,7 @@ def _batched_chunk():
         import equinox as eqx
         import jax
 
-        from .stepper import run_chunk
+        from .core.stepper import run_chunk
 
         @eqx.filter_jit
         def chunk(G, models, y, t0, dt, t_stop, n_steps, field_every):
@@ -143,7 +143,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     jax.config.update("jax_enable_x64", True)  # float64 everywhere (explicit entry point)
     import jax.numpy as jnp
 
-    from .stepper import Failure, initial_state
+    from .core.stepper import Failure, initial_state
     from .study import _despike, _measure, _within
     from .sweep import STATUS, _nan_values
 

@@ -1,9 +1,9 @@
 """The discrete model of a transient run: grid, active window, operators, controls.
 
-Everything here is in the scaled units of `transient.kernels` (lengths over R,
+Everything here is in the scaled units of `transient.core.kernels` (lengths over R,
 stresses over pi E*/2, loads and forces per length over pi R E*/2), time in seconds.
 Built once per run from a `steady.Problem` and the control tables; the time step
-(`transient.stepper`) only reads it.
+(`transient.core.stepper`) only reads it.
 
 Grid (fixed frame, MODEL.md section 4): n_grid cells of width dx centred at
 x_j = x0 + j dx. The active window is n_win consecutive cells around the cylinder;
@@ -23,8 +23,9 @@ import numpy as np
 from steady.params import Problem
 from steady import reference as ref
 
-from .kernels import default_reference_length, log_kernel_matrix
-from .layer import LayerLaw, creep_compliance, instantaneous_compliance
+from .core.kernels import default_reference_length, log_kernel_matrix
+from .core.layer import LayerLaw, creep_compliance, instantaneous_compliance
+from .core.model import Model
 from .scenario import Scenario
 
 __all__ = ["Model", "Discretisation", "build_model", "estimate_half_width"]
@@ -121,43 +122,6 @@ def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.
     Ceff = layer_compliance(problem) + extra_compliance
     aW = ref.winkler_half_width(Ceff, W) if Ceff > 0 else 0.0
     return 1.1 * max(aH, aW)
-
-
-class Model(eqx.Module):
-    """Everything the time step needs (scaled units; see module docstring).
-
-    Arrays: G (n_win, n_win) log kernel;
-    tables t_tab (k,) [s], W_tab (k,) scaled load, V_tab (k,) V/R [1/s],
-    Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
-    Scalars: dx, x0 (grid origin), beta, mu.
-    Layer: normal, shear (`transient.layer.LayerLaw`: the scaled Prony constants as
-    arrays, the branch count a static shape, the integration rule static).
-    Static: coupled (shear acts on the pressure), n_grid, n_win, force_control, tol,
-    max_iter.
-    """
-
-    G: jax.Array
-    t_tab: jax.Array
-    W_tab: jax.Array
-    V_tab: jax.Array
-    Tc_tab: jax.Array
-    dx: float
-    x0: float
-    beta: float
-    mu: float
-    normal: LayerLaw
-    shear: LayerLaw
-    coupled: bool = eqx.field(static=True)
-    n_grid: int = eqx.field(static=True)
-    n_win: int = eqx.field(static=True)
-    force_control: bool = eqx.field(static=True)
-    tol: float = eqx.field(static=True)
-    max_iter: int = eqx.field(static=True)
-
-    @property
-    def x_grid(self) -> np.ndarray:
-        """Cell centres of the grid, scaled by R (n_grid,)."""
-        return float(self.x0) + float(self.dx) * np.arange(self.n_grid)
 
 
 @dataclass(frozen=True)

@@ -119,7 +119,7 @@ FIELDS: dict[str, tuple[str, str, str]] = {
     "stick_mask": ("1", "i1", "1 where the point sticks, 0 where it slips or is out of contact"),
 }
 
-# the simulator's state (transient.stepper.State) in a checkpoint: scaled units of
+# the simulator's state (transient.core.stepper.State) in a checkpoint: scaled units of
 # docs/model.md section 3 (lengths over R, P = 2p/(pi E*), q = 2 tau/(pi E*))
 CHECKPOINT: dict[str, tuple[str, str]] = {
     "zn": ("1 (m / R)", "normal dashpot displacement z_n over R, every grid cell"),
@@ -129,8 +129,8 @@ CHECKPOINT: dict[str, tuple[str, str]] = {
     "xc": ("1 (m / R)", "cylinder centre X_c over R"),
     "gamma": ("1 (m / R)", "approach over R (NaN before contact)"),
     "diag": ("mixed, scaled", "the last step's diagnostics, the fields of "
-             "transient.stepper.Diagnostics in order (Diagnostics.to_vector)"),
-    "energy": ("1 (J/m / (pi E* R^2/2))", "cumulative energy terms, transient.stepper.ENERGY_NAMES"),
+             "transient.core.stepper.Diagnostics in order (Diagnostics.to_vector)"),
+    "energy": ("1 (J/m / (pi E* R^2/2))", "cumulative energy terms, transient.core.stepper.ENERGY_NAMES"),
 }
 
 # short labels for plots (xarray uses the ``long_name`` attribute); every name of

@@ -155,7 +155,7 @@ def steady_overlay(run: Run) -> SteadyOverlay | None:
     x = sign * R * ns.D * (ns.L + xi)     # x/R = D (L + xi), moving frame
     p = ps * np.asarray(ns.pressure(xi), dtype=float)
     # moments: the steady M is in the rolling sense (paper frame); the run's m is in the
-    # fixed sense, m = int (X - X_c) p dX - R Q (transient.stepper, eq. 4.1): m = sign M'
+    # fixed sense, m = int (X - X_c) p dX - R Q (transient.core.stepper, eq. 4.1): m = sign M'
     mu_R_rolling = sign * ns.mu_R
     out = dict(x_m=x, pressure_Pa=p, contact_left_m=op.contact_left_m,
                contact_right_m=op.contact_right_m, moment_N=prob.moment_scale_N * ns.M * sign,

@@ -18,7 +18,7 @@ import numpy as np
 
 from .model import Discretisation, Model, build_model
 from .scenario import Scenario
-from .stepper import ENERGY_NAMES, Diagnostics, Failure, State, initial_state, run_chunk, stick_mask
+from .core.stepper import ENERGY_NAMES, Diagnostics, Failure, State, initial_state, run_chunk, stick_mask
 
 __all__ = ["RunResult", "SimulationError", "simulate", "series_si", "fields_si", "STATE_KEYS",
            "run_to_file", "RunFileResult", "RunInterrupted", "reference_groups", "estimate_run",
@@ -99,7 +99,7 @@ def series_si(scenario: Scenario, raw: dict) -> dict:
 
 def fields_si(scenario: Scenario, model: Model, y: State) -> dict:
     """Field snapshot of a state on the whole grid, SI (n_grid,) each; the stick mask
-    is the step's (`transient.stepper.stick_mask`)."""
+    is the step's (`transient.core.stepper.stick_mask`)."""
     p = scenario.problem
     S = p.stress_scale_Pa
     P, q = np.asarray(y.P), np.asarray(y.q)

@@ -131,7 +131,7 @@ class Numerics:
     dt_s: float > 0 [s] or None: the time step; overrides ``cells_per_step``;
         required when the velocity is zero throughout.
     dashpot_rule: how the layer's branches are integrated over a step
-        (`transient.layer`): "exponential" (default: each branch's exact update for a
+        (`transient.core.layer`): "exponential" (default: each branch's exact update for a
         strain linear over the step; second order and non-oscillating for every
         tau/dt) | "trapezoidal" (second order; rings when tau << dt) |
         "backward_euler" (first order). All apply to every branch; the parallel

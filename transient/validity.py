@@ -65,7 +65,7 @@ def _fmt(x: float) -> str:
 def window_index_range(position_range_m: tuple[float, float], x0_m: float, dx_m: float,
                        n_win: int) -> tuple[int, int]:
     """First cell index i0 of the active window at the lowest and highest centre
-    positions of the run, as `transient.stepper.step` places it:
+    positions of the run, as `transient.core.stepper.step` places it:
     i0 = round((X_c - x0)/dx) - n_win // 2 (monotone in X_c, so the extremes suffice).
     position_range_m: (min, max) of X_c [m]; x0_m: first cell centre [m]; dx_m [m]."""
     lo, hi = position_range_m
@@ -111,7 +111,7 @@ def check_scaled(scenario) -> list[str]:
             f"{pr.radius_m:.3g} m give the scaled peak load W = 2w/(pi R E*) = {W:.3g} for "
             f"w = {scenario.peak_load:.3g} N/m; it must be a finite float > 0 (use moduli and "
             "loads in a physical range)")
-    from .layer import layer_rates  # a general law: its Maxwell-like stand-ins
+    from .core.layer import layer_rates  # a general law: its Maxwell-like stand-ins
 
     for k, v in layer_rates(pr).items():
         if not (math.isfinite(v) and v >= 0):
@@ -281,7 +281,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     """
     from steady.operating import operating_point
 
-    from .layer import creep_compliance, layer_rates
+    from .core.layer import creep_compliance, layer_rates
 
     pr = scenario.problem
     R, Fs = pr.radius_m, pr.force_scale_N_per_m

@@ -1,0 +1,55 @@
+"""The discrete model a transient step reads: operators, controls, layer laws.
+
+Scaled units of `transient.core.kernels` (lengths over R, stresses over pi E*/2, loads
+and forces per length over pi R E*/2), time in seconds; fixed (base) frame, grid of
+n_grid cells of width dx centred at x_j = x0 + j dx, active window of n_win cells
+(docs/model.md section 4). Built from a scenario by `transient.model.build_model`;
+this module knows nothing of scenarios or files.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import numpy as np
+
+from .layer import LayerLaw
+
+__all__ = ["Model"]
+
+
+class Model(eqx.Module):
+    """Everything the time step needs (scaled units; see module docstring).
+
+    Arrays: G (n_win, n_win) log kernel;
+    tables t_tab (k,) [s], W_tab (k,) scaled load, V_tab (k,) V/R [1/s],
+    Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
+    Scalars: dx, x0 (grid origin), beta, mu.
+    Layer: normal, shear (`transient.layer.LayerLaw`: the scaled Prony constants as
+    arrays, the branch count a static shape, the integration rule static).
+    Static: coupled (shear acts on the pressure), n_grid, n_win, force_control, tol,
+    max_iter.
+    """
+
+    G: jax.Array
+    t_tab: jax.Array
+    W_tab: jax.Array
+    V_tab: jax.Array
+    Tc_tab: jax.Array
+    dx: float
+    x0: float
+    beta: float
+    mu: float
+    normal: LayerLaw
+    shear: LayerLaw
+    coupled: bool = eqx.field(static=True)
+    n_grid: int = eqx.field(static=True)
+    n_win: int = eqx.field(static=True)
+    force_control: bool = eqx.field(static=True)
+    tol: float = eqx.field(static=True)
+    max_iter: int = eqx.field(static=True)
+
+    @property
+    def x_grid(self) -> np.ndarray:
+        """Cell centres of the grid, scaled by R (n_grid,)."""
+        return float(self.x0) + float(self.dx) * np.arange(self.n_grid)
