@@ -5,7 +5,7 @@ run rolled at constant speed, from `transient.check` (an accuracy table, not tim
     python benchmarks/edge_accuracy.py [--K 1] [--W 1e-3] [--widths 6] [--C 1e-4,1e-3,1e-2,0.1,1]
 
 Default resolution (64 cells per contact width). Issue 13 item 9: the sub-cell edge
-law (`transient.stepper._interval`).
+law (`transient.core.stepper._interval`).
 """
 
 import argparse

@@ -20,7 +20,7 @@ the loader that `transient.cli` passes to `register` (steady never imports trans
 
 `--elastic off` drops the bodies' elasticity (paper eq. 2.5: rigid cylinder and
 base on the Maxwell layer; needs C > 0). All numbers are the paper's dimensionless
-groups (MODEL.md section 3).
+groups (docs/model.md section 3).
 
 Layout for the tangential problem: the normal part of `steady` is
 `_add_normal_arguments` / `normal_results`; a shear part adds its own

@@ -2,7 +2,7 @@
 
 One function per figure; each takes the output folder and returns the paths it
 wrote. `FIGURES` maps a figure's name to its function, in the order `write_all`
-draws them. All quantities are the paper's dimensionless groups (MODEL.md 3).
+draws them. All quantities are the paper's dimensionless groups (docs/model.md 3).
 
 - fig2_pressure: p/p0 against xi for C = 0.1, D = 0.1, K in {0.1, 1, 10}; solid:
   elastic bodies (eq. 2.1), dashed: rigid bodies (eq. 2.5). p0 is the Hertz peak

@@ -1,6 +1,6 @@
 """The steady normal problem in the moving frame (paper eqs. 2.1-2.4, 4.1-4.2, T = 0).
 
-Frame and units (MODEL.md sections 2-3): the cylinder rolls in +x; material enters
+Frame and units (docs/model.md sections 2-3): the cylinder rolls in +x; material enters
 the contact at its leading edge x = b and leaves at x = -a. The contact is mapped to
 xi in [-1, 1] by x = (b-a)/2 + (a+b)/2 xi, so x/R = D (L + xi); all quantities are
 the paper's dimensionless groups (P = 2p/(pi E*), D = (a+b)/(2R), L = (b-a)/(a+b),
@@ -219,7 +219,7 @@ class _Piecewise:
 class NormalSolution:
     """Steady moving-frame normal contact (paper 2.1-2.4, 4.1-4.2 with T = 0).
 
-    Scalars (dimensionless, MODEL.md section 3): K, C (layer groups), W (load), D
+    Scalars (dimensionless, docs/model.md section 3): K, C (layer groups), W (load), D
     (contact half-length over R), D0 = sqrt(2W) (Hertz), D_over_D0, L (shift of the
     contact centre, in half-lengths, positive towards the leading edge), delta_max
     (max of v3/R over the contact; v3/R = D [K int_xi^1 P + (C/D) P]), xi_delta_max
@@ -490,7 +490,7 @@ class _Closed:
 
 
 def _no_spring(K, W, D, n):
-    """Exact solution for C = 0, elastic bodies (MODEL.md 3 equation without the spring).
+    """Exact solution for C = 0, elastic bodies (docs/model.md 3 equation without the spring).
 
     K P + CPV int P(s)/(xi-s) ds = D (L + xi), bounded at both ends (Carleman):
     P = (D sin(pi a)/pi) (1-xi)^a (1+xi)^(1-a), cot(pi a) = K/pi, L = 1 - 2a

@@ -1,7 +1,7 @@
 """The problem's parameters and their nondimensionalisation: the one home of both.
 
 Dimensional inputs are SI (Pa, m, Pa s, N/m, m/s). The paper's groups
-(MODEL.md section 3, paper eqs. 2.1, 3.1, 3.3) are computed here and nowhere else;
+(docs/model.md section 3, paper eqs. 2.1, 3.1, 3.3) are computed here and nowhere else;
 `transient` imports them.
 
     1/E*  = (1-nu1^2)/E1 + (1-nu2^2)/E2                         [1/Pa]
@@ -543,7 +543,7 @@ class Problem:
             mu=self.friction_coefficient,
         )
 
-    # Scales back to SI (MODEL.md section 3).
+    # Scales back to SI (docs/model.md section 3).
     @property
     def stress_scale_Pa(self) -> float:
         """p = stress_scale_Pa * P, with P = 2p/(pi E*)."""
@@ -562,7 +562,7 @@ class Problem:
 
 @dataclass(frozen=True)
 class Groups:
-    """The paper's dimensionless groups (MODEL.md section 3).
+    """The paper's dimensionless groups (docs/model.md section 3).
 
     K  = h pi E*/(2 V eta_n) >= 0,  C  = h pi E*/(2 R lambda_n) >= 0  (eq. 2.1)
     W  = 2 w/(pi R E*) > 0                                           (eq. 2.3)

@@ -1,6 +1,6 @@
-"""Closed-form reference solutions (MODEL.md section 5), in the paper's scaled units.
+"""Closed-form reference solutions (docs/model.md section 5), in the paper's scaled units.
 
-Scaled units (MODEL.md section 3): lengths over R (x_hat = x/R), stresses
+Scaled units (docs/model.md section 3): lengths over R (x_hat = x/R), stresses
 P = 2p/(pi E*), q = 2 tau/(pi E*), load W = 2w/(pi R E*) = int P dx_hat,
 tangential force T = 2Q/(pi R E*). The moving-frame coordinate of the paper is
 xi in [-1, 1], x = (b-a)/2 + (a+b)/2 xi.
@@ -41,12 +41,12 @@ __all__ = [
 # --- 5.1 Hertz line contact (no layer) -------------------------------------------
 
 def hertz_half_width(W: float) -> float:
-    """D0 = a/R = sqrt(2W) (MODEL.md 5.1; paper section 5)."""
+    """D0 = a/R = sqrt(2W) (docs/model.md 5.1; paper section 5)."""
     return math.sqrt(2.0 * W)
 
 
 def hertz_pressure(xi, W: float):
-    """P(xi) = (D0/pi) sqrt(1 - xi^2) on xi in [-1, 1], zero outside (MODEL.md 5.1).
+    """P(xi) = (D0/pi) sqrt(1 - xi^2) on xi in [-1, 1], zero outside (docs/model.md 5.1).
 
     The peak P0 = D0/pi is the Hertz p0 = E* a/(2R) in scaled units.
     """
@@ -82,7 +82,7 @@ def rigid_pressure(xi, K: float, C: float, D: float):
 
 
 def rigid_shift(K: float, C: float, D: float) -> float:
-    """L = coth(1/De) - De for eq. 2.5 (MODEL.md 5.2); L -> 1 as De -> 0."""
+    """L = coth(1/De) - De for eq. 2.5 (docs/model.md 5.2); L -> 1 as De -> 0."""
     return _coth_minus_de(C / (K * D))
 
 
@@ -94,7 +94,7 @@ def rigid_load(K: float, C: float, D: float) -> float:
 # --- 5.3 Elastic layer only (Winkler), rigid cylinder at rest --------------------
 
 def winkler_half_width(C: float, W: float) -> float:
-    """a/R = (3 C W / 2)^(1/3): p = (lambda_n/h)(gamma - x^2/(2R)) (MODEL.md 5.3).
+    """a/R = (3 C W / 2)^(1/3): p = (lambda_n/h)(gamma - x^2/(2R)) (docs/model.md 5.3).
 
     In scaled units P = (g - x_hat^2/2)/C with g = gamma/R = (a/R)^2/2, and
     W = int P dx_hat = (2/3)(a/R)^3/C.
@@ -112,13 +112,13 @@ def winkler_pressure(x_hat, C: float, W: float):
 # --- 5.4 Carter's 2D rolling (no layer, beta = 0, |T| < mu W) ------------------
 
 def carter_stick_half_width(W: float, mu: float, T: float) -> float:
-    """a'/R = D0 sqrt(1 - |T|/(mu W)) (MODEL.md 5.4); the stick zone is at the
+    """a'/R = D0 sqrt(1 - |T|/(mu W)) (docs/model.md 5.4); the stick zone is at the
     leading edge: x_hat in [D0 - 2 a', D0] for rolling in +x."""
     return hertz_half_width(W) * math.sqrt(1.0 - abs(T) / (mu * W))
 
 
 def carter_creepage(W: float, mu: float, T: float) -> float:
-    """delta = (V - omega R)/V = sgn(T) mu (a - a')/R (MODEL.md 5.4).
+    """delta = (V - omega R)/V = sgn(T) mu (a - a')/R (docs/model.md 5.4).
 
     Sign: T is the force the cylinder exerts on the base (+x); in slip tau has the
     sign of the slip velocity V - omega R + d(u1 - u2 - u3)/dt, so delta has the
@@ -132,7 +132,7 @@ def carter_shear(x_hat, W: float, mu: float, T: float):
     """q(x_hat) of Carter's steady rolling, scaled (q = 2 tau/(pi E*)), moving frame.
 
     q = sgn(T) mu P0 [sqrt(1 - x^2/a^2) - (a'/a) sqrt(1 - (x - a + a')^2/a'^2)],
-    the second term only in the stick zone at the leading edge (MODEL.md 5.4),
+    the second term only in the stick zone at the leading edge (docs/model.md 5.4),
     with P0 = D0/pi, a = D0, a' from `carter_stick_half_width`.
     """
     x = np.asarray(x_hat, dtype=float)

@@ -1,10 +1,10 @@
 """Shear tractions, stick and slip zones, and rolling resistance: paper sections 3-4.
 
-Everything is in the paper's scaled units (MODEL.md section 3) and in the moving
+Everything is in the paper's scaled units (docs/model.md section 3) and in the moving
 frame xi in [-1, 1], x = (b-a)/2 + (a+b)/2 xi, rolling in +x: material enters the
 contact at xi = +1 (leading edge) and leaves at xi = -1.
 
-Sign conventions (MODEL.md section 2, re-derived from paper eqs. 1.2-1.10):
+Sign conventions (docs/model.md section 2, re-derived from paper eqs. 1.2-1.10):
 
 - q = 2 tau/(pi E*), tau the shear traction that the cylinder exerts on the base,
   positive in +x.
@@ -89,7 +89,7 @@ class PressureProfile:
 
 
 def hertz_profile(W: float) -> PressureProfile:
-    """Hertz line contact (MODEL.md 5.1): D = sqrt(2W), L = 0, P = (D/pi) sqrt(1-xi^2)."""
+    """Hertz line contact (docs/model.md 5.1): D = sqrt(2W), L = 0, P = (D/pi) sqrt(1-xi^2)."""
     W = check_number("W", W, "", low=0.0, low_open=True)
     D0 = reference.hertz_half_width(W)
 
@@ -106,7 +106,7 @@ def hertz_profile(W: float) -> PressureProfile:
 
 
 def rigid_profile(K: float, C: float, D: float) -> PressureProfile:
-    """Rigid bodies on the Maxwell layer, paper eq. 2.5 (MODEL.md 5.2), at contact size D.
+    """Rigid bodies on the Maxwell layer, paper eq. 2.5 (docs/model.md 5.2), at contact size D.
 
     P' = (D/K) [1 - (1/De) exp(xi/De)/sinh(1/De)], De = C/(K D); W = 2 D^2 L/K.
     """

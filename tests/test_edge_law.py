@@ -1,4 +1,4 @@
-"""The sub-cell contact-edge estimate (`transient.stepper._interval`) across the layer's
+"""The sub-cell contact-edge estimate (`transient.core.stepper._interval`) across the layer's
 spring, from very stiff (C = 1e-4: the edge's boundary layer ell = C/pi is far
 thinner than a cell, a square-root edge) to soft (C = 1: a linear, Winkler edge).
 
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from steady import solve_normal
-from transient.kernels import log_kernel_matrix
-from transient.stepper import _interval
+from transient.core.kernels import log_kernel_matrix
+from transient.core.stepper import _interval
 
 jax.config.update("jax_enable_x64", True)
 

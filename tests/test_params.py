@@ -1,4 +1,4 @@
-"""steady.params: validation at the boundary and the paper's groups (MODEL.md 3)."""
+"""steady.params: validation at the boundary and the paper's groups (docs/model.md 3)."""
 
 import math
 

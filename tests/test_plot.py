@@ -1,7 +1,7 @@
 """`viscoroll plot` (transient.plot): pictures of a run file (issue 5, item 3).
 
 The run file is synthetic (no simulator): the start-up scenario's text, a Hertz
-pressure (MODEL.md section 6 / steady.reference) that moves with the cylinder across
+pressure (docs/model.md section 6 / steady.reference) that moves with the cylinder across
 the fixed grid, a Carter-like shear, and energy series that balance. The tests check
 that the pictures are written as valid, non-blank images, that the steady overlay is
 the steady solver's (independent rebuild from the groups), that the moving frame

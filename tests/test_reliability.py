@@ -53,7 +53,7 @@ def _number(pattern: str, lines: list[str]) -> float:
 # --- 6.2 validity warnings: numbers against closed forms -----------------------------
 
 def test_narrow_contact_at_a_light_load_hertz():
-    # no layer: a = R sqrt(2W) (Hertz, MODEL.md 5.1); the grid is sized at the peak
+    # no layer: a = R sqrt(2W) (Hertz, docs/model.md 5.1); the grid is sized at the peak
     # load, so at W/1000 the contact spans 16 sqrt(1e-3) = 0.506 cells
     text = scenario_text(time_s=[0, 0.01, 0.02], load_W=[0, 1e-5, 1e-8], velocity=[0.1] * 3,
                          tangential=[0, 0, 0], numerics=dict(cells_per_contact=16))
@@ -94,7 +94,7 @@ def test_layer_not_thin_against_the_contact():
 
 
 def test_penetration_beyond_small_strain_at_rest_winkler():
-    # soft elastic layer at rest: rigid-body Winkler bound (MODEL.md 5.3)
+    # soft elastic layer at rest: rigid-body Winkler bound (docs/model.md 5.3)
     # p = (gamma - x^2/2R) lambda/h, W = (2/3) (a/R)^3 / C, v3 = gamma = a^2/(2R)
     C, W = 1.0, 1e-5
     a_R = (1.5 * C * W) ** (1 / 3)
@@ -111,7 +111,7 @@ def test_penetration_beyond_small_strain_at_rest_winkler():
 def test_contact_may_outgrow_the_window_after_a_slow_crawl():
     # rolls at 0.1 m/s (the window is sized there), then crawls at 1e-5 m/s for 2 s:
     # the crawl moves 20 um, << a, so a point under its middle is pressed for ~2 s;
-    # the creep compliance k_n t = 40 >> C, so the contact is Winkler's (MODEL.md 5.3)
+    # the creep compliance k_n t = 40 >> C, so the contact is Winkler's (docs/model.md 5.3)
     # with the compliance C + k_n t: a = R (3 (C + k_n t) W / 2)^(1/3) (the bodies'
     # own compliance, ~ a/R = 0.08, changes a by ~0.1 %)
     C, K, W = 0.1, 10.0, 1e-5

@@ -1,5 +1,5 @@
 """Every bundled scenario runs to its end at reduced resolution (issue 5, items 1 and 5),
-and its physics holds: full sliding gives q = mu P (MODEL.md 5.6); the dashpot
+and its physics holds: full sliding gives q = mu P (docs/model.md 5.6); the dashpot
 displacement integrates eq. 1.7 exactly over the base (int z_n dX = (h/eta_n) int w dt,
 any motion); a pass at constant speed leaves the dent h w/(eta_n |V|), and repeated passes
 add theirs (reversal, reciprocating); braking skids at Q = mu w and creeps at rest; the

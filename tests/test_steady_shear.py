@@ -67,7 +67,7 @@ def assert_coulomb(sol, beta_tol=1e-12):
     assert np.all(np.abs(sol.rho[stick_nodes]) <= 1e-9 * scale), "slip in a stick cell"
 
 
-# --- Carter (MODEL.md 5.4): no layer, beta = 0 ---------------------------------------
+# --- Carter (docs/model.md 5.4): no layer, beta = 0 ---------------------------------------
 
 @pytest.mark.parametrize("ratio", [0.3, 0.6, -0.9])
 def test_carter_limit(ratio):
@@ -164,7 +164,7 @@ def test_simplified_inputs_map_to_groups(fig4_pressure):
         np.testing.assert_allclose(edges(s), edges(a), atol=1e-10)
 
 
-# --- full sliding (MODEL.md 5.6) --------------------------------------------------------
+# --- full sliding (docs/model.md 5.6) --------------------------------------------------------
 
 def test_full_sliding(fig4_pressure, fig4):
     sol = fig4[5]

@@ -1,5 +1,5 @@
 """The transient simulator against exact solutions, `steady`, and conservation laws
-(issue 4, item 5; MODEL.md section 5). Reduced resolution; runs are module-scoped
+(issue 4, item 5; docs/model.md section 5). Reduced resolution; runs are module-scoped
 fixtures so that each compiled shape is built once."""
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def test_rigid_rolling_matches_eq_2_5(rigid_runs):
 def test_refinement_order(rigid_runs):
     """Measured order of the pressure error vs eq. 2.5 under refinement of dx with
     dt = dx/V (one cell per step, trapezoidal dashpots): second order expected
-    (cell-centred collocation, MODEL.md 5b)."""
+    (cell-centred collocation, docs/model.md 5b)."""
     e = {c: rigid_errors(r, s)[0] for c, (s, r) in rigid_runs.items()}
     p1, p2 = math.log2(e[16] / e[32]), math.log2(e[32] / e[64])
     assert p1 > 1.6 and p2 > 1.6, f"measured orders {p1:.2f}, {p2:.2f} (errors {e})"
@@ -157,7 +157,7 @@ def test_general_normal_converges_to_steady(general_runs):
 
 
 def test_energy_balance_closes_and_shrinks(general_runs):
-    """External work = stored + dashpot + friction dissipation (MODEL.md 5.7), up to
+    """External work = stored + dashpot + friction dissipation (docs/model.md 5.7), up to
     the discretisation error, which must shrink with refinement."""
     _, runs = general_runs
     rel = {}
@@ -176,7 +176,7 @@ def test_energy_balance_closes_and_shrinks(general_runs):
 
 
 def test_steady_rolling_dissipation_identity(general_runs):
-    """Steady free rolling: m V/R = (h/eta_n) int p^2 dx (MODEL.md 5.7), i.e. in the
+    """Steady free rolling: m V/R = (h/eta_n) int p^2 dx (docs/model.md 5.7), i.e. in the
     paper's groups M = K D int P^2 dxi; checked on the transient's final state."""
     sol, runs = general_runs
     scn, res = runs[48]
@@ -277,7 +277,7 @@ def test_coulomb_law_holds(carter_runs):
 
 
 def test_reference_length_does_not_matter_under_load_and_force_control(carter_runs):
-    """MODEL.md section 4: p and tau (and the steady creepage) do not depend on the log
+    """docs/model.md section 4: p and tau (and the steady creepage) do not depend on the log
     kernel's reference length under load and force control; the approach does."""
     W, mu, ratio, runs = carter_runs
     (s1, r1), (s2, r2) = runs[None], runs[1.0]
@@ -381,7 +381,7 @@ def _traction_text(coupling, base=None):
 
 
 def test_coupled_mode_is_conservative_and_reduces_to_decoupled():
-    """Coupled mode (the shear's normal displacement -beta B q in the gap, MODEL.md
+    """Coupled mode (the shear's normal displacement -beta B q in the gap, docs/model.md
     section 2): the bodies' compliance is then reciprocal (Betti), so the energy balance
     closes exactly with the cross term beta q.B P in the stored energy and no coupling
     work (with the opposite sign it misses by 8e-3 of the work); with beta = 0 it is the

@@ -1,7 +1,7 @@
 """Scenario texts for the transient tests, written from the paper's groups.
 
 Steel-like bodies (E = 210 GPa, nu = 0.3 both: beta = 0), R = 0.05 m, layer thickness
-h = 1e-4 m; the layer constants follow from the groups at the speed V (MODEL.md 3):
+h = 1e-4 m; the layer constants follow from the groups at the speed V (docs/model.md 3):
 lambda = h pi E*/(2 R C), eta = h pi E*/(2 V K), and the load from W = 2w/(pi R E*).
 """
 

@@ -2,7 +2,7 @@
 
 The comparison state is the end of the run's last stretch of constant speed, load and
 tangential control (the last table segment where all are constant). Quantities
-(MODEL.md section 3): D = (b + a)/(2R) and L = (b - a)/(a + b) from the contact
+(docs/model.md section 3): D = (b + a)/(2R) and L = (b - a)/(a + b) from the contact
 edges; Delta_max = max v3/R with v3 = C R P + z_n (the layer's penetration,
 `steady.operating.layer_penetration`; for a general layer law C is its instantaneous
 compliance and z_n the compression beyond it); mu_R = M/W from the moment (paper eqs.

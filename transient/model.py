@@ -5,7 +5,7 @@ stresses over pi E*/2, loads and forces per length over pi R E*/2), time in seco
 Built once per run from a `steady.Problem` and the control tables; the time step
 (`transient.core.stepper`) only reads it.
 
-Grid (fixed frame, MODEL.md section 4): n_grid cells of width dx centred at
+Grid (fixed frame, docs/model.md section 4): n_grid cells of width dx centred at
 x_j = x0 + j dx. The active window is n_win consecutive cells around the cylinder;
 its operators are the same Toeplitz matrices at every position.
 """
@@ -113,7 +113,7 @@ def _creep_half_width(problem: Problem, W: float, t_slow: float, elastic: bool) 
 
 def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.0) -> float:
     """A cheap upper-ish estimate of the contact half-width a/R at scaled load W:
-    the larger of Hertz (MODEL.md 5.1) and Winkler (5.3) with the layer's compliance
+    the larger of Hertz (docs/model.md 5.1) and Winkler (5.3) with the layer's compliance
     C + extra_compliance (dashpot creep; a general law: its instantaneous compliance);
     used only to size the grid and window."""
     aH = ref.hertz_half_width(W)

@@ -71,14 +71,14 @@ SERIES: dict[str, tuple[str, str, str]] = {
     "position_m": ("m", "f8", "cylinder centre X_c in the fixed (base) frame; X_c(0) = 0"),
     "velocity_m_per_s": ("m/s", "f8", "cylinder velocity V = dX_c/dt"),
     "omega_R_m_per_s": ("m/s", "f8", "cylinder surface speed omega R"),
-    "slip_velocity_m_per_s": ("m/s", "f8", "rigid slip velocity V - omega R (MODEL.md section 2)"),
+    "slip_velocity_m_per_s": ("m/s", "f8", "rigid slip velocity V - omega R (docs/model.md section 2)"),
     "normal_load_N_per_m": ("N/m", "f8", "normal load w per unit length"),
     "tangential_force_N_per_m": ("N/m", "f8",
                                  "tangential force Q = integral of tau dX, the shear the "
                                  "cylinder exerts on the base, positive in +X"),
     "moment_N": ("N m/m", "f8", "moment m per unit length about the cylinder axis "
                  "(paper eq. 4.1: M = 2m/(pi E* R^2))"),
-    "rolling_friction_coefficient": ("1", "f8", "mu_R = m/(w R) = M/W (MODEL.md section 3)"),
+    "rolling_friction_coefficient": ("1", "f8", "mu_R = m/(w R) = M/W (docs/model.md section 3)"),
     "contact_left_m": ("m", "f8", "trailing (-x) contact edge relative to the centre"),
     "contact_right_m": ("m", "f8", "leading (+x) contact edge relative to the centre"),
     "stick_left_m": ("m", "f8", "left edge of the largest stick zone relative to the "
@@ -86,11 +86,11 @@ SERIES: dict[str, tuple[str, str, str]] = {
     "stick_right_m": ("m", "f8", "right edge of the largest stick zone relative to the centre"),
     "stick_fraction": ("1", "f8", "stick length over contact length"),
     "approach_m": ("m", "f8", "approach gamma (depends on the log kernel's reference "
-                   "length, MODEL.md section 4)"),
+                   "length, docs/model.md section 4)"),
     "layer_penetration_max_m": ("m", "f8", "maximum layer penetration v3 over the "
                                 "contact (Delta_max R)"),
     "external_work_J_per_m": ("J/m", "f8", "work done on the system since t = 0 "
-                              "(MODEL.md section 5.7)"),
+                              "(docs/model.md section 5.7)"),
     "stored_energy_J_per_m": ("J/m", "f8", "elastic energy stored in the bodies and "
                               "the layer springs"),
     "dashpot_dissipation_normal_J_per_m": (

@@ -13,10 +13,10 @@ Reads a run file (docs/formats.md, `transient.output.read_run`) and writes PNGs:
   (x - X_c, field_time_s).
 - ``histories.png``: load w, speed V and surface speed omega R, Q/(mu w), creepage
   (V - omega R)/V where |V| > 0.1% of its peak (V - omega R itself elsewhere), moment m and the
-  rolling-friction coefficient mu_R = m/(w R) = M/W (MODEL.md section 3, eq. 4.2),
+  rolling-friction coefficient mu_R = m/(w R) = M/W (docs/model.md section 3, eq. 4.2),
   with the steady values as dashed lines.
 - ``energy.png``: cumulative external work against stored energy plus the three
-  dissipations (MODEL.md section 5.7), and the residual.
+  dissipations (docs/model.md section 5.7), and the residual.
 - ``profiles.gif`` (``--gif``): the pressure/shear profile over the snapshots
   (matplotlib's PillowWriter; no external encoder).
 
@@ -483,8 +483,8 @@ def _radius(run: Run) -> float:
 
 def _with_derived(run: Run) -> dict:
     """The run's series plus those derivable from others when the file lacks them:
-    omega R = V - (V - omega R) (MODEL.md section 2) and mu_R = m/(w R) where w > 0
-    (MODEL.md section 3, eq. 4.2; R from the scenario). Names as in `SERIES`;
+    omega R = V - (V - omega R) (docs/model.md section 2) and mu_R = m/(w R) where w > 0
+    (docs/model.md section 3, eq. 4.2; R from the scenario). Names as in `SERIES`;
     derived ones are listed under the key "_derived"."""
     s = dict(run.series)
     derived = []
@@ -629,7 +629,7 @@ def _plot_energy(plt, run: Run, out: Path) -> Path | None:
     if parts:
         a.plot(t, sum(s[k] for k in parts), "k--", lw=1, label="stored + dissipated")
     a.set_ylabel("cumulative energy [J/m]")
-    a.set_title("Energy balance (MODEL.md section 5.7)")
+    a.set_title("Energy balance (docs/model.md section 5.7)")
     a.grid(alpha=0.3)
     a.legend(fontsize=7, loc="upper left")
     if "energy_residual_J_per_m" in s:

@@ -1,7 +1,7 @@
 """Running a scenario: a Python loop over jitted diffrax chunks (output, progress,
 checkpoints happen between chunks), with the results converted to SI.
 
-SI conversions (MODEL.md section 3): lengths x R; stresses x pi E*/2; loads and
+SI conversions (docs/model.md section 3): lengths x R; stresses x pi E*/2; loads and
 forces per length x pi R E*/2; moments and energies per length x pi E* R^2/2.
 """
 

@@ -13,7 +13,7 @@ allowed range. This module is numpy-only (no JAX): loading a scenario is cheap.
 
 Frame and units: SI throughout; times from the start of the run (t = 0); the
 cylinder centre starts at X_c(0) = 0 in the fixed (base) frame and moves with
-V(t) = dX_c/dt, positive in +X (MODEL.md section 2).
+V(t) = dX_c/dt, positive in +X (docs/model.md section 2).
 """
 
 from __future__ import annotations
@@ -139,7 +139,7 @@ class Numerics:
     coupling: "decoupled" (default, the paper's: shear does not act on the
         pressure) | "coupled".
     reference_length_m: float > 0 [m] or None: the log kernel's reference length
-        (MODEL.md section 4, 2D caveat); None lets the simulator choose.
+        (docs/model.md section 4, 2D caveat); None lets the simulator choose.
     tolerance: float in (0, 1e-3], default 1e-10: relative tolerance of the
         per-step contact and stick/slip solves.
     max_iterations: int in [1, 10^7], default 500: iterations per solve.

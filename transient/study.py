@@ -6,7 +6,7 @@ and runs them from a virgin layer (no dashpot displacement, no shear history) at
 constant speed from t = 0: the load ramps from 0 to w over ``ramp_widths`` contact
 widths of rolling (a force control Q ramps with it, Q/w constant; a slip-velocity
 control is held from t = 0), then the cylinder rolls ``widths`` contact widths more.
-Each quantity of the steady moving-frame solution (MODEL.md section 3, `steady`) is
+Each quantity of the steady moving-frame solution (docs/model.md section 3, `steady`) is
 compared along the way:
 
     D = (a + b)/(2R), L = (b - a)/(a + b)          from contact_left_m/right_m (per step)
@@ -35,9 +35,9 @@ threshold at low resolution). Deviations:
     mu_R: relative; absolute over D_s when mu_R_s = 0 (mu_R ~ D L)
     T: relative; absolute over mu W when |T_s| < 0.01 mu W (near-zero steady force)
     delta: relative; absolute over mu D_s when |delta_s| < 0.01 mu D_s (mu D is the
-        creepage scale of Carter's rolling, MODEL.md 5.4)
+        creepage scale of Carter's rolling, docs/model.md 5.4)
 
-The Deborah number De = C/(K D) = 2 eta_n V/(lambda_n (a + b)) (MODEL.md 3) is twice
+The Deborah number De = C/(K D) = 2 eta_n V/(lambda_n (a + b)) (docs/model.md 3) is twice
 the layer's relaxation length V eta_n/lambda_n over the contact width.
 """
 
@@ -326,7 +326,7 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
     if "delta" in info["steady"]:
         values["delta"] = avg(se["slip_velocity_m_per_s"]) / V
     dist_steps = np.abs(se["position_m"]) / width - info["t_ramp_s"] * abs(V) / width
-    # Delta_max from the field snapshots: v3/R = C P + z_n/R over the contact (MODEL.md 3)
+    # Delta_max from the field snapshots: v3/R = C P + z_n/R over the contact (docs/model.md 3)
     P = res.fields["pressure_Pa"] / Ss
     dmax = max_layer_penetration(layer_compliance(p), P, res.fields["dashpot_normal_m"] / R, axis=1)
     ft = res.field_time_s

@@ -9,9 +9,9 @@ outgrowing the active window). The thresholds (module constants) are this
 project's choices, stated where they are defined.
 
 Conventions: SI, fixed (base) frame X, cylinder centre X_c(t) with X_c(0) = 0
-(MODEL.md section 2); contact half-widths a are estimated from the steady solution
+(docs/model.md section 2); contact half-widths a are estimated from the steady solution
 (`steady.solve_normal`, paper eqs. 2.1-2.4) or, at rest, from Hertz/Winkler
-(MODEL.md 5.1, 5.3), exactly as `transient.model` sizes the grid.
+(docs/model.md 5.1, 5.3), exactly as `transient.model` sizes the grid.
 
 Which thickness condition is physical. The layer enters the model only through its
 Winkler compliance (paper eq. 1.7: p = (lambda_n/h) (v3 - z_n)); the model is the
@@ -97,7 +97,7 @@ def check_grid(position_range_m: tuple[float, float], x0_m: float, dx_m: float,
 
 
 def check_scaled(scenario) -> list[str]:
-    """Check the scaled (MODEL.md section 3) quantities the simulator computes with;
+    """Check the scaled (docs/model.md section 3) quantities the simulator computes with;
     raise ValueError when one is not a finite positive float (extreme but individually
     valid inputs, e.g. E = 5e-324 Pa, overflow the groups), else return warnings:
     the Hertz half-width at the peak load, a/R = sqrt(2W), above HERTZ_A_OVER_R_MAX
@@ -117,7 +117,7 @@ def check_scaled(scenario) -> list[str]:
         if not (math.isfinite(v) and v >= 0):
             unit = "" if k in ("C", "C1") else " 1/s"
             raise ValueError(
-                f"layer: the scaled layer constant {k} = {v:.3g}{unit} (MODEL.md section 3: "
+                f"layer: the scaled layer constant {k} = {v:.3g}{unit} (docs/model.md section 3: "
                 "C = h pi E*/(2 R lambda), k = h pi E*/(2 R eta)) must be a finite float >= 0; "
                 "the layer's moduli or viscosities are out of a physical range")
     a_R = ref.hertz_half_width(W)
@@ -270,7 +270,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     - the layer is not thin against the contact: h / a > H_OVER_A_MAX, with a the
       smallest contact half-width at a loaded table entry;
     - layer penetration beyond small strain: v3 / h > STRAIN_MAX, v3 the steady
-      Delta_max R at the peak load and speed (MODEL.md 3; `steady.operating`, either
+      Delta_max R at the peak load and speed (docs/model.md 3; `steady.operating`, either
       layer law), and at rest the Winkler
       penetration a^2/(2R) with the compliance grown over the time at rest (an
       upper bound: the bodies' elasticity widens the contact and lowers p);

@@ -1,7 +1,7 @@
 """Per-step contact solvers: fixed-shape projected conjugate gradients in JAX.
 
-Both per-step problems of MODEL.md section 4 / 5b are convex quadratic programs on
-the active window (n cells of width dx, scaled units of `transient.kernels`):
+Both per-step problems of docs/model.md section 4 / 5b are convex quadratic programs on
+the active window (n cells of width dx, scaled units of `transient.core.kernels`):
 
 Normal (load control)::
 
@@ -19,7 +19,7 @@ Tangential (Coulomb box)::
     minimise  q.A q/2 - (c + r).q   over |q_j| <= mu P_j  [and dx sum q = T]
 
 whose optimality conditions are exactly stick (slip increment S = c + r - A q = 0,
-|q| < mu P) and slip (q = mu P sgn S) (MODEL.md 5b). Under force control c (the
+|q| < mu P) and slip (q = mu P sgn S) (docs/model.md 5b). Under force control c (the
 rigid slip over the step) is the multiplier of the force constraint. Solved by the
 same projected CG iteration generalised to a box: CG on the free (stick) set, with
 the mean removed when the force is prescribed, clipping to the box, release of

@@ -1,8 +1,8 @@
 """Influence operators on the uniform grid of base material points (fixed frame).
 
-Scaled units (MODEL.md section 3): lengths over R, stresses P = 2p/(pi E*),
+Scaled units (docs/model.md section 3): lengths over R, stresses P = 2p/(pi E*),
 q = 2 tau/(pi E*). In these units the half-plane pair of eqs. 1.10-1.11
-(MODEL.md section 2) reads, for tractions that are constant on cells of width dx:
+(docs/model.md section 2) reads, for tractions that are constant on cells of width dx:
 
     (v1 + v2)(x_i) =  (G P)_i,      (u1 - u2)(x_i) = -(G q)_i - beta (B P)_i
 
@@ -21,7 +21,7 @@ u_x = -(k/2) P sgn(x - s) (Johnson, Contact Mechanics, eq. 2.19), whose rigid pa
 fixed by symmetry (unlike the log kernel's constant): a cylinder pressed at rest onto an
 unlike base gets an antisymmetric shear with no net force (tested).
 
-The 2D caveat (MODEL.md section 4): displacements are fixed only up to a constant,
+The 2D caveat (docs/model.md section 4): displacements are fixed only up to a constant,
 here through the reference length ell. Load-controlled pressure and force-controlled
 shear do not depend on ell (the constant W ln(ell), T ln(ell) is absorbed into the
 approach and the rigid slip); G is positive definite only for ell large compared
@@ -63,6 +63,6 @@ def beta_operator(P, dx):
 
 
 def default_reference_length(window_length: float) -> float:
-    """ell = 4 window lengths: G is then safely positive definite (MODEL.md 5b asks
+    """ell = 4 window lengths: G is then safely positive definite (docs/model.md 5b asks
     for ell of the order of the window or more)."""
     return 4.0 * window_length

@@ -3,7 +3,7 @@ internal variable per branch and base point, integrated exactly for a strain tha
 linear over the step (docs/model.md section 1b; the paper's Maxwell element, eq. 1.7,
 is the one-branch case and goes through the same code).
 
-Frame and units: fixed (base) frame, the scaled units of `transient.kernels`
+Frame and units: fixed (base) frame, the scaled units of `transient.core.kernels`
 (`steady.params.ScaledProny`): at a base point, with eps = v3/R (normal; shear alike
 with u3/R and q),
 
@@ -35,7 +35,7 @@ H^n = sum_i (a_i S_i^n - e_i g_i eps^n) - visc eps^n/dt, i.e.
     eps^{n+1} = c P^{n+1} + z^n,   c = 1/E_step,   z^n = -H^n/E_step,
 
 a local compliance plus a known offset: the structure of the per-step contact
-problems (`transient.contact`: diagonal + known vector), for any number of branches.
+problems (`transient.core.contact`: diagonal + known vector), for any number of branches.
 Without a layer (E_step = 0) c = z = 0 and eps stays 0.
 
 Energy densities per unit base length (scaled P times eps; times dx: units of

@@ -25,7 +25,7 @@ class Model(eqx.Module):
     tables t_tab (k,) [s], W_tab (k,) scaled load, V_tab (k,) V/R [1/s],
     Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
     Scalars: dx, x0 (grid origin), beta, mu.
-    Layer: normal, shear (`transient.layer.LayerLaw`: the scaled Prony constants as
+    Layer: normal, shear (`transient.core.layer.LayerLaw`: the scaled Prony constants as
     arrays, the branch count a static shape, the integration rule static).
     Static: coupled (shear acts on the pressure), n_grid, n_win, force_control, tol,
     max_iter.

@@ -1,8 +1,8 @@
 """One time step of the fixed-frame simulator, and diffrax driving it.
 
-Frame and units: fixed (base) frame, scaled units of `transient.kernels` (lengths
+Frame and units: fixed (base) frame, scaled units of `transient.core.kernels` (lengths
 over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. The layer at every base
-material point x_j follows its law per direction (`transient.layer`, docs/model.md
+material point x_j follows its law per direction (`transient.core.layer`, docs/model.md
 section 1b: a Prony series, one internal variable per branch; the paper's Maxwell
 element, eq. 1.7, is one branch), integrated exactly for a strain linear over the
 step, which gives for the new layer displacements
@@ -12,19 +12,19 @@ step, which gives for the new layer displacements
 (c: the step compliance 1/E_step; z: the history offset; lengths over R). For the
 paper's Maxwell layer with the theta rules (numerics.dashpot_rule "trapezoidal",
 "backward_euler") c = C + theta k dt and z = v3^n + (1 - theta) k dt P^n - C P^n
-(MODEL.md 5b); the default rule "exponential" is exact for each branch. Every cell of
+(docs/model.md 5b); the default rule "exponential" is exact for each branch. Every cell of
 the grid is advanced each step, with p = 0 outside the window (the layer relaxes there).
 
 The step's sub-steps: `place_window`, `normal_solve`, `tangential_solve`,
 `advance_layer`, `energy_increments`, `diagnostics`.
 
-Normal problem at t_{n+1} (MODEL.md section 4), on the active window:
+Normal problem at t_{n+1} (docs/model.md section 4), on the active window:
 
     gap = f + G P + c_n P + z_n - gamma >= 0, P >= 0, P gap = 0, dx sum P = W(t)
     f_j = (x_j - X_c)^2/2,  A_n = G + c_n I,  h = f + z_n.
 
 Tangential problem (decoupled: the pressure is known). Slip increment of the
-cylinder particle over the base particle at x_j over the step (MODEL.md 2, 5b):
+cylinder particle over the base particle at x_j over the step (docs/model.md 2, 5b):
 
     S = c dt + Delta(u1 - u2 - u3),   (u1 - u2) = -G q - beta B P
       = c dt - A_t q^{n+1} + r,
@@ -34,9 +34,9 @@ cylinder particle over the base particle at x_j over the step (MODEL.md 2, 5b):
 c = (V - omega R)/R [1/s]. Stick: S = 0, |q| <= mu P; slip: q = mu P sgn(S).
 Under force control dx sum q = T(t) and c is the unknown.
 Coupled mode (`Model.coupled`): the gap also holds the shear's normal displacement
--beta B q^{n+1} (MODEL.md section 2), and the two problems are swept to a fixed point.
+-beta B q^{n+1} (docs/model.md section 2), and the two problems are swept to a fixed point.
 
-Energy (MODEL.md 5.7), per step, in units of pi E* R^2/2 per unit length:
+Energy (docs/model.md 5.7), per step, in units of pi E* R^2/2 per unit length:
 external work = W_bar dgamma - dx sum P_bar df + c dt dx sum q_bar
                - beta dx sum q_bar B dP   (the last term: decoupled mode only);
 stored = dx [P.G P + q.G q]/2 + dx sum (layer springs, every cell: `LayerLaw.stored`)
@@ -109,7 +109,7 @@ _FAILURE_MESSAGES = {
 class Diagnostics(NamedTuple):
     """One step's diagnostics, at the step's end t1 (a pytree of scalars; a run's
     chunk output stacks them to (n_steps,) arrays). Fixed (base) frame, scaled units
-    (MODEL.md section 3: lengths over R, forces per length over pi R E*/2, moments and
+    (docs/model.md section 3: lengths over R, forces per length over pi R E*/2, moments and
     energies per length over pi E* R^2/2); `transient.runner.series_si` converts to SI.
 
     W: normal load (scaled, W = 2 w/(pi E* R)); V: speed V/R [1/s];
@@ -171,7 +171,7 @@ class Diagnostics(NamedTuple):
         v = np.asarray(v, np.float64)
         if v.shape != (len(cls._fields),):
             raise ValueError(f"checkpoint 'diag': {len(cls._fields)} values expected "
-                             f"(transient.stepper.Diagnostics), got shape {v.shape}")
+                             f"(transient.core.stepper.Diagnostics), got shape {v.shape}")
         return cls(**{k: jnp.asarray(x, _DIAG_DTYPES.get(k, jnp.float64))
                       for k, x in zip(cls._fields, v)})
 
@@ -198,7 +198,7 @@ class State(NamedTuple):
     energy (len(ENERGY_NAMES),): cumulative work and dissipations;
     en, et (n_grid,): the layer's strains v3/R, u3/R at the base points;
     Sn, St (nb, n_grid): the branch stresses of the normal and shear laws
-    (`transient.layer`; nb from `Model.normal`, `Model.shear`, padded to >= 1).
+    (`transient.core.layer`; nb from `Model.normal`, `Model.shear`, padded to >= 1).
     """
 
     zn: jax.Array
@@ -228,7 +228,7 @@ def initial_state(model: Model) -> State:
 def _edge(v, idx, direction):
     """Sub-cell position (in cells, relative to cell idx) where v vanishes: the
     three-point quadratic through idx, idx - direction, idx - 2 direction
-    (MODEL.md 5b), its smallest root in [0, 1] cells beyond idx. Callers pass
+    (docs/model.md 5b), its smallest root in [0, 1] cells beyond idx. Callers pass
     v = value for a linear zero (with a layer) and v = value^2 for a square-root
     zero (bare half-plane: Hertz, Carter), so that v has a simple root."""
     n = v.shape[0]
@@ -378,7 +378,7 @@ def _win_rows(model: Model, w: Window, a):
 
 def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm):
     """Sub-step 2: the normal contact at t1 with the layer's step compliance c_n and
-    history offset z_n (`transient.layer`): gap = f + G P + c_n P + z_n - gamma
+    history offset z_n (`transient.core.layer`): gap = f + G P + c_n P + z_n - gamma
     (- beta B q_est in the coupled mode). Returns (NormalResult, A_n, h)."""
     cn = model.normal.compliance(dt)
     zoff = model.normal.offset(dt, _win_rows(model, w, y.Sn), w.en0)
@@ -467,7 +467,7 @@ def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, n
            + c_dt * dx * jnp.sum(qb))
     if not model.coupled:  # decoupled: the dropped normal displacement's defect
         ext = ext - model.beta * dx * jnp.sum(qb * dB)
-    # the layer, every cell: branch dissipation and stored energy (transient.layer)
+    # the layer, every cell: branch dissipation and stored energy (transient.core.layer)
     Dn = model.normal.dissipation(dt, y.Sn, y.en, lay.Sn, lay.en)
     Dt = model.shear.dissipation(dt, y.St, y.et, lay.St, lay.et)
     Un0, Un1 = model.normal.stored(y.Sn, y.en), model.normal.stored(lay.Sn, lay.en)
