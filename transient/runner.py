@@ -18,6 +18,7 @@ import numpy as np
 
 from .model import Discretisation, Model, build_model
 from .scenario import Scenario
+from .compiled import run_chunk_cached
 from .stepper import DIAG_NAMES, ENERGY_NAMES, FAIL_MESSAGES, State, initial_state, run_chunk
 
 __all__ = ["RunResult", "SimulationError", "simulate", "series_si", "fields_si", "STATE_KEYS",
@@ -224,7 +225,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
         tc = _time.perf_counter()
-        y_new, raw, rawf = run_chunk(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
+        y_new, raw, rawf = run_chunk_cached(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
                                      chunk, snap_every)
         raw = {kk: np.asarray(v)[:k] for kk, v in raw.items()}
         if compile_s == 0.0:
