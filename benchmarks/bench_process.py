@@ -1,6 +1,7 @@
 """Whole-process times and peak memory of the `viscoroll` commands: prints tables of medians.
 
     python benchmarks/bench_process.py [--repeat 5] [--skip-memory]
+    VISCOROLL_EXPORT_CACHE=off python benchmarks/bench_process.py ...   (no exported programs)
 
 Each measurement starts a fresh Python process (`python -m transient.cli ...`, this
 checkout first on the path) and times it from the outside (wall clock, process start,
@@ -107,7 +108,8 @@ rows["viscoroll run carter-R40mm.toml (new scenario), warm cache"] = new
 if args.repeat:
     print(f"whole-process wall times [s], medians of {args.repeat} (min, max); python "
           f"{sys.version.split()[0]}, {os.cpu_count()} cores, load average "
-          f"{os.getloadavg()[0]:.2f} at the end")
+          f"{os.getloadavg()[0]:.2f} at the end; exported-program cache "
+          f"{os.environ.get('VISCOROLL_EXPORT_CACHE', 'on')}")
     print("| command | median [s] | min | max |")
     print("|---|---|---|---|")
     for k, v in rows.items():

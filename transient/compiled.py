@@ -20,7 +20,8 @@ the input treedef is part of the key, the output treedef is stored with the prog
 
 Any failure to export, write, read or deserialise falls back to the plain
 `run_chunk` (logged once per process). ``VISCOROLL_EXPORT_CACHE=off`` disables the
-cache; so does a switched-off compilation cache (``VISCOROLL_JAX_CACHE=off``).
+cache (another value names its folder); so does a switched-off compilation cache
+(``VISCOROLL_JAX_CACHE=off``) unless ``VISCOROLL_EXPORT_CACHE`` names a folder.
 `STATS` counts, per process: "hit" (from disk), "miss" (exported and written),
 "memory" (the program of an earlier chunk of this process), "fallback".
 """
@@ -47,9 +48,14 @@ FORMAT = 1             # bump when the file layout changes
 
 
 def cache_folder() -> str | None:
-    """The folder of exported programs, or None when the cache is off."""
-    if os.environ.get("VISCOROLL_EXPORT_CACHE", "").lower() in ("0", "off", "no", "false", "none"):
+    """The folder of exported programs, or None when the cache is off:
+    ``VISCOROLL_EXPORT_CACHE`` ("off" disables the cache, another value is the folder),
+    else ``exported/`` in JAX's persistent compilation cache (`transient.configure_jax`)."""
+    env = os.environ.get("VISCOROLL_EXPORT_CACHE", "")
+    if env.lower() in ("0", "off", "no", "false", "none"):
         return None
+    if env:
+        return env
     base = jax.config.jax_compilation_cache_dir
     if not base:
         return None
@@ -127,12 +133,11 @@ def _save(path, exp, out_tree):
     os.replace(tmp, path)  # atomic: a reader sees the old file or the whole new one
 
 
-def _fallback(why: str, exc: BaseException):
+def _fallback(why: str, exc: BaseException, then: str = "using the plain jit path"):
     STATS["fallback"] += 1
     if not _WARNED:
         _WARNED.append(why)
-        _LOG.warning("exported-program cache: %s (%s: %s); using the plain jit path",
-                     why, type(exc).__name__, exc)
+        _LOG.warning("exported-program cache: %s (%s: %s); %s", why, type(exc).__name__, exc, then)
 
 
 def _program(folder, treedef, leaves, pos, arrays, n_steps, field_every):
@@ -149,7 +154,7 @@ def _program(folder, treedef, leaves, pos, arrays, n_steps, field_every):
             exp, out_tree = _load(path)
             STATS["hit"] += 1
         except Exception as exc:  # corrupt, truncated, from another version: re-export
-            _fallback(f"cannot read {path}", exc)
+            _fallback(f"cannot read {path}", exc, "exporting it again")
             exp = None
     if exp is None:
         exp, out_tree = _export(treedef, leaves, pos, arrays, n_steps, field_every)
@@ -157,7 +162,7 @@ def _program(folder, treedef, leaves, pos, arrays, n_steps, field_every):
         try:
             _save(path, exp, out_tree)
         except Exception as exc:
-            _fallback(f"cannot write {path}", exc)
+            _fallback(f"cannot write {path}", exc, "running the program unsaved")
     prog = (jax.jit(exp.call), out_tree)
     _PROGRAMS[key] = prog
     return prog
