@@ -1,6 +1,6 @@
 """Whole-process times and peak memory of the `viscoroll` commands: prints tables of medians.
 
-    python benchmarks/bench_process.py [--repeat 5] [--skip-memory]
+    python benchmarks/bench_process.py [--repeat 5] [--skip-memory] [--ab]
     VISCOROLL_EXPORT_CACHE=off python benchmarks/bench_process.py ...   (no exported programs)
 
 Each measurement starts a fresh Python process (`python -m transient.cli ...`, this
@@ -39,6 +39,8 @@ ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--repeat", type=int, default=5)
 ap.add_argument("--skip-memory", action="store_true")
 ap.add_argument("--only-memory", action="store_true")
+ap.add_argument("--ab", action="store_true",
+                help="only the exported-program cache on/off, interleaved (load-robust ratios)")
 ap.add_argument("--lengths", type=float, nargs="+", default=[0.5, 2.0],
                 help="rolling times [s] of the memory runs")
 args = ap.parse_args()
@@ -85,6 +87,26 @@ steady = [*CLI, "steady", "--K", "0", "--C", "0", "--W", "1e-3", "--mu", "0.3",
 run = lambda scn: [*CLI, "run", scn, "--out", out_h5, "--overwrite", "--quiet"]
 
 rows = {}
+if args.ab:  # warm and new-scenario runs with the export cache off and on, alternating
+    ab = {}
+    for mode in ("off", "on"):
+        envm = dict(ENV, VISCOROLL_JAX_CACHE=os.path.join(tmp, f"cache-ab-{mode}"),
+                    VISCOROLL_EXPORT_CACHE="off" if mode == "off" else "")
+        timed(run(carter), envm)  # fills the caches with carter.toml's program
+        ab[mode] = envm
+    res = {k: [] for k in ("warm off", "warm on", "new off", "new on")}
+    for _ in range(args.repeat):
+        for mode in ("off", "on"):
+            res[f"warm {mode}"].append(timed(run(carter), ab[mode]))
+            res[f"new {mode}"].append(timed(run(carter2), ab[mode]))
+    print(f"exported-program cache off/on, interleaved, medians of {args.repeat} [s]; load "
+          f"average {os.getloadavg()[0]:.2f} at the end")
+    print("| viscoroll run (compilation cache filled by carter.toml) | off | on | on/off |")
+    print("|---|---|---|---|")
+    for case, name in (("warm", "carter.toml (warm)"), ("new", "carter-R40mm.toml (new scenario)")):
+        a, b = median(res[f"{case} off"]), median(res[f"{case} on"])
+        print(f"| {name} | {a:.2f} | {b:.2f} | {b / a:.2f} |")
+    sys.exit(0)
 warm_env = dict(ENV, VISCOROLL_JAX_CACHE=os.path.join(tmp, "cache-warm"))
 if args.only_memory:
     args.repeat = 0
