@@ -10,10 +10,11 @@ function of flat arrays, exported once per key with
 the output treedef pickled alongside. The key holds everything that defines the
 program and is not an input array: the input treedef (the static fields of `Model`
 and the layer laws, the structure of the state, whatever it is), the non-array leaves,
-the arrays' shapes and dtypes, n_steps and field_every, the package, jax and jaxlib
-versions, the x64 flag, ``EQX_ON_ERROR`` and the backend. On a hit the program is
-deserialised and called (``Exported.call``): nothing of diffrax is traced, and the
-compilation of the (identical) StableHLO module hits JAX's persistent cache.
+the arrays' shapes and dtypes, n_steps and field_every, the package version and a
+digest of its sources, the jax, jaxlib, diffrax and equinox versions, the x64 flag,
+``EQX_ON_ERROR`` and the backend. On a hit the program is deserialised and called
+(``Exported.call``): nothing of diffrax is traced, and the compilation of the
+(identical) StableHLO module hits JAX's persistent cache.
 
 The program is generic over the pytree structure of the state (no field list here):
 the input treedef is part of the key, the output treedef is stored with the program.
@@ -66,14 +67,36 @@ def _is_array(x) -> bool:
     return isinstance(x, (jax.Array, np.ndarray, np.generic))
 
 
+_SOURCE: list = []
+
+
+def _source_digest() -> str:
+    """Digest of this package's sources (transient/*.py): a checkout with another step
+    (same version number, other code) must not find this one's programs."""
+    if not _SOURCE:
+        here = os.path.dirname(os.path.abspath(__file__))
+        h = hashlib.sha256()
+        for name in sorted(os.listdir(here)):
+            if name.endswith(".py"):
+                with open(os.path.join(here, name), "rb") as f:
+                    h.update(name.encode() + b"\0" + f.read())
+        _SOURCE.append(h.hexdigest()[:16])
+    return _SOURCE[0]
+
+
 def _key(treedef, leaves, n_steps: int, field_every: int) -> str:
     """Hex digest of everything that defines the compiled chunk (module docstring)."""
     from . import __version__
 
     import jaxlib
 
-    parts = [f"format={FORMAT}", f"viscoroll={__version__}", f"jax={jax.__version__}",
-             f"jaxlib={jaxlib.__version__}", f"x64={bool(jax.config.jax_enable_x64)}",
+    import diffrax
+    import equinox
+
+    parts = [f"format={FORMAT}", f"viscoroll={__version__}", f"source={_source_digest()}",
+             f"jax={jax.__version__}", f"jaxlib={jaxlib.__version__}",
+             f"diffrax={diffrax.__version__}", f"equinox={equinox.__version__}",
+             f"x64={bool(jax.config.jax_enable_x64)}",
              f"eqx_on_error={os.environ.get('EQX_ON_ERROR', '')}",
              f"backend={jax.default_backend()}", f"n_steps={int(n_steps)}",
              f"field_every={int(field_every)}", f"tree={treedef}"]
