@@ -102,7 +102,7 @@ def _key(treedef, leaves, n_steps: int, field_every: int) -> str:
              f"field_every={int(field_every)}", f"tree={treedef}"]
     for x in leaves:
         if _is_array(x):
-            parts.append(f"a{tuple(np.shape(x))}{np.asarray(x).dtype if not isinstance(x, jax.Array) else x.dtype}"
+            parts.append(f"a{tuple(np.shape(x))}{np.dtype(x.dtype)}"
                          f"w{bool(getattr(x, 'weak_type', False))}")
         else:
             parts.append(f"s{type(x).__name__}:{x!r}")
@@ -129,8 +129,8 @@ def _export(treedef, leaves, pos, arrays, n_steps, field_every):
         out_tree.append(tree)
         return flat
 
-    specs = [jax.ShapeDtypeStruct(np.shape(a), a.dtype, weak_type=bool(getattr(a, "weak_type", False)))
-             for a in arrays]
+    specs = [jax.ShapeDtypeStruct(np.shape(a), a.dtype,
+                                  weak_type=bool(getattr(a, "weak_type", False))) for a in arrays]
     exp = jax.export.export(jax.jit(flat_chunk))(*specs)
     return exp, out_tree[-1]
 
@@ -143,7 +143,8 @@ def _load(path):
     exp = jax.export.deserialize(bytearray(blob["exported"]))
     out_tree = pickle.loads(blob["out_tree"])
     if out_tree.num_leaves != len(exp.out_avals):
-        raise ValueError(f"{path}: {len(exp.out_avals)} outputs, the treedef has {out_tree.num_leaves}")
+        raise ValueError(f"{path}: {len(exp.out_avals)} outputs, "
+                         f"the treedef has {out_tree.num_leaves}")
     return exp, out_tree
 
 
