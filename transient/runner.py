@@ -18,7 +18,8 @@ import numpy as np
 
 from .model import Discretisation, Model, build_model
 from .scenario import Scenario
-from .core.stepper import ENERGY_NAMES, Diagnostics, Failure, State, initial_state, run_chunk, stick_mask
+from .compiled import run_chunk_cached
+from .core.stepper import ENERGY_NAMES, Diagnostics, Failure, State, initial_state, stick_mask
 
 __all__ = ["RunResult", "SimulationError", "simulate", "series_si", "fields_si", "STATE_KEYS",
            "run_to_file", "RunFileResult", "RunInterrupted", "reference_groups", "estimate_run",
@@ -226,7 +227,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
         tc = _time.perf_counter()
-        y_new, raw, rawf = run_chunk(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
+        y_new, raw, rawf = run_chunk_cached(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
                                      chunk, snap_every)
         raw = jax.tree_util.tree_map(lambda v: np.asarray(v)[:k], raw)
         if compile_s == 0.0:
