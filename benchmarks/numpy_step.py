@@ -260,8 +260,22 @@ def _edge(v, idx, direction):
     return min(max(u, 0.0), 1.0)
 
 
-def _interval(mask, value, xw, dx, sqrt_type):
-    """As `transient.core.stepper._interval`: sub-cell edges of the longest run of mask."""
+_JUMP_RATIO = 2.0 ** -0.5  # as transient.core.stepper._JUMP_RATIO
+
+
+def _edge_shape(v0, v1, L):
+    """As `transient.core.stepper._edge_shape`: (u, B) of the edge law through v0, v1."""
+    r = min(max(v0 / (v1 if v1 > 0 else 1.0), 0.0), 1.0 - 1e-12)
+    l = np.sqrt(L)
+    root = np.sqrt(L + (1 + r) / (1 - r))
+    b = (r * l + root) / (1 + r)
+    b_minus_l = 1.0 / ((1 - r) * (root + l))
+    return b_minus_l * (b + l) - 1.0, 2.0 * l * v1 / b_minus_l
+
+
+def _interval(mask, value, xw, dx, ell):
+    """As `transient.core.stepper._interval`: sub-cell edges of the longest run of mask,
+    from the edge law with the boundary-layer length ell [scaled x]."""
     m = np.concatenate([[0], mask.astype(np.int8), [0]])
     dm = np.diff(m)
     starts, ends = np.flatnonzero(dm == 1), np.flatnonzero(dm == -1) - 1
@@ -270,9 +284,14 @@ def _interval(mask, value, xw, dx, sqrt_type):
     k = int(np.argmax(ends - starts))
     il, ir = int(starts[k]), int(ends[k])
     v = np.where(mask, value, 0.0)
-    if sqrt_type:
-        v = v * v
-    return xw[il] - dx * _edge(v, il, -1), xw[ir] + dx * _edge(v, ir, 1), ir - il + 1
+    n, L = v.shape[0], ell / dx
+
+    def side(i, direction):
+        v0, v1 = v[i], v[min(max(i - direction, 0), n - 1)]
+        _, B = _edge_shape(v0, v1, L)
+        return 0.5 if v0 > _JUMP_RATIO * v1 else _edge(v * v + B * v, i, direction)
+
+    return xw[il] - dx * side(il, -1), xw[ir] + dx * side(ir, 1), ir - il + 1
 
 
 def _table(t, tt, vv):
@@ -372,10 +391,10 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
 
     # diagnostics
     contact = P1 > 0
-    cl, cr, _ = _interval(contact, P1, xw, dx, ln.step_modulus(dt) == 0)
+    cl, cr, _ = _interval(contact, P1, xw, dx, ln.instantaneous_compliance() / np.pi)
     margin = bound - np.abs(q1)
     stick = contact & (margin > 1e-9 * bound.max())
-    sl, sr, ns = _interval(stick, margin, xw, dx, ls.step_modulus(dt) == 0)
+    sl, sr, ns = _interval(stick, margin, xw, dx, ls.instantaneous_compliance() / np.pi)
     T_act = dx * q1.sum()
     moment = dx * np.sum((xw - xc1) * P1) - T_act
     any_c = bool(contact.any())
