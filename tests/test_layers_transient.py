@@ -272,7 +272,14 @@ def kind_runs():
     return get
 
 
-@pytest.mark.parametrize("name", list(KINDS))
+# the elastic layer and the standard linear solid run with -m slow (CI time); the
+# paper's Maxwell element, Kelvin-Voigt (inlet jump) and four branches (one far faster
+# than the step) stay in the default suite
+_SLOW_KINDS = ("elastic", "standard_linear_solid")
+
+
+@pytest.mark.parametrize("name", [pytest.param(k, marks=pytest.mark.slow) if k in _SLOW_KINDS else k
+                                  for k in KINDS])
 def test_rigid_rolling_matches_the_closed_form(kind_runs, name):
     """Edges within 0.5% of D and mu_R within 1% (issue 9, item 7); a jump at the
     inlet within 0.5% of D plus a cell."""
@@ -416,6 +423,7 @@ def test_closed_forms_of_two_derivations_agree(name):
 
 # --- elastic bodies on a three-branch layer: transient against steady -----------------
 
+@pytest.mark.slow
 def test_elastic_bodies_on_a_three_branch_layer_land_on_steady():
     """Steel-like cylinder and base on a solid with three branches (one faster than the
     step, one at the passage time, one far slower than the run), free rolling: the

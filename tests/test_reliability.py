@@ -186,6 +186,9 @@ KILL_TEXT = scenario_text(
 # snapshots every 1000 steps (the interval of ~991 steps rounded to whole chunks)
 
 
+# the SIGKILL protocol (a real kill mid-run, resume, an uninterrupted reference) costs about
+# a minute of CI: its three tests run with -m slow; test_output and test_sweep keep a kill
+# and a resume in the default suite
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Two uninterrupted in-process runs (A, B) of KILL_TEXT, and one killed with
@@ -236,6 +239,7 @@ def _all_items(path):
     return data, attrs
 
 
+@pytest.mark.slow
 def test_killed_file_opens_and_holds_the_flushed_history(runs):
     k = read_run(runs["killed"])
     a = read_run(runs["A"])
@@ -251,6 +255,7 @@ def test_killed_file_opens_and_holds_the_flushed_history(runs):
         np.testing.assert_array_equal(v, a.fields[name][:m], err_msg=name)
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_ends_with_the_uninterrupted_history(runs, capsys):
     assert main(["run", str(runs["scenario"]), "--out", str(runs["C"]), "--resume",
                  "--quiet"]) == 0
@@ -273,6 +278,7 @@ def test_resume_after_sigkill_ends_with_the_uninterrupted_history(runs, capsys):
     assert "pass --overwrite" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_checkpoints_and_snapshots_follow_the_output_settings(runs):
     # chunk_steps = 100 is honoured although the snapshots are ~991 steps apart: the
     # killed run was checkpointed at a multiple of 100 steps; snapshots every 1000

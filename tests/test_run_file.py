@@ -62,6 +62,7 @@ def _contents(path: Path) -> dict:
     return out
 
 
+@pytest.mark.slow
 def test_second_writer_is_refused_and_a_finished_file_survives_another_run(tmp_path):
     """Two real processes on one file (issue 13.1): the second, started while the first
     writes, exits 2 with one line and touches nothing; a later --overwrite killed before

@@ -290,6 +290,7 @@ def test_reference_length_does_not_matter_under_load_and_force_control(carter_ru
     assert abs(g1 - g2) > 1e-3 * abs(g1), "the approach does depend on the reference length"
 
 
+@pytest.mark.slow
 def test_time_step_order_of_the_creepage():
     """At fixed dx, the steady creepage's error is a time-step error (docs/transient.md):
     it must fall at least at first order when the travel per step is halved twice
@@ -380,6 +381,7 @@ def _traction_text(coupling, base=None):
                          numerics=dict(cells_per_contact=32, coupling=coupling))
 
 
+@pytest.mark.slow
 def test_coupled_mode_is_conservative_and_reduces_to_decoupled():
     """Coupled mode (the shear's normal displacement -beta B q in the gap, docs/model.md
     section 2): the bodies' compliance is then reciprocal (Betti), so the energy balance
