@@ -8,6 +8,7 @@ boundary) exits with status 2 and a one-line message, never a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 __all__ = ["main", "build_parser"]
@@ -224,7 +225,23 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # an output path that cannot be written: one line, exit 2
         print(f"viscoroll {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C outside a run's steps (building, the closing check)
+        print(f"\nviscoroll {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def console() -> None:
+    """The `viscoroll` console script: `main`, then exit with its status. After Ctrl-C
+    (status 130; a run file is closed by then) the process ends without the
+    interpreter's teardown, which can crash while XLA's compiler threads still run
+    (seen when interrupting a run during its first chunk's compilation)."""
+    status = main()
+    if status == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console()
