@@ -134,8 +134,8 @@ def rigid_profile(K: float, C: float, D: float) -> PressureProfile:
 class ShearSolution:
     """Steady shear solution in scaled units (module docstring for the conventions).
 
-    xi: (n+1,) nodes on [-1, 1] (n+1+2 EDGE_LEVELS for a law with J(0) = 0, the end
-    cells graded further); q: shear 2 tau/(pi E*) at the nodes; P: pressure at the nodes; zones: list of (start, end, kind) with kind
+    xi: (n+1,) nodes on [-1, 1]; q: (n+1,) shear 2 tau/(pi E*) at the nodes;
+    P: (n+1,) pressure at the nodes; zones: list of (start, end, kind) with kind
     "stick" or "slip", ordered from xi = -1 to 1, covering [-1, 1];
     T = 2Q/(pi R E*), T_over_muW, delta = (V - omega R)/V (at full sliding under
     force control: the smallest creepage that slides the whole contact),
@@ -262,10 +262,6 @@ def _merge(zones):
 GRADING = (2, 4, 8, 16)  # end bands: 8 cells of h/2, 8 of h/4, 8 of h/8, 16 of h/16
 
 
-#: extra levels (halving the end cells) for a shear law with J(0) = 0
-EDGE_LEVELS = 16
-
-
 def shear_nodes(n: int) -> np.ndarray:
     """Nodes of the general solver: n uniform cells of h = 2/n on [-1, 1], the last 8
     cells at each end refined geometrically (h/2, h/4, h/8, then h/16 over the last h)
@@ -296,39 +292,6 @@ def _cauchy_matrix(xn: np.ndarray, xm: np.ndarray) -> np.ndarray:
     H[:, :-1] += (tr - x) / h * Lg + 1.0
     H[:, 1:] += (x - tl) / h * Lg - 1.0
     return H
-
-
-def _cauchy_at_nodes(xn: np.ndarray) -> np.ndarray:
-    """H (n+1, n+1) with (H q)(xn_i) = CPV int q(t)/(xn_i - t) dt for q piecewise linear
-    (continuous) on xn: the cell formula of `_cauchy_matrix` at x = a node, where the
-    two adjacent cells' q(x) ln|x - xn_i| terms cancel (q continuous): they are dropped
-    (ln 0 -> 0), leaving q_i ln(h_left/h_right)."""
-    h = np.diff(xn)
-    tl, tr = xn[:-1][None, :], xn[1:][None, :]
-    x = xn[:, None]
-    with np.errstate(divide="ignore"):
-        lg = lambda d: np.where(d == 0.0, 0.0, np.log(np.where(d == 0.0, 1.0, np.abs(d))))
-        Lg = lg(x - tl) - lg(x - tr)
-    H = np.zeros((xn.size, xn.size))
-    H[:, :-1] += (tr - x) / h * Lg + 1.0
-    H[:, 1:] += (x - tl) / h * Lg - 1.0
-    return H
-
-
-def _exp_volterra_nodes(xn, c):
-    """E (n+1, n+1): (E q)_i = int_{xn_i}^1 exp(-c (s - xn_i)) q(s) ds for q piecewise
-    linear on xn, exactly (the full-cell integrals of `_exp_volterra_linear`)."""
-    from .reference import _phi
-
-    h = np.diff(xn)
-    n = h.size
-    z = -c * h
-    cell = np.zeros((n, n + 1))
-    cell[np.arange(n), np.arange(n)] = h * _phi(2, z)
-    cell[np.arange(n), np.arange(n) + 1] = h * (_phi(1, z) - _phi(2, z))
-    dist = xn[None, :-1] - xn[:, None]                  # t_l of cell j minus xn_i
-    fac = np.where(dist >= 0, np.exp(-c * np.clip(dist, 0.0, None)), 0.0)   # (n+1, n)
-    return fac @ cell
 
 
 def _exp_volterra_linear(xn, xm, c):
@@ -406,11 +369,7 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
     P = 0); rho collocated at the n cell midpoints. Interior node j is either stick
     (rho = 0 at the midpoint of cell (j, j+1), upstream of it) or slip
     (q_j = s_j mu P_j, and s_j rho >= 0 checked on the same cell). The sets are found
-    by an active-set iteration. For a law with J(0) = 0 (C1 = 0 < K1, or a parallel
-    dashpot in shear) the midpoint rows would hold only the mean of two nodes (an
-    odd-even null mode), so stick is collocated at the node itself, and the end cells
-    are halved EDGE_LEVELS times (the inlet jump to the law's stick value, cut to mu P
-    in a thin slip zone). Zone edges are located inside their cell by linear
+    by an active-set iteration; zone edges are located inside their cell by linear
     extrapolation of the stick margin mu P - |q| (downstream edges of stick zones;
     when C1 = 0, of rho^2 on the slip side, as rho ~ sqrt(d) there in Carter) or of
     the slip velocity (upstream edges).
@@ -433,14 +392,6 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
         raise ValueError(f"n = {n!r}: must be an integer >= 8 (cells across the contact)")
     D = pressure.D
     xn = shear_nodes(n)
-    node_stick = C1 == 0.0 and (K1 > 0.0 or bool(terms))
-    if node_stick:
-        # J(0) = 0: the stick shear jumps at the inlet to the law's value (kappa delta),
-        # cut to mu P in a slip zone usually far thinner than a cell (at the trailing
-        # edge alike when stick reaches it); the end cells' piecewise-linear q misses
-        # O(their width) of it, so they are graded further (halved EDGE_LEVELS times)
-        g = (xn[-1] - xn[-2]) * 0.5 ** np.arange(EDGE_LEVELS, 0, -1)
-        xn = np.concatenate([[-1.0], -1.0 + g, xn[1:-1], 1.0 - g[::-1], [1.0]])
     xm = 0.5 * (xn[:-1] + xn[1:])
     h = np.diff(xn)
     w = np.zeros(xn.size)  # trapezoid weights: int f dxi = w.f for piecewise-linear f
@@ -460,20 +411,6 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
     if elastic:
         G -= _cauchy_matrix(xn, xm)
     c0 = beta * Pm
-    # stick rows: rho = 0 at the cell midpoint upstream of the node, where the law's
-    # (C1/D) q' term couples neighbours. Without it (J(0) = 0: a parallel dashpot in
-    # shear, or the Maxwell groups with C1 = 0 < K1) the midpoint rows hold only the
-    # mean of two nodes, whose odd-even null mode rings through the stick zone; there
-    # the stick condition is collocated at the node itself (docs/layers.md section 4b).
-    Gs, cs = G, c0
-    if node_stick:
-        Gs = -K1 * np.eye(n + 1)
-        for wk, ck in terms:
-            Gs = Gs + wk * _exp_volterra_nodes(xn, ck)
-        if elastic:
-            Gs = Gs - _cauchy_at_nodes(xn)
-        cs = beta * Pn
-        Gs, cs = Gs[:-1], cs[:-1]          # node j's row at index j, as G's cells
     intP = float(w @ Pn)  # the discrete load; T is measured relative to it
 
     if mu == 0.0:
@@ -501,8 +438,8 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
     for it in range(1, max_iter + 1):
         stick = np.flatnonzero(status == 0)
         q = status * mu * Pn
-        rhs = -(cs[stick] + Gs[stick] @ q)
-        A = Gs[np.ix_(stick, stick)]
+        rhs = -(c0[stick] + G[stick] @ q)
+        A = G[np.ix_(stick, stick)]
         if force:
             # unknowns (q_stick, delta); T constraint h sum q = T_ratio mu h sum P
             m = stick.size
