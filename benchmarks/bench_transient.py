@@ -259,7 +259,7 @@ print(f"  tangential solve  {1e3 * (full - not_):8.3f}")
 print(f"  rest of the step  {1e3 * nos:8.3f}")
 print(f"  full step         {1e3 * full:8.3f}")
 
-print(f"\nend to end, simulate() in this process (includes build and compile) [s]")
+print("\nend to end, simulate() in this process (includes build and compile) [s]")
 print(f"{'setting':<46} {'total':>7} {'1st chunk':>9} {'steps':>6} {'chunks':>7} {'rows':>6}")
 for label, (tot, comp, ns, nc, rows) in e2e.items():
     print(f"{label:<46} {tot:>7.2f} {comp:>9.2f} {ns:>6d} {nc:>7d} {rows:>6d}")

@@ -16,7 +16,6 @@ figure. Bad input raises ValueError (exit status 2 through `transient.cli.main`)
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys

@@ -308,7 +308,6 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
     width = info["width_m"]
     mu, W = p.friction_coefficient, info["w"] / Fs
     se = res.series
-    t = se["time_s"]
     n_avg = max(1, int(round(1.0 / scn.numerics.cells_per_step)))  # one cell of travel (MODEL 5b)
     avg = lambda a: np.convolve(a, np.ones(n_avg) / n_avg, mode="full")[: a.size] if n_avg > 1 else a
     cl, cr = avg(se["contact_left_m"]) / R, avg(se["contact_right_m"]) / R

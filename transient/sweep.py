@@ -43,9 +43,7 @@ the last task in flight; ``resume=True`` skips the finished (ok or failed) point
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
-import itertools
 import json
 import math
 import os
