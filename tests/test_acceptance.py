@@ -350,3 +350,80 @@ def test_at_parses_times_and_events_and_names_bad_values():
         parse_at("bogus", su)
     with pytest.raises(ValueError, match=r"--at 9: time 9 s outside the run, 0 to 0.145 s"):
         parse_at("9", su)
+
+
+def test_ctrl_c_during_a_chunk_finishes_that_chunk_and_stops_there(tmp_path, monkeypatch):
+    # a Ctrl-C (SIGINT) while the second chunk's series is being written: the run
+    # finishes that chunk (its series, fields and checkpoint) and then stops with
+    # RunInterrupted; the file ends on the checkpoint's step and resumes from it.
+    # Python's own handler raised inside whatever ran when the signal landed (here the
+    # writer: the second chunk was lost; inside a finaliser the exception was only
+    # printed as "ignored" and the run went on: the new-user finding)
+    import signal
+
+    from transient.output import RunWriter, read_run
+    from transient.runner import RunInterrupted, run_to_file
+
+    calls = []
+    orig = RunWriter.append_series
+
+    def append(self, si):
+        calls.append(len(si["time_s"]))
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+        return orig(self, si)
+
+    monkeypatch.setattr(RunWriter, "append_series", append)
+    scn = parse_scenario(_dump(_doc()))
+    out = tmp_path / "r.h5"
+    with pytest.raises(RunInterrupted) as info:
+        run_to_file(scn, out, check=False)
+    assert info.value.has_checkpoint
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert len(calls) == 2
+    r = read_run(out)
+    assert not r.complete
+    assert len(r.time_s) == sum(calls) == r.checkpoint_step
+    monkeypatch.setattr(RunWriter, "append_series", orig)
+    run_to_file(scn, out, resume=True, check=False)
+    assert read_run(out).complete
+
+
+@pytest.mark.slow
+def test_ctrl_c_in_a_real_process_stops_the_run_at_a_chunk_boundary(tmp_path):
+    # the new-user run: SIGINT to `viscoroll run` in the middle of its chunks; it must
+    # stop (exit 130, not run on to the end) and leave a file that ends on its checkpoint
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from test_reliability import KILL_TEXT
+    from transient.output import read_run
+
+    root = Path(__file__).resolve().parents[1]
+    scn, out = tmp_path / "s.toml", tmp_path / "r.h5"
+    scn.write_text(KILL_TEXT)
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen([sys.executable, "-m", "transient.cli", "run", str(scn), "--out",
+                             str(out)], cwd=root, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    buf, t0 = b"", time.monotonic()
+    try:
+        while not re.search(rb"step (\d+)/", buf):
+            assert time.monotonic() - t0 < 300, "no progress"
+            chunk = os.read(proc.stderr.fileno(), 4096)
+            assert chunk, f"the run ended before the interrupt: {buf[-500:]!r}"
+            buf += chunk
+        proc.send_signal(signal.SIGINT)
+        _, rest = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    err = (buf + rest).decode()
+    assert proc.returncode == 130, err[-800:]
+    assert "stopping after this chunk" in err and "interrupted; resume with --resume" in err
+    r = read_run(out)
+    assert not r.complete and len(r.time_s) == r.checkpoint_step
+    steps = [int(m) for m in re.findall(r"step (\d+)/(\d+)", err)[-1]]
+    assert steps[0] < steps[1]

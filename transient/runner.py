@@ -8,7 +8,10 @@ forces per length x pi R E*/2; moments and energies per length x pi E* R^2/2.
 from __future__ import annotations
 
 import math
+import os
+import signal
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass, field
 
@@ -180,10 +183,54 @@ def cadence(out, dt: float, n_total: int, n_grid: int | None = None) -> tuple[in
     return chunk, snap_every, field_every
 
 
+class _DeferredInterrupt:
+    """Ctrl-C (SIGINT) during a run's chunks, honoured at the next chunk boundary.
+
+    The first Ctrl-C only sets a flag (and says so on stderr); the chunk loop raises
+    `KeyboardInterrupt` after the chunk's series, fields and checkpoint are written, so
+    that the file ends on a consistent step. A second Ctrl-C interrupts at once (the
+    previous handler is back). Python's own handler raises wherever the interpreter
+    happens to be when XLA returns: inside a writer call, or inside a finaliser, where
+    the exception is printed as "ignored" and the run went on (found by a new-user
+    run). Installed only in the main thread and over Python's default handler (a
+    caller's own handler, a Dask worker thread: left as they are)."""
+
+    def __init__(self):
+        self.hit = False
+        self._old = None
+
+    def __enter__(self):
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.hit = True
+        signal.signal(signal.SIGINT, self._old)
+        # os.write: a print here could re-enter a print the signal interrupted
+        os.write(2, b"\nviscoroll: Ctrl-C: stopping after this chunk "
+                    b"(press it again to stop at once)\n")
+
+    def check(self):
+        """Raise `KeyboardInterrupt` if Ctrl-C came since the last check."""
+        if self.hit:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc):
+        if self._old is not None and signal.getsignal(signal.SIGINT) == self._handler:
+            signal.signal(signal.SIGINT, self._old)
+        return False
+
+
 def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic: bool = True,
              resume: tuple | None = None, stop_after_steps: int | None = None,
              keep: bool = True, built: tuple | None = None) -> RunResult:
     """Run a scenario from a virgin, unloaded layer to its end time.
+
+    Ctrl-C (in the main thread) takes effect at the end of the chunk in progress,
+    after its results and checkpoint are written (`_DeferredInterrupt`); a second
+    Ctrl-C at once. Either way `KeyboardInterrupt` reaches the caller.
 
     writer: an `transient.output.RunWriter` (or None): series appended and flushed
     after every chunk, fields at the output cadence, a checkpoint per chunk.
@@ -197,6 +244,14 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     Sets JAX up for the run (`transient.configure_jax`).
     Raises `SimulationError` when a step fails (after writing what came before).
     """
+    with _DeferredInterrupt() as interrupt:
+        return _simulate(scenario, writer, progress, elastic, resume, stop_after_steps, keep,
+                         built, interrupt)
+
+
+def _simulate(scenario, writer, progress, elastic, resume, stop_after_steps, keep, built,
+              interrupt: _DeferredInterrupt) -> RunResult:
+    """The body of `simulate` (its arguments, positionally, and the interrupt flag)."""
     from . import configure_jax
 
     configure_jax()
@@ -286,6 +341,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
                 writer.write_checkpoint(done, t1, _state_to_numpy(y))
             writer.flush()
         bar.update(done, t1)
+        interrupt.check()
     bar.close()
     wall = _time.perf_counter() - wall0
     cat = {k: np.concatenate(v) for k, v in series.items()}
