@@ -427,3 +427,21 @@ def test_ctrl_c_in_a_real_process_stops_the_run_at_a_chunk_boundary(tmp_path):
     assert not r.complete and len(r.time_s) == r.checkpoint_step
     steps = [int(m) for m in re.findall(r"step (\d+)/(\d+)", err)[-1]]
     assert steps[0] < steps[1]
+
+
+@pytest.mark.parametrize("command", ["check", "plot"])
+def test_unreadable_input_file_is_one_plain_line(tmp_path, capsys, command):
+    # a missing file, a folder, a text file: exit 2 and one line that says which, with
+    # none of HDF5's error stack ("Unable to synchronously open file", flags, errno)
+    cases = {"missing.h5": "no such file", "folder.h5": "is a folder",
+             "text.h5": "not an HDF5 file"}
+    (tmp_path / "folder.h5").mkdir()
+    (tmp_path / "text.h5").write_text("hello\n")
+    for name, why in cases.items():
+        argv = [command, str(tmp_path / name)]
+        if command == "plot":
+            argv += ["--out", str(tmp_path / "pics")]
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and why in err[0] and name in err[0], err
+        assert "synchronously" not in err[0] and "flags" not in err[0], err

@@ -59,6 +59,7 @@ __all__ = [
     "RunExistsError",
     "RunBusyError",
     "read_run",
+    "open_for_reading",
 ]
 
 FORMAT = "viscoroll-run"
@@ -668,14 +669,30 @@ class Run:
     checkpoint_step: int | None
 
 
+def open_for_reading(path, what: str = "run file") -> h5py.File:
+    """Open an HDF5 file read-only, or raise ValueError with one line naming the path
+    and why it cannot be read (no such file, a folder, no permission, not an HDF5 file)
+    instead of HDF5's error stack."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise ValueError(f"{path}: no such file (the {what} to read)")
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: is a folder, not a {what}")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"{path}: permission denied (cannot read the {what})")
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        msg = str(exc)
+        why = ("not an HDF5 file" if "signature not found" in msg
+               else msg.split("(", 1)[-1].rstrip(")") if "(" in msg else msg)
+        raise ValueError(f"{path}: cannot open the {what}: {why}") from None
+
+
 def read_run(path) -> Run:
     """Read a run file (complete or not) into arrays; only flushed rows are returned."""
     path = os.fspath(path)
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot open the run file: {exc}") from None
-    with f:
+    with open_for_reading(path) as f:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path}: not a viscoroll run file")
         attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}

@@ -531,9 +531,9 @@ def _write(path: Path, res: SweepResult) -> None:
 
 def read_sweep(path: str | os.PathLike) -> SweepResult:
     """Read a sweep file into a `SweepResult` (h5py; xarray's h5netcdf engine works too)."""
-    import h5py
+    from .output import open_for_reading
 
-    with h5py.File(path, "r") as f:
+    with open_for_reading(path, "sweep file") as f:
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         if attrs.get("viscoroll_kind") != "sweep":
             raise ValueError(f"{path}: not a viscoroll sweep file (no viscoroll_kind = 'sweep')")
