@@ -378,3 +378,28 @@ def test_real_start_up_run_meets_its_overlay(tmp_path):
     assert np.linalg.norm(diff) < 0.02 * np.linalg.norm(p_steady)
     mu_R = run.series["moment_N"][-1] / (W_LOAD * R)
     assert mu_R == pytest.approx(ov.mu_R, rel=0.01)
+
+
+def test_time_axes_start_at_the_start_of_the_run(run_file, tmp_path, monkeypatch):
+    # the series' first row is the end of the first step (t = dt); the histories' time
+    # axis starts at t = 0, and the cumulative energies start from (0, 0)
+    import transient.plot as plot
+
+    figs = {}
+
+    def keep(fig, path):
+        figs[Path(path).name] = fig
+        return path
+
+    monkeypatch.setattr(plot, "_save", keep)
+    plot_run(run_file, tmp_path / "o", steady=False)
+    run = read_run(run_file)
+    ts = 1e3 if run.time_s[-1] < 1.0 else 1.0
+    assert run.time_s[0] > 0
+    for ax in figs["histories.png"].axes:
+        lo, hi = ax.get_xlim()
+        assert lo == 0.0 and hi == pytest.approx(ts * run.time_s[-1])
+    if "energy.png" in figs:
+        for line in figs["energy.png"].axes[0].get_lines():
+            x, y = line.get_data()
+            assert x[0] == 0.0 and y[0] == 0.0

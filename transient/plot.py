@@ -600,6 +600,8 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
         ax.grid(alpha=0.3)
         _legend_beside(ax)
     axes[-1].set_xlabel(tl)
+    # the run starts at t = 0; its first row is the end of the first step (t = dt)
+    axes[-1].set_xlim(0.0, float(t[-1]))
     axes[0].set_title("Histories" + (" (steady moving-frame values dashed)" if ov else ""))
     fig.tight_layout()
     return _save(fig, out / "histories.png")
@@ -620,7 +622,10 @@ def _plot_energy(plt, run: Run, out: Path) -> Path | None:
     if not have:
         return None
     ts, tl = _time_axis(run)
-    t = ts * run.time_s
+    # cumulative energies are zero at t = 0, the start of the run (the first row is t = dt)
+    t = ts * np.concatenate([[0.0], run.time_s])
+    s = {k: np.concatenate([[0.0], v]) for k, v in s.items() if k in dict(_ENERGY)
+         or k == "energy_residual_J_per_m"}
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True,
                                gridspec_kw=dict(height_ratios=[2, 1]))
     for k, lab in have:
