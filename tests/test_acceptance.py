@@ -352,7 +352,20 @@ def test_at_parses_times_and_events_and_names_bad_values():
         parse_at("9", su)
 
 
-def test_ctrl_c_during_a_chunk_finishes_that_chunk_and_stops_there(tmp_path, monkeypatch):
+@pytest.fixture
+def interactive_sigint():
+    """SIGINT with Python's default handler, as in a terminal: a test run started in the
+    background by a shell without job control (CI scripts, nohup) inherits SIGINT
+    ignored, and then neither Ctrl-C nor these tests' SIGINT does anything."""
+    import signal
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+def test_ctrl_c_during_a_chunk_finishes_that_chunk_and_stops_there(tmp_path, monkeypatch,
+                                                                    interactive_sigint):
     # a Ctrl-C (SIGINT) while the second chunk's series is being written: the run
     # finishes that chunk (its series, fields and checkpoint) and then stops with
     # RunInterrupted; the file ends on the checkpoint's step and resumes from it.
@@ -406,9 +419,12 @@ def test_ctrl_c_in_a_real_process_stops_the_run_at_a_chunk_boundary(tmp_path):
     scn, out = tmp_path / "s.toml", tmp_path / "r.h5"
     scn.write_text(KILL_TEXT)
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen([sys.executable, "-m", "transient.cli", "run", str(scn), "--out",
-                             str(out)], cwd=root, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+    # Python's SIGINT handler in the child, as in a terminal (a test run started in the
+    # background inherits SIGINT ignored, and so would the child)
+    code = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            "from transient.cli import console; console()")
+    proc = subprocess.Popen([sys.executable, "-c", code, "run", str(scn), "--out", str(out)],
+                            cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     buf, t0 = b"", time.monotonic()
     try:
         while not re.search(rb"step (\d+)/", buf):
