@@ -79,8 +79,8 @@ def batch_models(scenarios: list):
     built = [build_model(s) for s in scenarios]
     num = scenarios[0].numerics
     R = np.array([s.problem.radius_m for s in scenarios])
-    a_est = np.array([d.a_est_m for _, d in built]) / R
-    a_max = np.array([d.a_max_m for _, d in built]) / R
+    a_est = np.array([g.a_est for _, g in built])  # the points' grids, over R
+    a_max = np.array([g.a_max for _, g in built])
     dx = float(2 * a_est.min() / num.cells_per_contact)
     n_win = int(math.ceil(num.window_contact_widths * 2 * a_max.max() / dx))
     n_win += n_win % 2

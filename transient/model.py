@@ -26,7 +26,7 @@ from .core.layer import LayerLaw, creep_compliance, instantaneous_compliance
 from .core.model import Model
 from .scenario import Scenario
 
-__all__ = ["Model", "Discretisation", "build_model", "estimate_half_width"]
+__all__ = ["Model", "Grid", "Discretisation", "build_model", "estimate_half_width"]
 
 
 def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> float:
@@ -123,20 +123,74 @@ def estimate_half_width(problem: Problem, W: float, extra_compliance: float = 0.
 
 
 @dataclass(frozen=True)
-class Discretisation:
-    """What `build_model` chose, in SI, for reports and warnings."""
+class Grid:
+    """The run's grid and time step: what `build_model` chose, the one home of the
+    discretisation's numbers (docs/model.md section 4).
 
-    dx_m: float
-    dt_s: float
-    n_steps: int
+    Scaled units of `transient.core.kernels` (lengths over R), time in seconds:
+    dx: cell width; x0: first cell centre (fixed frame; x_j = x0 + j dx);
+    n_grid: cells of the grid; n_win: cells of the active window (even);
+    dt_s: time step [s]; n_steps: steps to the end time;
+    a_est: estimated contact half-width at the peak load and speed (sizes dx);
+    a_max: the largest estimated half-width, creep at rest included (sizes the window
+    and the margins); reference_length: the log kernel's reference length;
+    radius_m: the cylinder radius R [m], the length scale of the SI views
+    (``dx_m``, ``x0_m``, ``a_est_m``, ``a_max_m``, ``reference_length_m``, ``x_m``).
+    `transient.core.model.Model` carries dx, x0, n_grid, n_win copied from it.
+    """
+
+    dx: float
+    x0: float
     n_grid: int
     n_win: int
-    a_est_m: float
-    a_max_m: float
-    reference_length_m: float
+    dt_s: float
+    n_steps: int
+    a_est: float
+    a_max: float
+    reference_length: float
+    radius_m: float
+
+    @property
+    def dx_m(self) -> float:
+        """Cell width [m]."""
+        return self.dx * self.radius_m
+
+    @property
+    def x0_m(self) -> float:
+        """First cell centre, fixed frame [m]."""
+        return self.x0 * self.radius_m
+
+    @property
+    def a_est_m(self) -> float:
+        """Estimated contact half-width at the peak load and speed [m]."""
+        return self.a_est * self.radius_m
+
+    @property
+    def a_max_m(self) -> float:
+        """Largest estimated contact half-width (creep at rest included) [m]."""
+        return self.a_max * self.radius_m
+
+    @property
+    def reference_length_m(self) -> float:
+        """The log kernel's reference length [m]."""
+        return self.reference_length * self.radius_m
+
+    @property
+    def x(self) -> np.ndarray:
+        """Cell centres over R, fixed frame (n_grid,) (as `Model.x_grid`)."""
+        return self.x0 + self.dx * np.arange(self.n_grid)
+
+    @property
+    def x_m(self) -> np.ndarray:
+        """Cell centres [m], fixed frame (n_grid,): the run file's ``x_m``."""
+        return self.x * self.radius_m
 
 
-def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Discretisation]:
+# The former name of `Grid` (its SI attributes dx_m, dt_s, ... are Grid's views).
+Discretisation = Grid
+
+
+def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Grid]:
     """Discretise a scenario for the transient simulator.
 
     The cell width follows from `numerics.cells_per_contact` over the estimated
@@ -145,7 +199,8 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     at rest included); the time step from `cells_per_step` at the peak speed, or
     `dt_s`. ``elastic=False`` switches off the bodies' elasticity (G = 0: rigid
     bodies on the layer, the setting of paper eq. 2.5; a reference mode, not a
-    scenario key). Returns the model and a `Discretisation` summary.
+    scenario key). Returns the model and its `Grid` (the model's dx, x0, n_grid,
+    n_win are the grid's).
     """
     from . import configure_jax
 
@@ -179,7 +234,10 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     n_grid = int(math.ceil((hi / R + margin - x0) / dx)) + 1
     ell = (numerics.reference_length_m / R if numerics.reference_length_m is not None
            else default_reference_length(n_win * dx))
-    G = log_kernel_matrix(n_win, dx, ell) if elastic else np.zeros((n_win, n_win))
+    grid = Grid(dx=dx, x0=x0, n_grid=n_grid, n_win=n_win, dt_s=dt, n_steps=n_steps,
+                a_est=a_est, a_max=a_max, reference_length=ell, radius_m=R)
+    G = (log_kernel_matrix(grid.n_win, grid.dx, grid.reference_length) if elastic
+         else np.zeros((grid.n_win, grid.n_win)))
     force_control = scenario.tangential_force_N_per_m is not None
     if force_control:
         Tc = np.asarray(scenario.tangential_force_N_per_m, float) / Fs
@@ -194,10 +252,8 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
         shear=LayerLaw.from_scaled(laws[1], numerics.dashpot_rule),
         # scalars as arrays: one compiled step serves every parameter set of a shape
         **{k: jnp.asarray(v, dtype=jnp.float64) for k, v in dict(
-            dx=dx, x0=x0, beta=problem.beta, mu=problem.friction_coefficient).items()},
-        n_grid=n_grid, n_win=n_win, force_control=force_control,
+            dx=grid.dx, x0=grid.x0, beta=problem.beta, mu=problem.friction_coefficient).items()},
+        n_grid=grid.n_grid, n_win=grid.n_win, force_control=force_control,
         tol=float(numerics.tolerance), max_iter=int(numerics.max_iterations),
     )
-    disc = Discretisation(dx_m=dx * R, dt_s=dt, n_steps=n_steps, n_grid=n_grid, n_win=n_win,
-                          a_est_m=a_est * R, a_max_m=a_max * R, reference_length_m=ell * R)
-    return model, disc
+    return model, grid

@@ -1,8 +1,12 @@
 """Running a scenario: a Python loop over jitted diffrax chunks (output, progress,
-checkpoints happen between chunks), with the results converted to SI.
+checkpoints happen between chunks).
 
-SI conversions (docs/model.md section 3): lengths x R; stresses x pi E*/2; loads and
-forces per length x pi R E*/2; moments and energies per length x pi E* R^2/2.
+Units: the run's results stay in the simulator's scaled units (docs/model.md section 4)
+in memory (`RunResult.raw`, `RunResult.snapshots`); the one conversion to SI is
+`series_si` (per-step series) and `fields_si` (field snapshots), applied where the
+results leave the simulator: the run file's writer and the SI views of a `RunResult`
+(docs/model.md section 3: lengths x R; stresses x pi E*/2; loads and forces per length
+x pi R E*/2; moments and energies per length x pi E* R^2/2).
 """
 
 from __future__ import annotations
@@ -11,12 +15,16 @@ import math
 import sys
 import time as _time
 from dataclasses import dataclass, field
+from functools import cached_property
+from types import SimpleNamespace
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .model import Discretisation, Model, build_model
+from steady.operating import rolling_friction
+
+from .model import Grid, Model, build_model
 from .scenario import Scenario
 from .compiled import run_chunk_cached
 from .core.stepper import ENERGY_NAMES, Diagnostics, Failure, State, initial_state, stick_mask
@@ -36,31 +44,64 @@ class SimulationError(RuntimeError):
     The data up to the last good chunk is kept (in memory and in the file)."""
 
 
+# the state's fields a snapshot holds (scaled, (n_grid,) each)
+_SNAPSHOT_KEYS = ("zn", "zt", "P", "q")
+
+
 @dataclass
 class RunResult:
-    """What a run produced, in SI.
+    """What a run produced, kept in the simulator's scaled units (module docstring).
 
-    series: dict name -> (n_steps,) arrays (names as in the HDF5 file);
-    field_time_s (k,), fields: dict name -> (k, n_grid); x_m (n_grid,);
-    final: the last `State` (scaled); model, disc: the discretisation;
-    wall_s, compile_s: timings.
+    raw: the per-step output, scaled: t (n,) [s], xc (n,) centre over R, diag a
+    `Diagnostics` of (n,) arrays, energy (n, len(ENERGY_NAMES)) (empty when the run
+    kept nothing, ``simulate(keep=False)``); field_time_s (k,) [s] and snapshots: the
+    field snapshots, dict zn, zt, P, q -> (k, n_grid) scaled (as `State`);
+    final: the last `State`; model and disc: the model and its `transient.model.Grid`;
+    wall_s, compile_s: timings [s].
+
+    SI views, the run file's names and units, converted on first use by the writer's
+    own functions: ``series`` (name -> (n,), `series_si`), ``fields`` (name ->
+    (k, n_grid), `fields_si`), ``x_m`` (n_grid,) [m].
     """
 
-    series: dict
+    scenario: Scenario
+    raw: dict
     field_time_s: np.ndarray
-    fields: dict
-    x_m: np.ndarray
+    snapshots: dict
     final: State
     model: Model
-    disc: Discretisation
+    disc: Grid
     wall_s: float = 0.0
     compile_s: float = 0.0
     messages: list = field(default_factory=list)
 
+    @cached_property
+    def series(self) -> dict:
+        """The per-step series in SI (`series_si`): name -> (n,) array."""
+        return series_si(self.scenario, self.raw) if self.raw else {}
+
+    @cached_property
+    def fields(self) -> dict:
+        """The field snapshots in SI (`fields_si`): name -> (k, n_grid) array."""
+        k = len(self.field_time_s)
+        rows = [fields_si(self.scenario, self.model, _snapshot_state(
+            {n: self.snapshots[n][i] for n in _SNAPSHOT_KEYS})) for i in range(k)]
+        return {n: np.stack([r[n] for r in rows]) for n in rows[0]} if rows else {}
+
+    @property
+    def x_m(self) -> np.ndarray:
+        """Cell centres of the grid [m] (n_grid,), fixed frame."""
+        return self.disc.x_m
+
+
+def _snapshot_state(arrays: dict) -> State:
+    """A `State` holding only a snapshot's fields (zn, zt, P, q), for `fields_si`."""
+    return State(**{k: arrays.get(k) for k in STATE_KEYS})
+
 
 def series_si(scenario: Scenario, raw: dict) -> dict:
     """Per-step raw chunk output (scaled: t, xc, diag a `Diagnostics` of (n,) arrays,
-    energy) -> the SI series of the HDF5 layout."""
+    energy) -> the SI series of the HDF5 layout: the one conversion of the series."""
     p = scenario.problem
     R, Fs, Ms = p.radius_m, p.force_scale_N_per_m, p.moment_scale_N
     d = raw["diag"]._asdict()
@@ -77,8 +118,9 @@ def series_si(scenario: Scenario, raw: dict) -> dict:
         "normal_load_N_per_m": d["W"] * Fs,
         "tangential_force_N_per_m": d["T"] * Fs,
         "moment_N": d["moment"] * Ms,
-        # mu_R = m/(w R) = M/W (eq. 4.2), 0 while unloaded
-        "rolling_friction_coefficient": np.where(d["W"] > 0, d["moment"] / np.where(d["W"] > 0, d["W"], 1.0), 0.0),
+        # mu_R = m/(w R) = M/W (eq. 4.2; the step's M includes -T), 0 while unloaded
+        "rolling_friction_coefficient": np.where(
+            d["W"] > 0, rolling_friction(d["moment"], 0.0, np.where(d["W"] > 0, d["W"], 1.0)), 0.0),
         "layer_penetration_max_m": d["v3_max"] * R,
         "contact_left_m": d["contact_left"] * R,
         "contact_right_m": d["contact_right"] * R,
@@ -99,8 +141,9 @@ def series_si(scenario: Scenario, raw: dict) -> dict:
 
 
 def fields_si(scenario: Scenario, model: Model, y: State) -> dict:
-    """Field snapshot of a state on the whole grid, SI (n_grid,) each; the stick mask
-    is the step's (`transient.core.stepper.stick_mask`)."""
+    """Field snapshot of a state (its zn, zt, P, q) on the whole grid -> SI (n_grid,)
+    each, the one conversion of the fields; the stick mask is the step's
+    (`transient.core.stepper.stick_mask`)."""
     p = scenario.problem
     S = p.stress_scale_Pa
     P, q = np.asarray(y.P), np.asarray(y.q)
@@ -193,7 +236,8 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     keep: hold the series and field snapshots in memory (``RunResult.series``,
     ``.fields``); False (with a writer) streams them to the file only, so that the
     memory does not grow with the run's length (the result's dicts are then empty).
-    built: the (model, disc) of `build_model(scenario, elastic=elastic)`, if built.
+    built: the (model, grid) of `build_model(scenario, elastic=elastic)`, if built.
+    The result stays scaled in memory (`RunResult`; its SI views convert on use).
     Sets JAX up for the run (`transient.configure_jax`).
     Raises `SimulationError` when a step fails (after writing what came before).
     """
@@ -211,9 +255,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         y, done = initial_state(model), 0
     if stop_after_steps is not None:
         n_total = min(n_total, stop_after_steps)
-    x_m = model.x_grid * scenario.problem.radius_m
-    series: dict[str, list] = {}
-    ftimes, fields = [], {}
+    raws, ftimes, snaps = [], [], []  # scaled, kept when keep
     bar = _Progress(n_total, progress)
     wall0 = _time.perf_counter()
     compile_s = 0.0
@@ -222,7 +264,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     if not keep and writer is None:
         raise ValueError("keep=False needs a writer (the results would be lost)")
     if done == 0:
-        _append_fields(writer, ftimes, fields, 0.0, fields_si(scenario, model, y), keep)
+        _append_fields(writer, ftimes, snaps, 0.0, scenario, model, y, keep)
     while done < n_total:
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
@@ -241,19 +283,17 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         if bad is not None:
             good, bad_name = bad
             si = {kk: v[:good] for kk, v in si.items()}
-        for name, v in si.items():
-            if keep:
-                series.setdefault(name, []).append(v)
+        if keep:
+            raws.append(jax.tree_util.tree_map(lambda v, g=good: v[:g], raw))
         if writer is not None and good > 0:
             writer.append_series(si)
         # field snapshots inside the chunk (at its every snap_every-th step)
         for j in range(min(good, k) // snap_every):
             if (done + (j + 1) * snap_every) % field_every:
                 continue
-            snap = State(zn=rawf["zn"][j], zt=rawf["zt"][j], P=rawf["P"][j], q=rawf["q"][j],
-                         xc=None, gamma=None, diag=None, energy=None)
-            _append_fields(writer, ftimes, fields, t0 + (j + 1) * snap_every * dt,
-                           fields_si(scenario, model, snap), keep)
+            snap = _snapshot_state({n: rawf[n][j] for n in _SNAPSHOT_KEYS})
+            _append_fields(writer, ftimes, snaps, t0 + (j + 1) * snap_every * dt,
+                           scenario, model, snap, keep)
         if bad is not None:  # before any failed step (those rows are not in si)
             if writer is not None:
                 writer.flush()
@@ -280,7 +320,7 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         y = y_new
         done += k
         if done == n_total and done % field_every:
-            _append_fields(writer, ftimes, fields, t1, fields_si(scenario, model, y), keep)
+            _append_fields(writer, ftimes, snaps, t1, scenario, model, y, keep)
         if writer is not None:
             if out.checkpoint:
                 writer.write_checkpoint(done, t1, _state_to_numpy(y))
@@ -288,10 +328,11 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         bar.update(done, t1)
     bar.close()
     wall = _time.perf_counter() - wall0
-    cat = {k: np.concatenate(v) for k, v in series.items()}
-    return RunResult(series=cat, field_time_s=np.asarray(ftimes),
-                     fields={k: np.stack(v) for k, v in fields.items()}, x_m=x_m, final=y,
-                     model=model, disc=disc, wall_s=wall, compile_s=compile_s)
+    raw = jax.tree_util.tree_map(lambda *v: np.concatenate(v), *raws) if raws else {}
+    snapshots = {n: np.stack([s[n] for s in snaps]) for n in _SNAPSHOT_KEYS} if snaps else {}
+    return RunResult(scenario=scenario, raw=raw, field_time_s=np.asarray(ftimes),
+                     snapshots=snapshots, final=y, model=model, disc=disc, wall_s=wall,
+                     compile_s=compile_s)
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -311,7 +352,7 @@ class RunFileResult:
     in ``check_note``)."""
 
     path: str
-    disc: Discretisation
+    disc: Grid
     wall_s: float
     compile_s: float
     resumed_at_step: int | None = None
@@ -348,7 +389,7 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
     an existing file is refused (`RunExistsError`). Another process writing the
     same file: `RunBusyError` (a ValueError). progress: a progress bar on stderr.
     check: compare the steady end state with `steady` (new runs only), read back
-    from the file (one snapshot, the series' last rows). built: (model, disc) if the
+    from the file (one snapshot, the series' last rows). built: (model, grid) if the
     caller built them already. on_resume(step, t_s): called when a resume starts. The
     series and fields go to the file chunk by chunk and are not kept
     (`simulate(keep=False)`). Resume compares the parsed scenario with the stored one
@@ -373,7 +414,7 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
     else:
         writer = RunWriter(path, scenario_text=scenario.text, version=__version__,
                            groups=reference_groups(scenario),
-                           x_m=model.x_grid * scenario.problem.radius_m,
+                           x_m=disc.x_m,
                            attrs=dict(dx_m=disc.dx_m, dt_s=disc.dt_s, n_steps=disc.n_steps,
                                       n_window=disc.n_win,
                                       reference_length_m=disc.reference_length_m),
@@ -444,9 +485,8 @@ def _check_file(scenario: Scenario, path: str):
         hi = min(n, int(np.searchsorted(tt[()], t1 * (1 + 1e-12) + 1e-15, side="right")))
         lo = 0 if fi < 0 else max(0, min(hi - 8, int(np.searchsorted(tt[()], ft[fi])) - 2))
         series = {k: f[k][lo:n] for k in f if k in _SERIES_NAMES}
-        view = RunResult(series=series, field_time_s=ft, x_m=f["x_m"][()],
-                         fields={k: f[k] for k in ("pressure_Pa", "dashpot_normal_m") if k in f},
-                         final=None, model=None, disc=None)
+        view = SimpleNamespace(series=series, field_time_s=ft, x_m=f["x_m"][()],
+                               fields={k: f[k] for k in ("pressure_Pa", "dashpot_normal_m") if k in f})
         return check_result(scenario, view)
 
 
@@ -497,7 +537,7 @@ _COMPILE_S = 6.0           # [s] compiling a chunk (a persistent-cache hit: abou
 _SERIES_BYTES = 8 * (len(Diagnostics._fields) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
 
 
-def estimate_run(scenario: Scenario, disc: Discretisation) -> RunEstimate:
+def estimate_run(scenario: Scenario, disc: Grid) -> RunEstimate:
     """Steps, wall time, file size and peak memory of `run_to_file` for a scenario
     discretised as `disc` (`build_model`'s summary); a model of this machine's costs,
     good to a factor of about 2 (benchmarks/README.md)."""
@@ -581,10 +621,11 @@ def _first_nonfinite(si: dict):
     return min(rows) if rows else None
 
 
-def _append_fields(writer, ftimes, fields, t, snap, keep=True):
+def _append_fields(writer, ftimes, snaps, t, scenario, model, y, keep=True):
+    """A field snapshot of state y at t [s]: kept scaled (if keep), written in SI."""
     if keep:
         ftimes.append(t)
-        for k, v in snap.items():
-            fields.setdefault(k, []).append(v)
+        snaps.append({n: np.asarray(getattr(y, n)) for n in _SNAPSHOT_KEYS})
     if writer is not None:
+        snap = fields_si(scenario, model, y)
         writer.append_fields(np.array([t]), {k: v[None, :] for k, v in snap.items()})

@@ -302,32 +302,33 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
                                      **overrides)
     res = simulate(scn)
     p = scn.problem
-    R, Fs, Ms, Ss = p.radius_m, p.force_scale_N_per_m, p.moment_scale_N, p.stress_scale_Pa
+    R, Fs = p.radius_m, p.force_scale_N_per_m
     V = info["V"]
     sgn = 1.0 if V > 0 else -1.0
     width = info["width_m"]
     mu, W = p.friction_coefficient, info["w"] / Fs
-    se = res.series
+    # the run's own scaled results (transient.runner.RunResult.raw: lengths over R,
+    # forces over pi R E*/2, moments over pi E* R^2/2; speeds over R [1/s])
+    d, xc = res.raw["diag"], res.raw["xc"]
     n_avg = max(1, int(round(1.0 / scn.numerics.cells_per_step)))  # one cell of travel (MODEL 5b)
     avg = lambda a: np.convolve(a, np.ones(n_avg) / n_avg, mode="full")[: a.size] if n_avg > 1 else a
-    cl, cr = avg(se["contact_left_m"]) / R, avg(se["contact_right_m"]) / R
+    cl, cr = avg(d.contact_left), avg(d.contact_right)
     if sgn < 0:
         cl, cr = -cr, -cl
     with np.errstate(invalid="ignore", divide="ignore"):
         D = 0.5 * (cr - cl)
         L = (cr + cl) / (cr - cl)
-    Wt = se["normal_load_N_per_m"] / Fs
     with np.errstate(invalid="ignore", divide="ignore"):
-        mu_R = rolling_friction(sgn * avg(se["moment_N"]) / Ms, 0.0, Wt)  # M includes -T
+        mu_R = rolling_friction(sgn * avg(d.moment), 0.0, d.W)  # M includes -T
     values = dict(D=D, L=L, mu_R=mu_R)
     if "T" in info["steady"]:
-        values["T"] = sgn * avg(se["tangential_force_N_per_m"]) / Fs
+        values["T"] = sgn * avg(d.T)
     if "delta" in info["steady"]:
-        values["delta"] = avg(se["slip_velocity_m_per_s"]) / V
-    dist_steps = np.abs(se["position_m"]) / width - info["t_ramp_s"] * abs(V) / width
+        values["delta"] = avg(d.c) / (V / R)  # (V - omega R)/V
+    dist_steps = np.abs(xc) / (width / R) - info["t_ramp_s"] * abs(V) / width
     # Delta_max from the field snapshots: v3/R = C P + z_n/R over the contact (docs/model.md 3)
-    P = res.fields["pressure_Pa"] / Ss
-    dmax = max_layer_penetration(layer_compliance(p), P, res.fields["dashpot_normal_m"] / R, axis=1)
+    snap = res.snapshots
+    dmax = max_layer_penetration(layer_compliance(p), snap["P"], snap["zn"], axis=1)
     ft = res.field_time_s
     dist_fields = np.abs(np.asarray(scn.position_at(ft))) / width - info["t_ramp_s"] * abs(V) / width
     out = dict(distance={}, value={}, deviation={}, measure={}, within={}, final_deviation={})

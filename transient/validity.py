@@ -257,7 +257,8 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     """Warnings (one line each, with numbers) for a discretised scenario.
 
     scenario: `transient.scenario.Scenario`; model, disc: from
-    `transient.model.build_model`. Raises ValueError (naming the travel) when the
+    `transient.model.build_model` (disc its `transient.model.Grid`, whose numbers are
+    checked). Raises ValueError (naming the travel) when the
     travel leaves the grid (`check_grid`) or the grid is too large (`check_size`).
     Warnings, in order:
 
@@ -288,9 +289,8 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     rates = layer_rates(pr)
     law_n = pr.scaled_layer()[0] if pr.layer is not None else None
     J = lambda t: (rates["C"] + rates["k_n"] * t if pr.is_maxwell else creep_compliance(law_n, t))
-    x0_m = float(model.x0) * R
     check_size(scenario, disc)
-    check_grid(scenario.position_range_m, x0_m, disc.dx_m, disc.n_grid, disc.n_win)
+    check_grid(scenario.position_range_m, disc.x0_m, disc.dx_m, disc.n_grid, disc.n_win)
     out: list[str] = []
     dx = disc.dx_m
 
