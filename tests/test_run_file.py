@@ -141,6 +141,64 @@ def test_run_to_file_streams_what_simulate_keeps(streamed):
     assert res.check is not None and res.check.values == check_run(path).values
 
 
+def test_the_grid_is_one_object_and_the_run_file_describes_it(streamed):
+    """build_model's Grid is the model's grid (no second copy of the numbers) and the
+    run file's axis and attributes are its SI views."""
+    from transient.model import Discretisation, Grid, build_model
+
+    scn, res, path, mem = streamed
+    model, grid = build_model(scn)
+    assert Discretisation is Grid and isinstance(grid, Grid) and mem.disc == grid == res.disc
+    assert (float(model.dx), float(model.x0)) == (grid.dx, grid.x0)
+    assert (model.n_grid, model.n_win) == (grid.n_grid, grid.n_win)
+    np.testing.assert_array_equal(grid.x, model.x_grid)
+    R = scn.problem.radius_m
+    # the grid's own contract (numerics.cells_per_contact, the end time in whole steps)
+    assert 2 * grid.a_est / grid.dx == pytest.approx(scn.numerics.cells_per_contact, rel=1e-12)
+    assert grid.n_steps * grid.dt_s == pytest.approx(scn.t_end, rel=1e-12)
+    assert grid.a_max >= grid.a_est and grid.n_win % 2 == 0
+    with h5py.File(path, "r") as f:
+        np.testing.assert_array_equal(f["x_m"][()], grid.x_m)
+        assert f.attrs["dx_m"] == grid.dx * R and f.attrs["dt_s"] == grid.dt_s
+        assert f.attrs["n_window"] == grid.n_win and f.attrs["n_steps"] == grid.n_steps
+        assert f.attrs["reference_length_m"] == grid.reference_length * R
+    assert (grid.x0_m, grid.a_est_m, grid.a_max_m) == (grid.x0 * R, grid.a_est * R, grid.a_max * R)
+
+
+def test_a_kept_run_stays_scaled_with_one_conversion_to_si(streamed):
+    """simulate keeps the simulator's scaled output (raw, snapshots); its SI views are
+    the writer's conversion of exactly those arrays (docs/model.md section 3 scales)."""
+    from transient.core.stepper import Diagnostics
+    from transient.runner import fields_si, series_si
+
+    scn, _, path, mem = streamed
+    p = scn.problem
+    d = mem.raw["diag"]
+    assert isinstance(d, Diagnostics) and d.W.shape == mem.raw["t"].shape
+    assert set(mem.snapshots) == {"zn", "zt", "P", "q"}
+    assert mem.snapshots["P"].shape == (len(mem.field_time_s), mem.disc.n_grid)
+    # scaled in memory: the SI series are the raw arrays times the scales, bit for bit
+    np.testing.assert_array_equal(mem.series["position_m"], mem.raw["xc"] * p.radius_m)
+    np.testing.assert_array_equal(mem.series["normal_load_N_per_m"], d.W * p.force_scale_N_per_m)
+    np.testing.assert_array_equal(mem.fields["pressure_Pa"], mem.snapshots["P"] * p.stress_scale_Pa)
+    assert np.max(mem.snapshots["P"]) < 1.0 < np.max(mem.fields["pressure_Pa"])
+    # mu_R = M/W (eq. 4.2) from the scaled moment and load, 0 while unloaded
+    assert np.all(d.W > 0)
+    np.testing.assert_allclose(mem.series["rolling_friction_coefficient"],
+                               mem.series["moment_N"] / (mem.series["normal_load_N_per_m"]
+                                                         * p.radius_m), rtol=1e-13)
+    unloaded = dict(mem.raw, diag=d._replace(W=np.where(np.arange(d.W.size) < 3, 0.0, d.W)))
+    conv = series_si(scn, unloaded)
+    np.testing.assert_array_equal(conv["rolling_friction_coefficient"][:3], 0.0)
+    np.testing.assert_array_equal(conv["rolling_friction_coefficient"][3:],
+                                  mem.series["rolling_friction_coefficient"][3:])
+    # the views are the converters applied to what is kept (and equal the file: above)
+    assert conv.keys() == mem.series.keys()
+    last = fields_si(scn, mem.model, mem.final)
+    for k, v in last.items():
+        np.testing.assert_array_equal(mem.fields[k][-1], v, err_msg=k)
+
+
 def test_fields_are_compressed_and_open_with_xarray(streamed):
     xr = pytest.importorskip("xarray")
     _, _, path, mem = streamed
