@@ -17,7 +17,7 @@ from transient.scenario import parse_scenario
 from transient.validity import dwell_time_s
 
 from transient_cases import R, load_of, scenario_text
-from test_cli_run import BASE, _doc
+from transient_cases import doc_with as _doc
 from transient_cases import toml_dump as _dump
 
 

@@ -14,37 +14,11 @@ from hypothesis import strategies as st
 
 from transient.cli import main
 from transient.scenario import ScenarioError, load_scenario
-from transient_cases import toml_dump as _dump
-
-BASE = {
-    "cylinder": {"radius_m": 0.05, "youngs_modulus_Pa": 210e9, "poisson_ratio": 0.3},
-    "base": {"youngs_modulus_Pa": 210e9, "poisson_ratio": 0.3},
-    "layer": {"thickness_m": 1e-4, "normal_modulus_Pa": 3.6e9, "normal_viscosity_Pa_s": 9e7,
-              "shear_modulus_Pa": 1.4e9, "shear_viscosity_Pa_s": math.inf},
-    "friction": {"coefficient": 0.3},
-    "motion": {"time_s": [0.0, 0.005, 0.02], "normal_load_N_per_m": [0.0, 9e4, 9e4],
-               "velocity_m_per_s": [0.1, 0.1, 0.1],
-               "tangential_force_N_per_m": [0.0, 0.0, 1e3]},
-    "numerics": {"cells_per_contact": 12},
-    "output": {"chunk_steps": 20},
-}
-
-
-def _doc(**changes) -> dict:
-    doc = {k: dict(v) for k, v in BASE.items()}
-    for path, v in changes.items():
-        sec, key = path.split("__")
-        if v is None:
-            doc[sec].pop(key)
-        else:
-            doc[sec][key] = v
-    return doc
-
+from transient_cases import toml_dump as _dump, write_scenario
+from transient_cases import doc_with as _doc
 
 def _run(tmp_path, doc_or_text, *extra, name="s.toml"):
-    p = tmp_path / name
-    p.write_text(doc_or_text if isinstance(doc_or_text, str) else _dump(doc_or_text))
-    return main(["run", str(p), *extra])
+    return main(["run", str(write_scenario(tmp_path, doc_or_text, name)), *extra])
 
 
 def test_every_problem_one_line_exit_2(tmp_path, capsys):

@@ -51,6 +51,45 @@ def toml_dump(doc: dict) -> str:
 _fmt = toml_value
 
 
+# A small SI scenario document for the command-line tests (tables of `toml_dump`): a
+# Maxwell layer with an elastic shear layer, a load ramp and a tangential force step.
+CLI_DOC = {
+    "cylinder": {"radius_m": 0.05, "youngs_modulus_Pa": 210e9, "poisson_ratio": 0.3},
+    "base": {"youngs_modulus_Pa": 210e9, "poisson_ratio": 0.3},
+    "layer": {"thickness_m": 1e-4, "normal_modulus_Pa": 3.6e9, "normal_viscosity_Pa_s": 9e7,
+              "shear_modulus_Pa": 1.4e9, "shear_viscosity_Pa_s": math.inf},
+    "friction": {"coefficient": 0.3},
+    "motion": {"time_s": [0.0, 0.005, 0.02], "normal_load_N_per_m": [0.0, 9e4, 9e4],
+               "velocity_m_per_s": [0.1, 0.1, 0.1],
+               "tangential_force_N_per_m": [0.0, 0.0, 1e3]},
+    "numerics": {"cells_per_contact": 12},
+    "output": {"chunk_steps": 20},
+}
+
+
+def doc_with(base: dict | None = None, **changes) -> dict:
+    """A copy of the document `base` (default `CLI_DOC`) with changes given as
+    ``section__key=value`` (None removes the key)."""
+    doc = {k: dict(v) for k, v in (CLI_DOC if base is None else base).items()}
+    for path, v in changes.items():
+        sec, key = path.split("__")
+        if v is None:
+            doc[sec].pop(key)
+        else:
+            doc[sec][key] = v
+    return doc
+
+
+def write_scenario(folder, doc_or_text, name: str = "s.toml"):
+    """Write a scenario (a TOML text, or a document for `toml_dump`) to folder/name;
+    returns the path."""
+    from pathlib import Path
+
+    path = Path(folder) / name
+    path.write_text(doc_or_text if isinstance(doc_or_text, str) else toml_dump(doc_or_text))
+    return path
+
+
 def scenario_text(*, time_s, load_W, velocity, tangential=None, slip=None, C=None, K=None,
                   C1=None, K1=None, V_ref=0.1, mu=0.3, numerics=None, output=None,
                   base=None) -> str:
