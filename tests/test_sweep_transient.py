@@ -118,3 +118,28 @@ def test_point_protocol_is_the_convergence_studys(values):
         if a is not None:
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=0, err_msg=k)
     assert mine.numerics == ref.numerics and info["t_ramp_s"] == pytest.approx(rinfo["t_ramp_s"], rel=1e-12)
+
+
+def test_a_batch_of_one_has_the_grid_of_build_model():
+    """One home of the grid: `batch_models` lays its shared grid out with build_model's
+    own rules (`transient.model.grid_layout`, `time_step`), so a batch of one point is
+    on the point's own `Grid`, bit for bit; two points share the finer cell and the
+    wider window and travel."""
+    from transient.batch import _point_scenario, batch_models
+    from transient.model import build_model
+    from transient.scenario import parse_scenario
+
+    scn = parse_scenario(LAYER.format(mu=0.3))
+    pts = [_point_scenario(scn, dict(speed_m_per_s=V, normal_load_N_per_m=w), 3.0, 0.5)[0]
+           for V, w in ((0.1, 9e4), (-0.05, 3e4))]
+    grids = [build_model(p)[1] for p in pts]
+    for p, g in zip(pts, grids):
+        (m,), dts, steps, G = batch_models([p])
+        assert (float(m.dx), float(m.x0), m.n_grid, m.n_win) == (g.dx, g.x0, g.n_grid, g.n_win)
+        assert (dts[0], steps[0]) == (g.dt_s, g.n_steps)
+    models, dts, steps, G = batch_models(pts)
+    m = models[0]
+    assert float(m.dx) == min(g.dx for g in grids) and m.n_win >= max(g.n_win for g in grids)
+    x_end = float(m.x0) + (m.n_grid - 1) * float(m.dx)
+    for g in grids:
+        assert float(m.x0) <= g.x0 and x_end >= g.x0 + (g.n_grid - 1) * g.dx - 1e-12

@@ -73,32 +73,24 @@ def batch_models(scenarios: list):
     or None when the points' reference lengths differ (then each model keeps its own)."""
     import jax.numpy as jnp
 
-    from .core.kernels import default_reference_length, log_kernel_matrix
-    from .model import build_model
+    from .core.kernels import log_kernel_matrix
+    from .model import build_model, grid_layout, reference_length, time_step
 
     built = [build_model(s) for s in scenarios]
     num = scenarios[0].numerics
     R = np.array([s.problem.radius_m for s in scenarios])
     a_est = np.array([g.a_est for _, g in built])  # the points' grids, over R
     a_max = np.array([g.a_max for _, g in built])
-    dx = float(2 * a_est.min() / num.cells_per_contact)
-    n_win = int(math.ceil(num.window_contact_widths * 2 * a_max.max() / dx))
-    n_win += n_win % 2
     rng = np.array([s.position_range_m for s in scenarios]) / R[:, None]
-    margin = num.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
-    x0 = float(np.min(rng[:, 0] - margin))
-    n_grid = int(math.ceil(float(np.max(rng[:, 1] + margin) - x0) / dx)) + 1
-    ells = [num.reference_length_m / r if num.reference_length_m is not None
-            else default_reference_length(n_win * dx) for r in R]
+    dx, n_win, x0, n_grid = grid_layout(num, a_est, a_max, rng)  # shared by the points
+    ells = [reference_length(num, r, n_win, dx) for r in R]
     shared = all(e == ells[0] for e in ells)
     G = jnp.asarray(log_kernel_matrix(n_win, dx, ells[0])) if shared else None
     models, dts, steps = [], [], []
     for (m, _), s, ell, r in zip(built, scenarios, ells, R):
         V_peak = float(np.abs(np.asarray(s.velocity_m_per_s)).max())
-        dt = num.dt_s if num.dt_s is not None else num.cells_per_step * dx * r / V_peak
-        t_end = float(s.time_s[-1])
-        n = max(1, int(math.ceil(t_end / dt - 1e-9)))
-        dts.append(t_end / n)
+        dt, n = time_step(num, dx, r, V_peak, float(s.time_s[-1]))
+        dts.append(dt)
         steps.append(n)
         Gi = jnp.zeros(()) if shared else jnp.asarray(log_kernel_matrix(n_win, dx, ell))
         # the point's own model (its layer laws, tables, friction) on the shared grid

@@ -26,7 +26,8 @@ from .core.layer import LayerLaw, creep_compliance, instantaneous_compliance
 from .core.model import Model
 from .scenario import Scenario
 
-__all__ = ["Model", "Grid", "Discretisation", "build_model", "estimate_half_width"]
+__all__ = ["Model", "Grid", "Discretisation", "build_model", "estimate_half_width", "grid_layout",
+           "time_step", "reference_length"]
 
 
 def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> float:
@@ -190,6 +191,43 @@ class Grid:
 Discretisation = Grid
 
 
+def grid_layout(numerics, a_est, a_max, position_range) -> tuple[float, int, float, int]:
+    """(dx, n_win, x0, n_grid) of the grid (scaled, over R; docs/model.md section 4) for
+    one point or several sharing it (`transient.batch`): a_est, a_max: the estimated
+    contact half-widths over R (scalars or (n,)); position_range: the travel's
+    (min, max) of X_c over R, (2,) or (n, 2).
+
+    The cell dx = 2 min(a_est)/cells_per_contact; the window n_win (even) spans
+    window_contact_widths x the largest contact 2 max(a_max); the grid covers every
+    travel with a margin of grid_margin_contact_widths x 2 a_max plus half the window
+    on each side; x0 is its first cell centre."""
+    a_est, a_max = np.atleast_1d(a_est), np.atleast_1d(a_max)
+    rng = np.atleast_2d(position_range)
+    dx = 2 * float(a_est.min()) / numerics.cells_per_contact
+    n_win = int(math.ceil(numerics.window_contact_widths * 2 * float(a_max.max()) / dx))
+    n_win += n_win % 2
+    margin = numerics.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
+    x0 = float(np.min(rng[:, 0] - margin))
+    n_grid = int(math.ceil(float(np.max(rng[:, 1] + margin) - x0) / dx)) + 1
+    return dx, n_win, x0, n_grid
+
+
+def time_step(numerics, dx: float, radius_m: float, V_peak: float, t_end: float) -> tuple[float, int]:
+    """(dt [s], n_steps): `numerics.dt_s`, else cells_per_step cells of dx (over R) at the
+    peak speed V_peak [m/s] > 0, shortened so that n_steps whole steps end at t_end [s]."""
+    dt = (float(numerics.dt_s) if numerics.dt_s is not None
+          else numerics.cells_per_step * dx * radius_m / V_peak)
+    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    return t_end / n_steps, n_steps
+
+
+def reference_length(numerics, radius_m: float, n_win: int, dx: float) -> float:
+    """The log kernel's reference length over R: `numerics.reference_length_m`, else
+    `transient.core.kernels.default_reference_length` of the window n_win dx."""
+    return (numerics.reference_length_m / radius_m if numerics.reference_length_m is not None
+            else default_reference_length(n_win * dx))
+
+
 def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Grid]:
     """Discretise a scenario for the transient simulator.
 
@@ -216,24 +254,13 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Gri
     a_est = _steady_half_width(problem, W_peak, V_peak, elastic)
     t_slow = _slow_time_s(t, Vt)
     a_max = max(a_est, _creep_half_width(problem, W_peak, t_slow, elastic)) if t_slow > 0 else a_est
-    dx = 2 * a_est / numerics.cells_per_contact
-    n_win = int(math.ceil(numerics.window_contact_widths * 2 * a_max / dx))
-    n_win += n_win % 2
-    if numerics.dt_s is not None:
-        dt = float(numerics.dt_s)
-    elif V_peak > 0:
-        dt = numerics.cells_per_step * dx * R / V_peak
-    else:
-        raise ValueError("numerics.dt_s: required when velocity_m_per_s is zero throughout")
+    dx, n_win, x0, n_grid = grid_layout(numerics, a_est, a_max,
+                                        np.asarray(scenario.position_range_m, float) / R)
     t_end = float(t[-1] - t[0])
-    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
-    dt = t_end / n_steps
-    lo, hi = scenario.position_range_m
-    margin = numerics.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
-    x0 = lo / R - margin
-    n_grid = int(math.ceil((hi / R + margin - x0) / dx)) + 1
-    ell = (numerics.reference_length_m / R if numerics.reference_length_m is not None
-           else default_reference_length(n_win * dx))
+    if numerics.dt_s is None and V_peak == 0:
+        raise ValueError("numerics.dt_s: required when velocity_m_per_s is zero throughout")
+    dt, n_steps = time_step(numerics, dx, R, V_peak, t_end)
+    ell = reference_length(numerics, R, n_win, dx)
     grid = Grid(dx=dx, x0=x0, n_grid=n_grid, n_win=n_win, dt_s=dt, n_steps=n_steps,
                 a_est=a_est, a_max=a_max, reference_length=ell, radius_m=R)
     G = (log_kernel_matrix(grid.n_win, grid.dx, grid.reference_length) if elastic
