@@ -14,8 +14,8 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
+from collections.abc import Mapping, MutableMapping
 from dataclasses import dataclass, field
-from functools import cached_property
 from types import SimpleNamespace
 
 import jax
@@ -48,6 +48,36 @@ class SimulationError(RuntimeError):
 _SNAPSHOT_KEYS = ("zn", "zt", "P", "q")
 
 
+class _SIView(MutableMapping):
+    """A dict made on first use by ``convert()``: an SI view of a run's scaled results."""
+
+    def __init__(self, convert):
+        self._convert, self._dict = convert, None
+
+    def _data(self) -> dict:
+        if self._dict is None:
+            self._dict, self._convert = self._convert(), None
+        return self._dict
+
+    def __getitem__(self, key):
+        return self._data()[key]
+
+    def __setitem__(self, key, value):
+        self._data()[key] = value
+
+    def __delitem__(self, key):
+        del self._data()[key]
+
+    def __iter__(self):
+        return iter(self._data())
+
+    def __len__(self):
+        return len(self._data())
+
+    def __repr__(self):
+        return repr(self._data())
+
+
 @dataclass
 class RunResult:
     """What a run produced, kept in the simulator's scaled units (module docstring).
@@ -59,15 +89,16 @@ class RunResult:
     final: the last `State`; model and disc: the model and its `transient.model.Grid`;
     wall_s, compile_s: timings [s].
 
-    SI views, the run file's names and units, converted on first use by the writer's
-    own functions: ``series`` (name -> (n,), `series_si`), ``fields`` (name ->
-    (k, n_grid), `fields_si`), ``x_m`` (n_grid,) [m].
+    SI views, the run file's names and units: ``series`` (name -> (n,), by `series_si`)
+    and ``fields`` (name -> (k, n_grid), by `fields_si`), mappings converted on first
+    use by the writer's own functions; ``x_m`` (n_grid,) [m], the grid's.
     """
 
-    scenario: Scenario
     raw: dict
     field_time_s: np.ndarray
     snapshots: dict
+    series: Mapping
+    fields: Mapping
     final: State
     model: Model
     disc: Grid
@@ -75,23 +106,21 @@ class RunResult:
     compile_s: float = 0.0
     messages: list = field(default_factory=list)
 
-    @cached_property
-    def series(self) -> dict:
-        """The per-step series in SI (`series_si`): name -> (n,) array."""
-        return series_si(self.scenario, self.raw) if self.raw else {}
-
-    @cached_property
-    def fields(self) -> dict:
-        """The field snapshots in SI (`fields_si`): name -> (k, n_grid) array."""
-        k = len(self.field_time_s)
-        rows = [fields_si(self.scenario, self.model, _snapshot_state(
-            {n: self.snapshots[n][i] for n in _SNAPSHOT_KEYS})) for i in range(k)]
-        return {n: np.stack([r[n] for r in rows]) for n in rows[0]} if rows else {}
-
     @property
     def x_m(self) -> np.ndarray:
         """Cell centres of the grid [m] (n_grid,), fixed frame."""
         return self.disc.x_m
+
+
+def _si_views(scenario: Scenario, model: Model, raw: dict, snapshots: dict) -> tuple:
+    """(series, fields): the SI views of a run's scaled output (`RunResult`), each
+    converted on first use by `series_si` and `fields_si` (one snapshot at a time)."""
+    def fields():
+        rows = [fields_si(scenario, model, _snapshot_state({n: v[i] for n, v in snapshots.items()}))
+                for i in range(len(snapshots["P"]))] if snapshots else []
+        return {n: np.stack([r[n] for r in rows]) for n in rows[0]} if rows else {}
+
+    return _SIView(lambda: series_si(scenario, raw) if raw else {}), _SIView(fields)
 
 
 def _snapshot_state(arrays: dict) -> State:
@@ -330,9 +359,10 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     wall = _time.perf_counter() - wall0
     raw = jax.tree_util.tree_map(lambda *v: np.concatenate(v), *raws) if raws else {}
     snapshots = {n: np.stack([s[n] for s in snaps]) for n in _SNAPSHOT_KEYS} if snaps else {}
-    return RunResult(scenario=scenario, raw=raw, field_time_s=np.asarray(ftimes),
-                     snapshots=snapshots, final=y, model=model, disc=disc, wall_s=wall,
-                     compile_s=compile_s)
+    series, fields = _si_views(scenario, model, raw, snapshots)
+    return RunResult(raw=raw, field_time_s=np.asarray(ftimes), snapshots=snapshots,
+                     series=series, fields=fields, final=y, model=model, disc=disc,
+                     wall_s=wall, compile_s=compile_s)
 
 
 class RunInterrupted(KeyboardInterrupt):
