@@ -9,9 +9,10 @@ Layers: `core/` is the pure numerical core (`kernels`: influence operators, `con
 per-step solvers, `layer`: the layer's law over a step, `model`: the discrete model,
 `stepper`: the step and its diffrax driver), importing no I/O and no tool. Around it:
 input/output (`scenario`: TOML input and validation, `output`: HDF5 run files), the
-bridge from a scenario to the core (`model.build_model`) and the run loop (`runner`:
-`simulate`, `run_to_file`), and the tools (`check` vs steady, `validity`, `study`,
-`batch` and `sweep`, `plot`, `cli`: the `viscoroll` command). The JAX-based names are
+bridge from a scenario to the core (`model.build_model`: the `Model` and its `Grid`)
+and the run loop (`runner`: `simulate`, `run_to_file`; results scaled in memory, one
+conversion to SI for the file and the SI views), and the tools (`check` vs steady,
+`validity`, `study`, `batch` and `sweep`, `plot`, `cli`: the `viscoroll` command). The JAX-based names are
 imported on first use, so that reading scenarios and files does not start JAX.
 
 Importing the package changes nothing global: no environment variable, no JAX
