@@ -7,7 +7,10 @@ Built once per run from a `steady.Problem` and the control tables; the time step
 
 Grid (fixed frame, docs/model.md section 4): n_grid cells of width dx centred at
 x_j = x0 + j dx. The active window is n_win consecutive cells around the cylinder;
-its operators are the same Toeplitz matrices at every position.
+its operators are the same Toeplitz matrices at every position. `Grid` is the one
+home of these numbers and of the time step (with SI views); `grid_layout`,
+`time_step` and `reference_length` are the rules that choose them (also for a batch
+of points sharing one grid, `transient.batch`).
 """
 
 from __future__ import annotations
