@@ -12,8 +12,9 @@ input/output (`scenario`: TOML input and validation, `output`: HDF5 run files), 
 bridge from a scenario to the core (`model.build_model`: the `Model` and its `Grid`)
 and the run loop (`runner`: `simulate`, `run_to_file`; results scaled in memory, one
 conversion to SI for the file and the SI views), and the tools (`check` vs steady,
-`validity`, `study`, `batch` and `sweep`, `plot`, `cli`: the `viscoroll` command). The JAX-based names are
-imported on first use, so that reading scenarios and files does not start JAX.
+`validity`, `study`, `batch` and `sweep`, `plot`, `cli`: the `viscoroll` command).
+The JAX-based names are imported on first use, so that reading scenarios and files
+does not start JAX.
 
 Importing the package changes nothing global: no environment variable, no JAX
 setting. `configure_jax` does, explicitly; the CLI calls it before JAX is imported,

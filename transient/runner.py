@@ -1,12 +1,12 @@
 """Running a scenario: a Python loop over jitted diffrax chunks (output, progress,
 checkpoints happen between chunks).
 
-Units: the run's results stay in the simulator's scaled units (docs/model.md section 3,
-the scales of the simulator of section 4) in memory (`RunResult.raw`, `RunResult.snapshots`); the one conversion to SI is
-`series_si` (per-step series) and `fields_si` (field snapshots), applied where the
-results leave the simulator: the run file's writer and the SI views of a `RunResult`
-(docs/model.md section 3: lengths x R; stresses x pi E*/2; loads and forces per length
-x pi R E*/2; moments and energies per length x pi E* R^2/2).
+Units: the run's results stay in the simulator's scaled units in memory
+(`RunResult.raw`, `RunResult.snapshots`); the one conversion to SI is `series_si`
+(per-step series) and `fields_si` (field snapshots), applied where the results leave
+the simulator: the run file's writer and the SI views of a `RunResult` (docs/model.md
+section 3: lengths x R; stresses x pi E*/2; loads and forces per length x pi R E*/2;
+moments and energies per length x pi E* R^2/2).
 """
 
 from __future__ import annotations
