@@ -215,7 +215,8 @@ def grid_layout(numerics, a_est, a_max, position_range) -> tuple[float, int, flo
     return dx, n_win, x0, n_grid
 
 
-def time_step(numerics, dx: float, radius_m: float, V_peak: float, t_end: float) -> tuple[float, int]:
+def time_step(numerics, dx: float, radius_m: float, V_peak: float,
+              t_end: float) -> tuple[float, int]:
     """(dt [s], n_steps): `numerics.dt_s`, else cells_per_step cells of dx (over R) at the
     peak speed V_peak [m/s] > 0, shortened so that n_steps whole steps end at t_end [s]."""
     dt = (float(numerics.dt_s) if numerics.dt_s is not None
