@@ -9,10 +9,12 @@ Layers: `core/` is the pure numerical core (`kernels`: influence operators, `con
 per-step solvers, `layer`: the layer's law over a step, `model`: the discrete model,
 `stepper`: the step and its diffrax driver), importing no I/O and no tool. Around it:
 input/output (`scenario`: TOML input and validation, `output`: HDF5 run files), the
-bridge from a scenario to the core (`model.build_model`) and the run loop (`runner`:
-`simulate`, `run_to_file`), and the tools (`check` vs steady, `validity`, `study`,
-`batch` and `sweep`, `plot`, `cli`: the `viscoroll` command). The JAX-based names are
-imported on first use, so that reading scenarios and files does not start JAX.
+bridge from a scenario to the core (`model.build_model`: the `Model` and its `Grid`)
+and the run loop (`runner`: `simulate`, `run_to_file`; results scaled in memory, one
+conversion to SI for the file and the SI views), and the tools (`check` vs steady,
+`validity`, `study`, `batch` and `sweep`, `plot`, `cli`: the `viscoroll` command).
+The JAX-based names are imported on first use, so that reading scenarios and files
+does not start JAX.
 
 Importing the package changes nothing global: no environment variable, no JAX
 setting. `configure_jax` does, explicitly; the CLI calls it before JAX is imported,
@@ -38,7 +40,7 @@ _LAZY = {
     "run_to_file": "runner", "RunFileResult": "runner", "RunInterrupted": "runner",
     "estimate_run": "runner", "RunEstimate": "runner",
     "simulate": "runner", "RunResult": "runner", "SimulationError": "runner",
-    "build_model": "model", "Model": "model", "Discretisation": "model",
+    "build_model": "model", "Model": "model", "Grid": "model", "Discretisation": "model",
     "State": "core.stepper", "step": "core.stepper", "ContactStep": "core.stepper", "run_chunk": "core.stepper",
     "initial_state": "core.stepper", "Diagnostics": "core.stepper", "Failure": "core.stepper", "LayerLaw": "core.layer",
     "check_run": "check", "check_result": "check", "CheckReport": "check",
