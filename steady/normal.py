@@ -42,7 +42,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 
 from .params import check_number
 
@@ -295,9 +294,11 @@ def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
                    with_derivative: bool = False):
     """F (N,) and L for given D: the bordered Nystrom system (see module docstring).
 
-    With ``with_derivative``, also dlnW/dlnD from one more back-substitution with the
-    same LU: A(D) y = r(D) gives A y' = r' - A' y, with A' = (C/D^2) on the F diagonal
-    and -1 in the L column, r' = (xi, 0).
+    With ``with_derivative``, also dlnW/dlnD from one more solve with the same matrix:
+    A(D) y = r(D) gives A y' = r' - A' y, with A' = (C/D^2) on the F diagonal and -1
+    in the L column, r' = (xi, 0). (numpy.linalg.solve, LAPACK gesv: numpy only, no
+    scipy import for `viscoroll steady`; at N ~ 300 a second factorisation costs
+    about a millisecond.)
     """
     N = ops.xi.size
     A = np.empty((N + 1, N + 1))
@@ -309,13 +310,12 @@ def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
     A[N, :N] = ops.wq
     A[N, N] = 0.0
     rhs = np.append(D * ops.xi, 0.0)
-    lu = sla.lu_factor(A, check_finite=False)
-    sol = sla.lu_solve(lu, rhs, check_finite=False)
+    sol = np.linalg.solve(A, rhs)
     F, L = sol[:N], float(sol[N])
     if not with_derivative:
         return F, L
     dr = np.append(ops.xi - (C / D**2) * F + L, 0.0)
-    dF = sla.lu_solve(lu, dr, check_finite=False)[:N]
+    dF = np.linalg.solve(A, dr)[:N]
     W = _load(ops, F, D)
     dW = W / D - D * float(ops.wq @ (ops.xi * dF))
     return F, L, D * dW / W

@@ -49,7 +49,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import reference
 from .params import check_number
@@ -569,6 +568,8 @@ def _next_root(f, hi, lo=-1.0):
     k = k[0]
     if y[k + 1] == 0.0:
         return float(x[k + 1])
+    from scipy.optimize import brentq
+
     return float(brentq(f, x[k + 1], x[k], xtol=1e-14))
 
 
@@ -690,6 +691,8 @@ def solve_shear_simplified(pressure, *, mu: float, De_tau: float | None = None,
         elif tr == 0.0:
             B = 0.0
         else:  # T/(mu W) increases with B from 0 to 1 (at Bf)
+            from scipy.optimize import brentq
+
             hi = Bf if math.isfinite(Bf) else mu * float(np.max(Pn))
             while solve_B(hi)[0] < abs(tr):
                 hi *= 2.0

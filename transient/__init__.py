@@ -11,8 +11,9 @@ per-step solvers, `layer`: the layer's law over a step, `model`: the discrete mo
 input/output (`scenario`: TOML input and validation, `output`: HDF5 run files), the
 bridge from a scenario to the core (`model.build_model`) and the run loop (`runner`:
 `simulate`, `run_to_file`), and the tools (`check` vs steady, `validity`, `study`,
-`batch` and `sweep`, `plot`, `cli`: the `viscoroll` command). The JAX-based names are
-imported on first use, so that reading scenarios and files does not start JAX.
+`batch` and `sweep`, `plot`, `cli`: the `viscoroll` command). Every public name is
+imported on first use (PEP 562): `import transient` loads nothing heavy, reading
+scenarios needs numpy only, reading files h5py, and only the JAX-based names start JAX.
 
 Importing the package changes nothing global: no environment variable, no JAX
 setting. `configure_jax` does, explicitly; the CLI calls it before JAX is imported,
@@ -22,16 +23,9 @@ and `build_model`, `simulate` and `run_to_file` call it.
 import os
 from importlib import import_module
 
-from .scenario import Numerics, Output, Scenario, ScenarioError, load_scenario, parse_scenario
-
-try:
-    from importlib.metadata import version as _version
-
-    __version__ = _version("viscoroll")
-except Exception:  # not installed (running from a checkout)
-    __version__ = "0.1.0"
-
 _LAZY = {
+    "Numerics": "scenario", "Output": "scenario", "Scenario": "scenario",
+    "ScenarioError": "scenario", "load_scenario": "scenario", "parse_scenario": "scenario",
     # h5py on first use: `viscoroll steady` needs neither it nor JAX
     "FIELDS": "output", "SERIES": "output", "Run": "output", "RunExistsError": "output",
     "RunBusyError": "output", "RunWriter": "output", "read_run": "output",
@@ -44,10 +38,7 @@ _LAZY = {
     "check_run": "check", "check_result": "check", "CheckReport": "check",
 }
 
-__all__ = [
-    "Numerics", "Output", "Scenario", "ScenarioError", "load_scenario", "parse_scenario",
-    *_LAZY, "__version__", "configure_jax",
-]
+__all__ = [*_LAZY, "__version__", "configure_jax"]
 
 
 def configure_jax(*, compilation_cache: bool = True) -> None:
@@ -85,7 +76,26 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
 _CONFIGURED: set = set()
 
 
+def _package_version() -> str:
+    """The installed distribution's version (importlib.metadata: ~50 ms, so on first use)."""
+    try:
+        from importlib.metadata import version
+
+        return version("viscoroll")
+    except Exception:  # not installed (running from a checkout)
+        return "0.1.0"
+
+
 def __getattr__(name):
     if name in _LAZY:
-        return getattr(import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module 'transient' has no attribute {name!r}")
+        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    elif name == "__version__":
+        value = _package_version()
+    else:
+        raise AttributeError(f"module 'transient' has no attribute {name!r}")
+    globals()[name] = value  # found once; later look-ups do not come here
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *__all__})

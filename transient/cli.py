@@ -1,7 +1,12 @@
 """The `viscoroll` command line: one parser, one subcommand per job.
 
 Subcommands register themselves from the modules that own them (`steady.cli` for
-`steady` and `figures`). Bad input (a `ValueError` raised at a validation
+`steady` and `figures`, `transient.plot`, `transient.study`, ...; `run` and `check`
+here). A command imports only what it needs: `main` builds the parser with just the
+subcommand named on the command line (`viscoroll --help` and a mistyped command get
+all of them), registering imports light modules only, and each handler imports its
+numerics when it runs (no scipy.optimize, h5py or JAX for `viscoroll steady`, no
+matplotlib for `viscoroll run`). Bad input (a `ValueError` raised at a validation
 boundary) exits with status 2 and a one-line message, never a traceback.
 """
 
@@ -11,34 +16,71 @@ import argparse
 import os
 import sys
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "COMMANDS"]
+
+#: subcommand -> the module whose ``register(subparsers)`` adds it (None: this module),
+#: in the order of ``viscoroll --help``.
+COMMANDS = {
+    "steady": "steady.cli", "figures": "steady.cli", "plot": "transient.plot",
+    "study": "transient.study", "layer": "transient.layer_cli", "sweep": "transient.sweep_cli",
+    "run": None, "check": None,
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full `viscoroll` parser with every subcommand."""
-    from steady import cli as steady_cli
+class _Version(argparse.Action):
+    """``--version``: the package's version, looked up only when asked for
+    (importlib.metadata costs ~50 ms at every start otherwise)."""
 
-    from transient import __version__
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show the version and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from transient import __version__
+
+        print(f"viscoroll {__version__}")
+        parser.exit()
+
+
+def _load_scenario(path):
+    """`transient.scenario.load_scenario`, imported when a scenario is read."""
+    from transient.scenario import load_scenario
+
+    return load_scenario(path)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The `viscoroll` parser: every subcommand, or only `command` (a key of COMMANDS;
+    what `main` parses a command line naming it with, so that a command imports the
+    modules of no other)."""
+    from importlib import import_module
 
     parser = argparse.ArgumentParser(
         prog="viscoroll",
         description="Rolling/sliding contact of an elastic cylinder on a base with a "
         "thin Maxwell coating: steady (moving-frame) and transient solutions.",
     )
-    parser.add_argument("--version", action="version", version=f"viscoroll {__version__}")
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    from transient.scenario import load_scenario
-    steady_cli.register(sub, load_scenario=load_scenario)   # steady never imports transient
-    from transient import plot as plot_cli
-    from transient import study as study_cli
+    names = list(COMMANDS) if command is None else [command]
+    done = set()
+    for name in names:
+        module = COMMANDS[name]
+        if module is None or module in done:
+            continue
+        done.add(module)
+        if module == "steady.cli":   # steady never imports transient: its loader is given
+            import_module(module).register(sub, load_scenario=_load_scenario)
+        else:
+            import_module(module).register(sub)
+    if "run" in names:
+        _register_run(sub)
+    if "check" in names:
+        _register_check(sub)
+    return parser
 
-    plot_cli.register(sub)
-    study_cli.register(sub)
-    from transient import layer_cli  # `layer fit` (docs/fit.md)
-    layer_cli.register(sub)
-    from transient import sweep_cli
-    sweep_cli.register(sub)
 
+def _register_run(sub) -> None:
     r = sub.add_parser("run", help="run a transient scenario (TOML) and write its HDF5 history",
                        description="Run a transient scenario and write the time history to HDF5; "
                        "at the end, compare the last steady stretch with `steady`.")
@@ -56,6 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "machine has free (see --dry-run)")
     r.set_defaults(func=_cmd_run)
 
+
+def _register_check(sub) -> None:
     c = sub.add_parser(
         "check", help="compare a run's steady end state with the steady solution",
         description="Compare the end of a run's last stretch of constant speed, load and "
@@ -68,7 +112,6 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true",
                    help="print one JSON object (the figures, <key>_tol, <key>_pass, passed)")
     c.set_defaults(func=_cmd_check)
-    return parser
 
 
 def _describe(scn, disc) -> str:
@@ -210,7 +253,9 @@ def _os_error_line(exc: OSError) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = argv[0] if argv and argv[0] in COMMANDS else None
+    parser = build_parser(command)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
