@@ -21,8 +21,6 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
 __all__ = ["register"]
 
 _DPI = 110
@@ -163,6 +161,8 @@ def _fit_dma(args, out: Path) -> int:
 
 
 def _plot_dma(fit, path) -> None:
+    import numpy as np
+
     from transient.plot import _pyplot
 
     plt = _pyplot()

@@ -37,9 +37,12 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
+import typing
+
 import numpy as np
 
-from .output import Run, read_run
+if typing.TYPE_CHECKING:  # h5py on use: registering `plot` in the parser stays light
+    from .output import Run
 
 __all__ = ["SteadyOverlay", "steady_overlay", "plot_run", "register", "handler"]
 
@@ -712,6 +715,8 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True,
     (`_default_times`). Raises ValueError for a missing or invalid file, an output
     path that is not a folder, a bad ``at``, or a run without committed steps.
     """
+    from .output import read_run
+
     run = read_run(path)
     if run.time_s.size == 0:
         raise ValueError(f"{os.fspath(path)}: the run file has no committed steps to plot")

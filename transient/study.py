@@ -50,13 +50,12 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import typing
+
 import numpy as np
 
-from steady.operating import (layer_compliance, max_layer_penetration, operating_point,
-                              rolling_friction)
-
-from .check import last_steady_stretch
-from .scenario import Scenario, parse_scenario
+if typing.TYPE_CHECKING:  # the numerics on use: registering `study` in the parser stays light
+    from .scenario import Scenario
 
 __all__ = [
     "QUANTITIES",
@@ -156,6 +155,8 @@ def steady_target(scenario: Scenario, velocity_m_per_s: float, load_N_per_m: flo
     Maxwell layer or a general law). Returns (values, normal solution, notes); values
     has D, L, delta_max, mu_R = (M_p - T)/W (eq. 4.1-4.2) and T (slip control) or delta
     (force control, below full sliding) when mu > 0."""
+    from steady.operating import operating_point
+
     p = scenario.problem
     mu = p.friction_coefficient
     if control == "force":
@@ -190,6 +191,9 @@ def convergence_scenario(scenario: Scenario, *, velocity_m_per_s: float | None =
     Returns (scenario, info) with info: V, w, control, value, steady (dict), D, width_m, De, t_ramp_s.
     """
     from steady.params import check_number
+
+    from .check import last_steady_stretch
+    from .scenario import parse_scenario
 
     widths = check_number("widths", widths, "contact widths", low=0.0, low_open=True, high=1e4)
     ramp_widths = check_number("ramp_widths", ramp_widths, "contact widths", low=0.0, low_open=True,
@@ -295,6 +299,8 @@ def convergence(scenario: Scenario, *, velocity_m_per_s: float | None = None, wi
     Arguments as `convergence_scenario`. Raises ValueError for bad input or a scenario
     without a steady stretch; `transient.runner.SimulationError` if a step fails.
     """
+    from steady.operating import layer_compliance, max_layer_penetration, rolling_friction
+
     from .runner import simulate
 
     scn, info = convergence_scenario(scenario, velocity_m_per_s=velocity_m_per_s, widths=widths,
