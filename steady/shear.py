@@ -44,6 +44,7 @@ forms with `hertz_profile` and `rigid_profile`.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -221,10 +222,19 @@ def _force_or_creepage(pressure, mu, T, delta):
     return mu, T, delta
 
 
+@functools.lru_cache(maxsize=4)
+def _gauss(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (m points; an eigenvalue problem,
+    so computed once per m). Read-only."""
+    t, w = np.polynomial.legendre.leggauss(m)
+    t.flags.writeable = w.flags.writeable = False
+    return t, w
+
+
 def _moment_pressure_part(pressure) -> float:
     """D^2 int (xi + L) P dxi (eq. 4.1 integrated by parts), by Gauss-Legendre in
     phi with xi = -cos(phi) (smooths the square-root edges)."""
-    t, w = np.polynomial.legendre.leggauss(200)
+    t, w = _gauss(200)
     phi = 0.5 * math.pi * (t + 1.0)
     xi = -np.cos(phi)
     f = (xi + pressure.L) * np.asarray(pressure.pressure(xi)) * np.sin(phi)
@@ -286,10 +296,21 @@ def _cauchy_matrix(xn: np.ndarray, xm: np.ndarray) -> np.ndarray:
     h = np.diff(xn)
     tl, tr = xn[:-1][None, :], xn[1:][None, :]
     x = xm[:, None]
-    Lg = np.log(np.abs((x - tl) / (x - tr)))
-    H = np.zeros((xm.size, xn.size))
-    H[:, :-1] += (tr - x) / h * Lg + 1.0
-    H[:, 1:] += (x - tl) / h * Lg - 1.0
+    Lg = x - tl                          # in place from here: (n, n) temporaries are
+    Lg /= x - tr                         # most of the cost at n ~ 800
+    np.abs(Lg, out=Lg)
+    np.log(Lg, out=Lg)
+    H = np.empty((xm.size, xn.size))
+    left = np.subtract(tr, x, out=H[:, :-1])     # (t_c+1 - x)/h Lg + 1, to node c
+    left /= h
+    left *= Lg
+    left += 1.0
+    H[:, -1] = 0.0
+    right = x - tl                               # (x - t_c)/h Lg - 1, to node c+1
+    right /= h
+    right *= Lg
+    right -= 1.0
+    H[:, 1:] += right
     return H
 
 
@@ -389,8 +410,34 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
     mu, T, delta = _force_or_creepage(pressure, mu, T, delta)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 8:
         raise ValueError(f"n = {n!r}: must be an integer >= 8 (cells across the contact)")
+    return _solve_general(pressure, C1, K1, terms, beta, mu, T, delta, n, elastic, max_iter)
+
+
+_WARM_MIN = 64  # the coarsest grid (cells) of the warm start's nested solves
+
+
+def _status_on(sol: ShearSolution, xn: np.ndarray, sgn0: float) -> np.ndarray:
+    """The node sets (0 stick, +-1 slip with the sign of q) of the solution `sol`, read
+    on the nodes xn: stick inside its stick zones, elsewhere the sign of its q
+    (linear between its nodes; sgn0 where it is 0)."""
+    status = np.sign(np.interp(xn, sol.xi, sol.q))
+    status[status == 0] = sgn0
+    for start, end, kind in sol.zones:
+        if kind == "stick":
+            status[(xn >= start) & (xn <= end)] = 0.0
+    return status
+
+
+def _solve_general(pressure, C1, K1, terms, beta, mu, T, delta, n_cells, elastic, max_iter,
+                   warm=True) -> ShearSolution:
+    """`solve_shear` on checked inputs: C1, K1 and the retardation terms of the shear
+    layer (`shear_layer_operator`), T or delta (the other None), n_cells (the n of
+    `shear_nodes`). warm: start the active set from the solution at n_cells // 4
+    (when that is at least _WARM_MIN; nested, down to it) instead of all stick: the
+    iteration ends at the same sets, in fewer solves (tests/test_steady_shear.py
+    compares it with the cold start)."""
     D = pressure.D
-    xn = shear_nodes(n)
+    xn = shear_nodes(n_cells)
     xm = 0.5 * (xn[:-1] + xn[1:])
     h = np.diff(xn)
     w = np.zeros(xn.size)  # trapezoid weights: int f dxi = w.f for piecewise-linear f
@@ -401,14 +448,12 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
     Pn[0] = Pn[-1] = 0.0
     Pm = np.clip(np.asarray(pressure.pressure(xm), dtype=float), 0.0, None)
     # rho(xm) = delta + beta P(xm) + G q, G: -K1 (mean) + (C1/D) (difference) - Cauchy.
-    G = np.zeros((n, n + 1))
+    G = -_cauchy_matrix(xn, xm) if elastic else np.zeros((n, n + 1))
     i = np.arange(n)
     G[i, i] += -0.5 * K1 - C1 / (D * h)
     G[i, i + 1] += -0.5 * K1 + C1 / (D * h)
     for wk, ck in terms:              # a general shear law's retardation terms
         G += wk * _exp_volterra_linear(xn, xm, ck)
-    if elastic:
-        G -= _cauchy_matrix(xn, xm)
     c0 = beta * Pm
     intP = float(w @ Pn)  # the discrete load; T is measured relative to it
 
@@ -429,28 +474,42 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
         return _finish(pressure, xn, q, Pn, [(-1.0, 1.0, "slip")], T_ratio, d, mu, C1, K1, beta,
                        xi_mid=xm, rho=d + r0)
 
-    # status of interior nodes: 0 stick, +-1 slip; start from all stick
+    # status of interior nodes: 0 stick, +-1 slip; start from the sets of the solution
+    # on a coarser grid (the same problem at n // 4 cells: 11 fine solves become 2 or 3
+    # at n = 800), or from all stick
     sgn0 = math.copysign(1.0, T if force else (delta if delta != 0 else 1.0))
     status = np.zeros(n + 1)
+    if warm and n_cells >= 4 * _WARM_MIN:
+        try:
+            coarse = _solve_general(pressure, C1, K1, terms, beta, mu, T, delta, n_cells // 4,
+                                    elastic, max_iter)
+            status = _status_on(coarse, xn, sgn0)
+        except (RuntimeError, np.linalg.LinAlgError):  # no coarse sets: all stick
+            pass
+        if force and not np.any(status[1:-1] == 0):  # delta needs one stick node
+            status[:] = 0.0
     status[0] = status[-1] = sgn0  # q = s mu P = 0 there
     seen = set()
     for it in range(1, max_iter + 1):
         stick = np.flatnonzero(status == 0)
         q = status * mu * Pn
         rhs = -(c0[stick] + G[stick] @ q)
-        A = G[np.ix_(stick, stick)]
+        m = stick.size
         if force:
             # unknowns (q_stick, delta); T constraint h sum q = T_ratio mu h sum P
-            m = stick.size
-            A = np.block([[A, np.ones((m, 1))], [w[stick][None, :], np.zeros((1, 1))]])
+            A = np.empty((m + 1, m + 1))
+            A[:m, :m] = G[np.ix_(stick, stick)]
+            A[:m, m] = 1.0
+            A[m, :m] = w[stick]
+            A[m, m] = 0.0
             rhs = np.append(rhs, T_ratio * mu * intP - w @ q)
-            sol = np.linalg.solve(A, rhs) if A.size else np.zeros(1)
+            sol = np.linalg.solve(A, rhs)
             q[stick] = sol[:-1]
             d = float(sol[-1])
         else:
             d = delta
-            if stick.size:
-                q[stick] = np.linalg.solve(A, rhs - d)
+            if m:
+                q[stick] = np.linalg.solve(G[np.ix_(stick, stick)], rhs - d)
         rho = d + c0 + G @ q
         new = status.copy()
         over = (status == 0) & (np.abs(q) > mu * Pn)
@@ -609,7 +668,7 @@ def _simplified_q(zones, pressure, mu, De, B, x):
 def _simplified_T_ratio(zones, pressure, mu, De, B) -> float:
     """int q dxi / int mu P dxi of the closed forms (Gauss-Legendre per zone, with
     xi = lo + (hi - lo)(1 - cos phi)/2 to smooth square-root ends)."""
-    t, w = np.polynomial.legendre.leggauss(96)
+    t, w = _gauss(96)
     phi = 0.5 * math.pi * (t + 1.0)
     total = 0.0
     for lo, hi, _, _ in zones:
