@@ -15,7 +15,9 @@ one-line message.
 Scenario mode solves at the scenario's last constant stretch (constant load > 0 and
 speed != 0), or at the operating point given, with any layer law: the paper's Maxwell
 layer through `steady.normal` (as the groups mode), a general Prony law through
-`steady.layer_normal` (K, C are then null in the JSON). The scenario file is parsed by
+`steady.layer_normal` (K, C are then null in the JSON, which gives the law's scaled
+constants instead: layer_normal, and layer_shear when the shear problem is solved;
+the table prints these in place of K and C). The scenario file is parsed by
 the loader that `transient.cli` passes to `register` (steady never imports transient).
 
 `--elastic off` drops the bodies' elasticity (paper eq. 2.5: rigid cylinder and
@@ -277,6 +279,29 @@ def operating_point(scn):
                      "!= 0; give --speed-m-per-s and --load-N-per-m")
 
 
+_LAW_MEANINGS = {
+    "layer_normal": "normal law, scaled (docs/model.md 1b): P = e_inf v3/R + sum S_i + "
+                    "visc d(v3/R)/dt, dS_i/dt + S_i/tau_i = e_i d(v3/R)/dt",
+    "layer_shear": "shear law, scaled likewise (q, u3/R)",
+}
+
+
+def _law_dict(law) -> dict:
+    """A `ScaledProny` as JSON: e_inf [-], e (branches' moduli) [-], tau_s (their
+    relaxation times, temperature shift applied) [s], visc_s (parallel dashpot) [s]."""
+    return dict(e_inf=float(law.e_inf), e=[float(x) for x in law.e],
+                tau_s=[float(x) for x in law.tau], visc_s=float(law.visc))
+
+
+def _law_text(d: dict) -> str:
+    """One table cell for `_law_dict`: e_inf, then e_i/tau_i per branch, then visc."""
+    parts = [f"e_inf {d['e_inf']:.6g}"]
+    parts += [f"e {e:.6g} tau {t:.6g} s" for e, t in zip(d["e"], d["tau_s"])]
+    if d["visc_s"]:
+        parts.append(f"visc {d['visc_s']:.6g} s")
+    return "; ".join(parts)
+
+
 def _run_scenario(args) -> int:
     from .layer_normal import solve_layer_normal
     from .normal import DEFAULT_N, solve_normal
@@ -317,8 +342,10 @@ def _run_scenario(args) -> int:
         g = None
         normal, _ = pr.scaled_layer()
         sol = solve_layer_normal(normal, V / pr.radius_m, W=W, elastic=args.elastic, n=n)
+        # K and C are the paper's Maxwell groups: null in the JSON, and the law's own
+        # scaled constants (its branches) in their place
         results = {k: (None if k in ("K", "C") else float(getattr(sol, k))) for k, _ in NORMAL_KEYS}
-        results.update(elastic=bool(sol.elastic), n=int(sol.n))
+        results.update(elastic=bool(sol.elastic), n=int(sol.n), layer_normal=_law_dict(normal))
         law = "prony"
     results.update(law=law, speed_m_per_s=V, load_N_per_m=w,
                    contact_trailing_m=sol.x_trailing * pr.radius_m,
@@ -332,6 +359,7 @@ def _run_scenario(args) -> int:
             kw.update(C1=g.C1, K1=g.K1)
         else:                              # a general shear law: its creep compliance
             kw.update(law=pr.scaled_layer()[1], V_over_R_per_s=V / pr.radius_m)
+            results["layer_shear"] = _law_dict(pr.scaled_layer()[1])
         if slip is not None:
             kw["delta"] = slip * sign / V
         else:
@@ -349,10 +377,14 @@ def _run_scenario(args) -> int:
     meanings.update(law="layer law: none, maxwell (paper) or prony (general)",
                     speed_m_per_s="rolling speed V [m/s]", load_N_per_m="normal load w [N/m]",
                     contact_trailing_m="-a [m]", contact_leading_m="b [m]",
-                    rolling_resistance_N_per_m="mu_R w [N/m]")
+                    rolling_resistance_N_per_m="mu_R w [N/m]", **_LAW_MEANINGS)
     if not args.json and "zones" in results:
         results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"
                                      for z in results["zones"])
+    if not args.json and law == "prony":   # the table: the laws in place of K = C = None
+        laws = {k: _law_text(results.pop(k)) for k in ("layer_normal", "layer_shear")
+                if k in results}
+        results = {**laws, **{k: v for k, v in results.items() if k not in ("K", "C")}}
     _emit(results, meanings, args.json)
     return 0
 

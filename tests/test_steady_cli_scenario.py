@@ -146,3 +146,33 @@ def test_no_constant_stretch():
     scn.velocity_m_per_s = np.array([0.0, 0.0, 1.0, 2.0])
     with pytest.raises(ValueError, match="no constant stretch"):
         steady_cli.operating_point(scn)
+
+
+def test_prony_scenario_prints_its_laws_not_none(capsys):
+    """A general law has no K, C (the paper's Maxwell groups): the table prints the
+    laws' scaled constants (`Problem.scaled_layer`) in their place, never 'None'; the
+    JSON keeps K, C null and gives the constants as layer_normal (layer_shear with shear)."""
+    scn = _fake_scenario(Q=200.0)
+    normal, shear = scn.problem.scaled_layer()
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest="command")
+    steady_cli.register(sub, load_scenario=lambda path: scn)
+    try:
+        args = parser.parse_args(["steady", "fake.toml"])
+        assert args.func(args) == 0
+        table = capsys.readouterr().out
+    finally:
+        steady_cli._LOADER = None
+    rows = {line.split()[0]: line for line in table.splitlines()}
+    assert "None" not in table and "K" not in rows and "C" not in rows
+    for key, law in (("layer_normal", normal), ("layer_shear", shear)):
+        assert f"e_inf {law.e_inf:.6g};" in rows[key]
+        for e, tau in zip(law.e, law.tau):
+            assert f"e {e:.6g} tau {tau:.6g} s" in rows[key]
+    assert list(rows)[:2] == ["layer_normal", "layer_shear"]
+    d = _run(capsys, scn)
+    assert d["K"] is None and d["C"] is None
+    for key, law in (("layer_normal", normal), ("layer_shear", shear)):
+        assert d[key] == dict(e_inf=law.e_inf, e=list(law.e), tau_s=list(law.tau),
+                              visc_s=law.visc)
+    assert "layer_shear" not in _run(capsys, _fake_scenario(Q=0.0))
