@@ -22,15 +22,45 @@ def _python(code: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+HEAVY = ("scipy.optimize", "scipy.linalg", "h5py", "jax", "equinox", "diffrax", "matplotlib")
+
+
+def _cli_modules(argv: list[str]) -> dict:
+    """Exit status of `viscoroll ARGV` (transient.cli.main) in a fresh process and which
+    of HEAVY it left in sys.modules."""
+    return _python("import sys, json, contextlib, io\n"
+                   "from transient.cli import main\n"
+                   "with contextlib.redirect_stdout(io.StringIO()):\n"
+                   "    try:\n"
+                   f"        rc = main({argv!r})\n"
+                   "    except SystemExit as e:\n"
+                   "        rc = e.code\n"
+                   f"print(json.dumps(dict(rc=rc, mods=[m for m in {HEAVY!r} if m in sys.modules])))")
+
+
 def test_steady_does_not_import_jax():
-    r = _python("import sys, json, contextlib, io\n"
-                "from transient.cli import main\n"
-                "with contextlib.redirect_stdout(io.StringIO()):\n"
-                "    rc = main(['steady', '--K', '0', '--C', '0', '--W', '1e-3', '--mu', '0.3',"
-                " '--T-ratio', '0.5'])\n"
-                "print(json.dumps(dict(rc=rc, mods=sorted(m for m in ('jax', 'equinox', 'diffrax',"
-                " 'matplotlib') if m in sys.modules))))")
-    assert r == dict(rc=0, mods=[])
+    """The bench_process case (Carter, shear at 800 cells) and a Maxwell layer: numpy
+    only (no scipy.optimize, h5py, JAX or matplotlib: issue 11.1)."""
+    carter = ["steady", "--K", "0", "--C", "0", "--W", "1e-3", "--mu", "0.3", "--T-ratio", "0.5",
+              "--shear-n", "800"]
+    assert _cli_modules(carter) == dict(rc=0, mods=[])
+    layer = ["steady", "--K", "1", "--C", "0.1", "--W", "1e-3", "--mu", "0.3", "--C1", "0.1",
+             "--K1", "1", "--T-ratio", "0.5", "--shear-n", "200"]
+    assert _cli_modules(layer) == dict(rc=0, mods=[])
+
+
+def test_help_and_import_are_light():
+    """`viscoroll --help` registers every subcommand and imports none of HEAVY;
+    `import transient` imports not even numpy (its names load on first use)."""
+    assert _cli_modules(["--help"]) == dict(rc=0, mods=[])
+    r = _python("import sys, json; import transient, steady\n"
+                "light = [m for m in ('numpy', 'transient.scenario', 'steady.params') if m in sys.modules]\n"
+                "from transient import load_scenario, __version__\n"
+                "from steady import solve_shear, reference, Problem\n"
+                "print(json.dumps(dict(light=light, v=__version__, names=[load_scenario.__module__,"
+                " solve_shear.__module__, reference.__name__, Problem.__module__])))")
+    assert r["light"] == [] and r["v"]
+    assert r["names"] == ["transient.scenario", "steady.shear", "steady.reference", "steady.params"]
 
 
 def test_run_does_not_import_matplotlib(tmp_path):
@@ -58,3 +88,15 @@ def test_importing_the_package_changes_nothing_global():
                 " eqx=os.environ.get('EQX_ON_ERROR'))))")
     assert r["same_env"] and not r["x64"] and r["cache"] is None
     assert r["x64_after"] and r["eqx"] == "nan"  # configure_jax sets them, explicitly
+
+
+def test_every_public_name_resolves():
+    """Lazy re-exports (PEP 562): each name of `__all__` is found, from its module."""
+    import steady
+    import transient
+
+    for pkg in (steady, transient):
+        for name in pkg.__all__:
+            assert getattr(pkg, name) is not None, f"{pkg.__name__}.{name}"
+        assert set(pkg.__all__) <= set(dir(pkg))
+    assert steady.solve_shear is __import__("steady.shear").shear.solve_shear
