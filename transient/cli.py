@@ -255,6 +255,12 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     command = argv[0] if argv and argv[0] in COMMANDS else None
+    if command == "steady" and "numpy" not in sys.modules:
+        # a few dense solves of <= ~900 unknowns: one BLAS thread is about as fast on an
+        # idle machine, and OpenBLAS's spinning threads are 10x slower on a busy one
+        # (measured on 2 shared cores: 44 ms against 0.2-0.6 s per solve); before numpy
+        # loads, and only when the user has not chosen
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser(command)
     args = parser.parse_args(argv)
     try:
@@ -275,16 +281,26 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+#: commands after which the process ends without the interpreter's teardown: nothing
+#: of theirs is left to close (no file, thread or child process), and tearing numpy's
+#: modules down costs a measurable part of a short `viscoroll steady`
+_NO_TEARDOWN = frozenset({"steady"})
+
+
 def console() -> None:
     """The `viscoroll` console script: `main`, then exit with its status. After Ctrl-C
     (status 130; a run file is closed by then) the process ends without the
     interpreter's teardown, which can crash while XLA's compiler threads still run
-    (seen when interrupting a run during its first chunk's compilation)."""
+    (seen when interrupting a run during its first chunk's compilation); so does it
+    after the commands of _NO_TEARDOWN (stdout and stderr flushed first)."""
     status = main()
-    if status == 130:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(130)
+    if status == 130 or (len(sys.argv) > 1 and sys.argv[1] in _NO_TEARDOWN):
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe: nothing more can be written
+                pass
+        os._exit(status)
     sys.exit(status)
 
 
