@@ -389,16 +389,24 @@ def _run_scenario(args) -> int:
     return 0
 
 
-def register(subparsers, load_scenario=None) -> None:
-    """Add the `steady` and `figures` subcommands to a `viscoroll` parser.
+def register(subparsers, load_scenario=None, commands=("steady", "figures")) -> None:
+    """Add the `steady` and `figures` subcommands (or those of `commands`) to a
+    `viscoroll` parser.
 
     load_scenario: path -> scenario (with .problem, .time_s, .normal_load_N_per_m,
     .velocity_m_per_s, .tangential_force_N_per_m, .slip_velocity_m_per_s, .source),
     for `viscoroll steady SCENARIO.toml`; injected by transient.cli so that steady
-    never imports transient."""
+    never imports transient. (`figures` imports steady.figures for its help.)"""
     global _LOADER
     if load_scenario is not None:
         _LOADER = load_scenario
+    if "steady" in commands:
+        _register_steady(subparsers)
+    if "figures" in commands:
+        _register_figures(subparsers)
+
+
+def _register_steady(subparsers) -> None:
     p = subparsers.add_parser(
         "steady", help="steady moving-frame solution (paper eqs. 2.1-2.4, 4.1-4.2)",
         description="Steady rolling in the moving frame: contact size, shift, layer "
@@ -410,6 +418,8 @@ def register(subparsers, load_scenario=None) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run_steady)
 
+
+def _register_figures(subparsers) -> None:
     f = subparsers.add_parser(
         "figures", help="the paper's Figs. 2-4 as PNG with CSV data",
         description="Write the paper's figures (PNG) and their data (CSV) into DIR.")

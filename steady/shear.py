@@ -51,7 +51,6 @@ from typing import Callable
 
 import numpy as np
 
-from . import reference
 from .params import check_number
 
 __all__ = [
@@ -90,6 +89,8 @@ class PressureProfile:
 
 def hertz_profile(W: float) -> PressureProfile:
     """Hertz line contact (docs/model.md 5.1): D = sqrt(2W), L = 0, P = (D/pi) sqrt(1-xi^2)."""
+    from . import reference
+
     W = check_number("W", W, "", low=0.0, low_open=True)
     D0 = reference.hertz_half_width(W)
 
@@ -110,6 +111,8 @@ def rigid_profile(K: float, C: float, D: float) -> PressureProfile:
 
     P' = (D/K) [1 - (1/De) exp(xi/De)/sinh(1/De)], De = C/(K D); W = 2 D^2 L/K.
     """
+    from . import reference
+
     K = check_number("K", K, "", low=0.0, low_open=True)
     C = check_number("C", C, "", low=0.0, low_open=True)
     D = check_number("D", D, "", low=0.0, low_open=True)

@@ -70,7 +70,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
             continue
         done.add(module)
         if module == "steady.cli":   # steady never imports transient: its loader is given
-            import_module(module).register(sub, load_scenario=_load_scenario)
+            import_module(module).register(sub, load_scenario=_load_scenario,
+                                           commands=[n for n in names if COMMANDS[n] == module])
         else:
             import_module(module).register(sub)
     if "run" in names:
