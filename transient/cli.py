@@ -5,8 +5,8 @@ Subcommands register themselves from the modules that own them (`steady.cli` for
 here). A command imports only what it needs: `main` builds the parser with just the
 subcommand named on the command line (`viscoroll --help` and a mistyped command get
 all of them), registering imports light modules only, and each handler imports its
-numerics when it runs (no scipy.optimize, h5py or JAX for `viscoroll steady`, no
-matplotlib for `viscoroll run`). Bad input (a `ValueError` raised at a validation
+numerics when it runs (`viscoroll steady` with the paper's Maxwell layer: numpy only,
+no scipy, h5py or JAX; `viscoroll run`: no matplotlib). Bad input (a `ValueError` raised at a validation
 boundary) exits with status 2 and a one-line message, never a traceback.
 """
 
