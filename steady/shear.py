@@ -32,7 +32,8 @@ Two solvers:
   (the Cauchy term) and the beta coupling, discretised with piecewise-linear q on
   a uniform node grid and collocated at the cell midpoints (a box scheme: second
   order, the stick condition of a node is the zero slip of the cell upstream of
-  it), stick and slip sets found by an active-set iteration.
+  it), stick and slip sets found by an active-set iteration started from the sets
+  of the same problem on a 4x coarser grid.
 - `solve_shear_simplified`: the paper's closed forms 3.8-3.13 (beta = 0, the
   bodies' shear compliance neglected next to the layer's).
 
@@ -146,7 +147,8 @@ class ShearSolution:
     model's groups, nan without a shear dashpot); mu, C1, K1, beta: the inputs used
     (K1 = 1 for the simplified model given De_tau alone); rho: (n,) slip velocity over V at
     the cell midpoints xi_mid (general solver; None for the closed forms);
-    iterations: active-set iterations (0 for the closed forms).
+    iterations: active-set iterations on the n-cell grid (after the coarser grids'
+    warm start; 0 for the closed forms).
     """
 
     xi: np.ndarray
@@ -392,7 +394,8 @@ def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
     P = 0); rho collocated at the n cell midpoints. Interior node j is either stick
     (rho = 0 at the midpoint of cell (j, j+1), upstream of it) or slip
     (q_j = s_j mu P_j, and s_j rho >= 0 checked on the same cell). The sets are found
-    by an active-set iteration; zone edges are located inside their cell by linear
+    by an active-set iteration (started from the sets found at n // 4 cells, nested
+    down to 64, or from all stick); zone edges are located inside their cell by linear
     extrapolation of the stick margin mu P - |q| (downstream edges of stick zones;
     when C1 = 0, of rho^2 on the slip side, as rho ~ sqrt(d) there in Carter) or of
     the slip velocity (upstream edges).
