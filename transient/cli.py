@@ -6,8 +6,9 @@ here). A command imports only what it needs: `main` builds the parser with just 
 subcommand named on the command line (`viscoroll --help` and a mistyped command get
 all of them), registering imports light modules only, and each handler imports its
 numerics when it runs (`viscoroll steady` with the paper's Maxwell layer: numpy only,
-no scipy, h5py or JAX; `viscoroll run`: no matplotlib). Bad input (a `ValueError` raised at a validation
-boundary) exits with status 2 and a one-line message, never a traceback.
+no scipy, h5py or JAX; `viscoroll run`: no matplotlib). Bad input (a `ValueError`
+raised at a validation boundary) exits with status 2 and a one-line message, never a
+traceback.
 """
 
 from __future__ import annotations
@@ -257,10 +258,10 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = argv[0] if argv and argv[0] in COMMANDS else None
     if command == "steady" and "numpy" not in sys.modules:
-        # a few dense solves of <= ~900 unknowns: one BLAS thread is about as fast on an
-        # idle machine, and OpenBLAS's spinning threads are 10x slower on a busy one
-        # (measured on 2 shared cores: 44 ms against 0.2-0.6 s per solve); before numpy
-        # loads, and only when the user has not chosen
+        # a few dense solves of <= ~900 unknowns, tens of ms in all on one BLAS thread,
+        # while OpenBLAS's spinning threads on a busy machine made each 0.2-0.6 s
+        # instead of 44 ms (2 shared cores, load average 12); set before numpy loads,
+        # and only when the user has not chosen
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser(command)
     args = parser.parse_args(argv)
@@ -283,8 +284,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 #: commands after which the process ends without the interpreter's teardown: nothing
-#: of theirs is left to close (no file, thread or child process), and tearing numpy's
-#: modules down costs a measurable part of a short `viscoroll steady`
+#: of theirs is left to close (no file, no child process), and the teardown cost a
+#: short `viscoroll steady` 0.06 s of CPU (measured, load average 12)
 _NO_TEARDOWN = frozenset({"steady"})
 
 
