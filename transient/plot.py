@@ -33,11 +33,10 @@ from __future__ import annotations
 
 import math
 import os
+import typing
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-
-import typing
 
 import numpy as np
 

@@ -47,10 +47,9 @@ import dataclasses
 import json
 import math
 import sys
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import typing
 
 import numpy as np
 
