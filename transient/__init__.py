@@ -13,8 +13,9 @@ bridge from a scenario to the core (`model.build_model`: the `Model` and its `Gr
 and the run loop (`runner`: `simulate`, `run_to_file`; results scaled in memory, one
 conversion to SI for the file and the SI views), and the tools (`check` vs steady,
 `validity`, `study`, `batch` and `sweep`, `plot`, `cli`: the `viscoroll` command).
-The JAX-based names are imported on first use, so that reading scenarios and files
-does not start JAX.
+Every public name is imported on first use (PEP 562): `import transient` loads nothing
+heavy, reading scenarios needs numpy only, reading files h5py, and only the JAX-based
+names start JAX.
 
 Importing the package changes nothing global: no environment variable, no JAX
 setting. `configure_jax` does, explicitly; the CLI calls it before JAX is imported,
@@ -24,16 +25,9 @@ and `build_model`, `simulate` and `run_to_file` call it.
 import os
 from importlib import import_module
 
-from .scenario import Numerics, Output, Scenario, ScenarioError, load_scenario, parse_scenario
-
-try:
-    from importlib.metadata import version as _version
-
-    __version__ = _version("viscoroll")
-except Exception:  # not installed (running from a checkout)
-    __version__ = "0.1.0"
-
 _LAZY = {
+    "Numerics": "scenario", "Output": "scenario", "Scenario": "scenario",
+    "ScenarioError": "scenario", "load_scenario": "scenario", "parse_scenario": "scenario",
     # h5py on first use: `viscoroll steady` needs neither it nor JAX
     "FIELDS": "output", "SERIES": "output", "Run": "output", "RunExistsError": "output",
     "RunBusyError": "output", "RunWriter": "output", "read_run": "output",
@@ -46,10 +40,7 @@ _LAZY = {
     "check_run": "check", "check_result": "check", "CheckReport": "check",
 }
 
-__all__ = [
-    "Numerics", "Output", "Scenario", "ScenarioError", "load_scenario", "parse_scenario",
-    *_LAZY, "__version__", "configure_jax",
-]
+__all__ = [*_LAZY, "__version__", "configure_jax"]
 
 
 def configure_jax(*, compilation_cache: bool = True) -> None:
@@ -87,7 +78,26 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
 _CONFIGURED: set = set()
 
 
+def _package_version() -> str:
+    """The installed distribution's version (importlib.metadata: ~50 ms, so on first use)."""
+    try:
+        from importlib.metadata import version
+
+        return version("viscoroll")
+    except Exception:  # not installed (running from a checkout)
+        return "0.1.0"
+
+
 def __getattr__(name):
     if name in _LAZY:
-        return getattr(import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module 'transient' has no attribute {name!r}")
+        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    elif name == "__version__":
+        value = _package_version()
+    else:
+        raise AttributeError(f"module 'transient' has no attribute {name!r}")
+    globals()[name] = value  # found once; later look-ups do not come here
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *__all__})
