@@ -70,8 +70,9 @@ def test_run_does_not_import_matplotlib(tmp_path):
                 "with contextlib.redirect_stdout(io.StringIO()):\n"
                 f"    rc = main(['run', {str(scn)!r}, '--dry-run'])\n"
                 "print(json.dumps(dict(rc=rc, mpl='matplotlib' in sys.modules,"
-                " jax='jax' in sys.modules)))")
-    assert r == dict(rc=0, mpl=False, jax=True)
+                " opt='scipy.optimize' in sys.modules, jax='jax' in sys.modules)))")
+    # scipy.optimize: 0.5 s of imports, once needed by the dwell estimate (validity)
+    assert r == dict(rc=0, mpl=False, opt=False, jax=True)
 
 
 def test_importing_the_package_changes_nothing_global():

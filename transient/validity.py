@@ -216,15 +216,14 @@ def dwell_time_s(scenario, half_width_m: float) -> float:
     analytically (`_weighted_time`: X_c(t) is quadratic on each segment), and the
     maximum over X is searched from the candidates where the centre lingers (the
     positions at the table times, where V = 0 inside a segment, and each segment's
-    middle), each refined by a bounded scalar maximisation over X within a of it
-    (`scipy.optimize.minimize_scalar`). No sampling of the motion: the result does
-    not depend on the run's length.
+    middle), each refined by a golden-section maximisation over X within a of it
+    (`_golden_max`, to 1e-9 a; numpy only: `viscoroll run` need not load
+    scipy.optimize, 0.5 s of imports). No sampling of the motion: the result does not
+    depend on the run's length.
 
     Why weighted: the normal dashpot creeps as dz_n/dt = k_n P (eq. 1.7, scaled), so a
     point creeps by k_n P_peak times this time: the contact there is the static one
     with the compliance C + k_n * dwell (`transient.model._creep_half_width`)."""
-    from scipy.optimize import minimize_scalar
-
     a = float(half_width_m)
     segs = _segments(scenario)
     t0, dt, X0, V0, al = segs
@@ -237,9 +236,27 @@ def dwell_time_s(scenario, half_width_m: float) -> float:
     vals = np.array([F(X) for X in cand])
     best = float(vals.max(initial=0.0))
     for i in np.argsort(vals)[::-1][:8]:  # refine the best few candidates
-        r = minimize_scalar(lambda X: -F(X), bounds=(cand[i] - a, cand[i] + a),
-                            method="bounded", options=dict(xatol=1e-6 * a))
-        best = max(best, -float(r.fun))
+        best = max(best, _golden_max(F, cand[i] - a, cand[i] + a, 1e-9 * a))
+    return best
+
+
+def _golden_max(f, lo: float, hi: float, xtol: float) -> float:
+    """The largest value of f found by a golden-section search for a maximum on
+    [lo, hi] (a local maximum where f is not unimodal there), to an interval xtol."""
+    g = 0.5 * (math.sqrt(5.0) - 1.0)
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    best = max(f1, f2, f(lo), f(hi))
+    while hi - lo > xtol:
+        if f1 >= f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - g * (hi - lo)
+            f1 = f(x1)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + g * (hi - lo)
+            f2 = f(x2)
+        best = max(best, f1, f2)
     return best
 
 
