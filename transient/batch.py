@@ -67,10 +67,27 @@ def _point_scenario(scenario, values: dict, widths: float, ramp_widths: float):
     return scn, info, op
 
 
+# shape buckets: batches whose sizes round to the same buckets share one compiled program
+WIN_BUCKET = 8      # window cells
+GRID_BUCKET = 64    # grid cells
+STEP_BUCKET = 64    # lockstep steps per chunk
+
+
+def _round_up(n: int, k: int) -> int:
+    return -(-int(n) // k) * k
+
+
 def batch_models(scenarios: list):
     """Per-point `Model`s on one shared grid (module docstring), and per-point (dt [s],
     n_steps). Returns (models, dts, n_steps, G) with G the shared kernel (n_win, n_win)
-    or None when the points' reference lengths differ (then each model keeps its own)."""
+    or None when the points' reference lengths differ (then each model keeps its own).
+
+    The window is widened to a multiple of WIN_BUCKET cells (the extra cells split over
+    both ends, the grid extended by as many cells before x0, the cell centres kept) and
+    the grid padded at its end to a multiple of GRID_BUCKET, so that the batches of a
+    sweep share a compiled program; the reference length stays the unwidened window's.
+    Extra window cells lie outside the contact (P = 0 there): the solution is the same
+    to the solvers' tolerance; extra grid cells at the end are never reached."""
     import jax.numpy as jnp
 
     from .core.kernels import default_reference_length, log_kernel_matrix
@@ -90,6 +107,11 @@ def batch_models(scenarios: list):
     n_grid = int(math.ceil(float(np.max(rng[:, 1] + margin) - x0) / dx)) + 1
     ells = [num.reference_length_m / r if num.reference_length_m is not None
             else default_reference_length(n_win * dx) for r in R]
+    # the buckets (docstring): `extra` window cells, half of them before the grid's start
+    extra = _round_up(n_win, WIN_BUCKET) - n_win
+    x0 -= (extra // 2) * dx
+    n_win += extra
+    n_grid = _round_up(n_grid + extra, GRID_BUCKET)
     shared = all(e == ells[0] for e in ells)
     G = jnp.asarray(log_kernel_matrix(n_win, dx, ells[0])) if shared else None
     models, dts, steps = [], [], []
@@ -108,41 +130,20 @@ def batch_models(scenarios: list):
     return models, np.array(dts), np.array(steps), G
 
 
-_BATCHED = None
-
-
-def _batched_chunk():
-    """The jitted, vmapped chunk (built once per process)."""
-    global _BATCHED
-    if _BATCHED is None:
-        import equinox as eqx
-        import jax
-
-        from .core.stepper import run_chunk
-
-        @eqx.filter_jit
-        def chunk(G, models, y, t0, dt, t_stop, n_steps, field_every):
-            def one(m, y, t0, dt, ts):
-                if G is not None:
-                    m = eqx.tree_at(lambda m: m.G, m, G)
-                return run_chunk(m, y, t0, dt, ts, n_steps, field_every)
-
-            return jax.vmap(one)(models, y, t0, dt, t_stop)
-
-        _BATCHED = chunk
-    return _BATCHED
-
-
 def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
-              chunk_steps: int | None = None) -> list:
+              chunk_steps: int | None = None, pad_to: int | None = None) -> list:
     """Run a batch of points [(index, values)] (values: the sweep's operating keys and
     dotted scenario keys) of the base ``scenario``; returns [(index, status, message,
-    values)] with values the transient mode's `transient.sweep.SWEEP_VARIABLES`."""
+    values)] with values the transient mode's `transient.sweep.SWEEP_VARIABLES`.
+    chunk_steps: lockstep steps per compiled call (default: the scenario's
+    output.chunk_steps); pad_to: run at least this many lanes (the sweep's batch_size:
+    its last batch then shares the others' program)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)  # float64 everywhere (explicit entry point)
     import jax.numpy as jnp
 
+    from .core.batched import run_batch_chunk
     from .core.stepper import Failure, initial_state
     from .study import _despike, _measure, _within
     from .sweep import STATUS, _nan_values
@@ -158,29 +159,33 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     scns = [s for _, s, _, _ in live]
     models, dts, steps, G = batch_models(scns)
     B = len(models)
-    stack = lambda *xs: jnp.stack(xs)
-    mb = jax.tree_util.tree_map(stack, *models)
-    y = jax.tree_util.tree_map(stack, *[initial_state(m) for m in models])
+    # inert lanes up to pad_to (never live: t_stop = -inf), so that a sweep's last, short
+    # batch runs the program of the others
+    n_lanes = max(B, int(pad_to or 0))
+    models = models + [models[0]] * (n_lanes - B)
+    mb = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *models)
+    y = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_lanes,) + a.shape),
+                               initial_state(models[0]))  # every lane's virgin layer
     n_max = int(steps.max())
+    # the chunk: the run in one call if chunk_steps allows, its length rounded up to a
+    # bucket (lockstep steps with no live point are skipped, `run_batch_chunk`)
     chunk = int(chunk_steps or scns[0].output.chunk_steps)
-    chunk = min(chunk, n_max)
+    chunk = min(chunk, _round_up(n_max, STEP_BUCKET))
     f8 = jnp.float64
-    dt_j = jnp.asarray(dts, f8)
-    t_stop = jnp.asarray(steps * dts, f8)
+    dts_l = np.concatenate([dts, np.full(n_lanes - B, dts[0])])
+    t_stop = np.concatenate([steps * dts, np.full(n_lanes - B, -np.inf)])
+    dt_j = jnp.asarray(dts_l, f8)
     cols = ("W", "V", "c", "T", "moment", "contact_left", "contact_right", "v3_max")
     rows = [{k: [] for k in cols + ("xc",)} for _ in range(B)]
     fail = [None] * B
-    run = _batched_chunk()
     done = 0
     while done < n_max:
-        t0 = jnp.asarray(done * dts, f8)
-        y_new, raw, _ = run(G, mb, y, t0, dt_j, t_stop, chunk, chunk)
-        diag = jax.tree_util.tree_map(np.asarray, raw["diag"])  # Diagnostics of (B, chunk)
+        t0 = jnp.asarray(done * dts_l, f8)
+        y, raw = run_batch_chunk(mb, G, y, t0, dt_j, jnp.asarray(t_stop, f8), chunk)
+        diag = jax.tree_util.tree_map(np.asarray, raw["diag"])  # Diagnostics of (lanes, chunk)
         xc = np.asarray(raw["xc"])
-        keep = np.ones(B, bool)
         for i in range(B):
             if fail[i] is not None:
-                keep[i] = False
                 continue
             k = int(np.clip(steps[i] - done, 0, chunk))
             d = jax.tree_util.tree_map(lambda a: a[i, :k], diag)
@@ -196,11 +201,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
                 msg = (code.message if code != Failure.NONE else
                        "a non-finite value (NaN or inf) in the step's results")
                 fail[i] = f"step {done + good + 1} at t = {(done + good + 1) * dts[i]:.6g} s: {msg}"
-                keep[i] = False
-        # a failed point stays at its last good state (its later steps are discarded)
-        kj = jnp.asarray(keep)
-        y = jax.tree_util.tree_map(
-            lambda a, b: jnp.where(kj.reshape((B,) + (1,) * (a.ndim - 1)), a, b), y_new, y)
+                t_stop[i] = -np.inf  # a failed point stops (its later steps are discarded)
         done += chunk
     P_end = np.asarray(y.P)
     for i, (index, scn, info, op) in enumerate(live):
