@@ -1,20 +1,26 @@
 """Timing of sweeps (transient.sweep): prints tables; nothing is asserted.
 
     python benchmarks/bench_sweep.py [--points 32] [--widths 4] [--cells-per-contact 16]
-        [--steady-points 1000] [--skip-transient] [--skip-steady] [--cache]
+        [--batch-size 16] [--repeats 3] [--steady-points 1000] [--skip-transient]
+        [--skip-steady] [--cache]
 
-1. Transient: the same --points free-rolling points (batches of --batch-size) (speeds log-spaced over
-   0.03-0.3 m/s, the start-up scenario's materials, --cells-per-contact cells per
-   contact, the convergence protocol with --widths contact widths) run
-     batched     `transient.batch.run_batch`: all points on one grid, one compiled program,
-                 jax.vmap of run_chunk (what `viscoroll sweep` does in transient mode);
+1. Transient: the same --points free-rolling points (speeds log-spaced over 0.03-0.3 m/s,
+   the start-up scenario's materials, --cells-per-contact cells per contact, the
+   convergence protocol with --widths contact widths) run
+     batched     the sweep's tasks (batches of --batch-size, `transient.batch.run_batch`:
+                 each batch on one grid, `transient.core.batched.run_batch_chunk`, the
+                 step vmapped inside one diffrax solve; the batches' shapes rounded to
+                 buckets, so that they share one compiled program): what `viscoroll
+                 sweep` does in transient mode;
      one by one  `transient.runner.simulate` of each point's protocol scenario (what a
-                 hand-written loop does today: each point its own grid, so its own
-                 compile when the shapes differ).
-   Both include each point's setup (one steady solve, the model) and run BLAS on one
-   thread (as a sweep's task does). Each is timed cold (compilation included) and warm
-   (the same calls again in the same process: compiled programs reused). Throughput =
-   points per second.
+                 hand-written loop does: each point its own grid, one compilation per
+                 distinct grid shape; the count is printed).
+   Both include each point's setup (the steady reference solve, the model with its
+   sizing solve: timed alone, printed as "setup") and run BLAS on one thread (as a
+   sweep's task does). Cold: the first calls in the process (compilation included);
+   warm: the same calls again (compiled programs reused), median of --repeats. Wall and
+   CPU seconds of the process (the machine is shared: CPU time is the steadier measure).
+   Throughput = points per second; ratio = one by one over batched.
 2. Steady: a --steady-points map mu_R(V, eta_n) (40 speeds x 25 normal viscosities of the
    layer, a temperature axis through the viscosity; free rolling, mu = 0) with
    `run_sweep` in this process (processes=1) and in a pool of 2 processes; the file is
@@ -34,6 +40,7 @@ ap.add_argument("--points", type=int, default=32)
 ap.add_argument("--widths", type=float, default=4.0)
 ap.add_argument("--cells-per-contact", type=int, default=16)
 ap.add_argument("--batch-size", type=int, default=16, help="points per vmapped batch (the sweep default)")
+ap.add_argument("--repeats", type=int, default=3, help="warm repetitions (medians)")
 ap.add_argument("--steady-points", type=int, default=1000)
 ap.add_argument("--skip-transient", action="store_true")
 ap.add_argument("--skip-steady", action="store_true")
@@ -53,40 +60,70 @@ BASE = load_scenario(ROOT / "scenarios" / "start-up.toml").with_overrides(
 W = 90623.0
 
 
+def _timed(f):
+    """(wall [s], CPU [s] of this process, all threads) of f()."""
+    w, c = time.perf_counter(), time.process_time()
+    f()
+    return time.perf_counter() - w, time.process_time() - c
+
+
 def transient():
     from threadpoolctl import threadpool_limits
 
     from transient.batch import _point_scenario
-    from transient.runner import simulate
+    from transient.model import build_model
+    from transient.runner import cadence, simulate
     from transient.sweep import _run_task
 
     speeds = np.geomspace(0.03, 0.3, args.points)
     pts = [(i, dict(speed_m_per_s=float(v), normal_load_N_per_m=W)) for i, v in enumerate(speeds)]
-    tasks = [dict(mode="transient", scenario=BASE, points=pts[j:j + args.batch_size],
-                  widths=args.widths, ramp_widths=0.5) for j in range(0, len(pts), args.batch_size)]
-    rows = []
-    for label in ("cold", "warm"):
-        t = time.perf_counter()
-        out = [r for task in tasks for r in _run_task(task)]  # a sweep's tasks: vmapped batches
-        tb = time.perf_counter() - t
-        nok = sum(1 for r in out if r[1] == 1)
-        t = time.perf_counter()
+    size = min(args.batch_size, len(pts))
+    tasks = [dict(mode="transient", scenario=BASE, points=pts[j:j + size], widths=args.widths,
+                  ramp_widths=0.5, batch_size=size) for j in range(0, len(pts), size)]
+    out = []
+
+    def batched():  # a sweep's tasks (transient.sweep._tasks): vmapped batches
+        out[:] = [r for task in tasks for r in _run_task(task)]
+
+    def one_by_one():
         with threadpool_limits(1):  # as in a sweep's task
             for _, v in pts:
                 scn, _, _ = _point_scenario(BASE, v, args.widths, 0.5)
                 simulate(scn)
-        t1 = time.perf_counter() - t
-        rows.append((label, tb, t1, nok, out))
-    steps = [r[3]["n_steps"] for r in rows[0][4] if r[1] == 1] or [0]
-    print(f"\ntransient sweep ({args.points} points in batches of {args.batch_size}, {args.cells_per_contact} cells per "
-          f"contact, {args.widths:g} + 0.5 contact widths rolled, steps per point "
-          f"{min(steps):.0f}-{max(steps):.0f})")
-    print(f"{'':6s} {'batched [s]':>12s} {'one by one [s]':>15s} {'batched pts/s':>14s} "
-          f"{'1-by-1 pts/s':>13s} {'ratio':>7s}  ok")
-    for label, tb, t1, nok, _ in rows:
-        n = args.points
-        print(f"{label:6s} {tb:12.1f} {t1:15.1f} {n / tb:14.3f} {n / t1:13.3f} {t1 / tb:7.2f}  {nok}/{n}",
-              flush=True)
+
+    programs = set()
+
+    def setup():  # what both pay per point: the steady reference and the model (its sizing solve)
+        with threadpool_limits(1):
+            for _, v in pts:
+                scn, _, _ = _point_scenario(BASE, v, args.widths, 0.5)
+                m, d = build_model(scn)
+                programs.add((m.n_win, m.n_grid, cadence(scn.output, d.dt_s, d.n_steps, m.n_grid)))
+
+    cold = (_timed(batched), _timed(one_by_one))
+    nok = sum(1 for r in out if r[1] == 1)
+    steps = [r[3]["n_steps"] for r in out if r[1] == 1] or [0]
+    warm = [(_timed(batched), _timed(one_by_one)) for _ in range(args.repeats)]
+    ts = [_timed(setup) for _ in range(args.repeats)]
+    med = lambda xs: float(np.median(xs))
+    n = args.points
+    print(f"\ntransient sweep ({n} points in {len(tasks)} batch(es) of {size}, {args.cells_per_contact} cells "
+          f"per contact, {args.widths:g} + 0.5 contact widths rolled, steps per point "
+          f"{min(steps):.0f}-{max(steps):.0f}; one by one compiles {len(programs)} programs; "
+          f"ok {nok}/{n}; warm: median of {args.repeats})")
+    print(f"{'':6s} {'batched [s]':>16s} {'one by one [s]':>16s} {'pts/s batched':>14s} "
+          f"{'pts/s 1-by-1':>13s} {'ratio wall':>11s} {'ratio CPU':>10s}")
+    print(f"{'':6s} {'wall':>8s}{'CPU':>8s} {'wall':>8s}{'CPU':>8s}")
+    rows = [("cold", *cold), ("warm", (med([w[0][0] for w in warm]), med([w[0][1] for w in warm])),
+                              (med([w[1][0] for w in warm]), med([w[1][1] for w in warm])))]
+    for label, (bw, bc), (ow, oc) in rows:
+        print(f"{label:6s} {bw:8.2f}{bc:8.2f} {ow:8.2f}{oc:8.2f} {n / bw:14.2f} {n / ow:13.2f} "
+              f"{ow / bw:11.2f} {oc / bc:10.2f}", flush=True)
+    sw, sc = med([t[0] for t in ts]), med([t[1] for t in ts])
+    print(f"where the time goes (CPU s): per-point setup both pay (steady reference + model with its "
+          f"sizing solve) {sc:.2f} ({sc / n * 1e3:.1f} ms/point); the rest, warm: batched "
+          f"{rows[1][1][1] - sc:.2f}, one by one {rows[1][2][1] - sc:.2f}; cold - warm (compilation): "
+          f"batched {cold[0][1] - rows[1][1][1]:.1f}, one by one {cold[1][1] - rows[1][2][1]:.1f}")
 
 
 def steady():

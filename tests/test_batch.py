@@ -1,6 +1,7 @@
 """A vmapped batch (transient.batch, transient.core.batched) against its points run
 alone: points of one contact size (the same grid) whose solvers need different
-iteration counts, and a batch padded with inert lanes."""
+iteration counts, a batch padded with inert lanes, each lane on its sliding local grid
+(`transient.batch._LocalGrid`) against `simulate` on the whole grid."""
 
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ def test_batched_points_equal_their_runs_alone(batched):
     from transient.runner import simulate
 
     scn, out = batched
+    assert _local_grid_used(scn)
     assert [o[0] for o in out] == list(range(len(CREEPAGES)))
     Ts = []
     for (i, status, msg, vals), c in zip(out, CREEPAGES):
@@ -54,3 +56,15 @@ def test_batched_points_equal_their_runs_alone(batched):
         Ts.append(T)
     # the points differ (the test compares different solutions): traction rises with creepage
     assert np.all(np.diff(Ts) > 0.01 * scale)
+
+
+def _local_grid_used(scn) -> bool:
+    """Whether the batch of the fixture runs on sliding local grids (smaller than its grid)."""
+    from transient.batch import _LocalGrid, _point_scenario, batch_models
+
+    prot = [_point_scenario(scn, dict(speed_m_per_s=V, normal_load_N_per_m=W, creepage=c), 2.0, 0.5)[0]
+            for c in CREEPAGES]
+    models, dts, _, _ = batch_models(prot)
+    n = len(models)
+    return _LocalGrid.fit(models[0], prot[0].output.chunk_steps, np.ones(n), dts,
+                          np.full(n, V / prot[0].problem.radius_m)) is not None

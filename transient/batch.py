@@ -1,16 +1,24 @@
 """Batched transient runs: many operating points on one grid, one compiled program.
 
 `run_batch` runs the convergence study's protocol (the tables of
-`transient.study.convergence_scenario`: virgin layer, load ramp, rolling at constant speed) for a batch of points through
-`jax.vmap` of `transient.core.stepper.run_chunk`. The points share the grid (scaled units,
-docs/model.md section 4): the cell dx = 2 min(a_est)/cells_per_contact (the finest
-contact of the batch meets numerics.cells_per_contact), the window from the largest
-contact, the grid from the union of the travels; each point keeps its own parameters
-(layer rates, friction, beta, control tables: leaves of `transient.model.Model`) and its
-own step dt_i = cells_per_step dx R_i/|V_i|. All run the same number of lockstep steps
-(the largest point's); the steps after a point's end time are no-ops (`run_chunk`'s
-t_stop). A point that fails (a failure code, a non-finite value) is frozen at its last
-good state and reported; the others go on.
+`transient.study.convergence_scenario`: virgin layer, load ramp, rolling at constant
+speed) for a batch of points with `transient.core.batched.run_batch_chunk`: the step of a
+single run (`transient.core.stepper.step`) vmapped over the points inside one diffrax
+solve. The points share the grid (scaled units, docs/model.md section 4): the cell
+dx = 2 min(a_est)/cells_per_contact (the finest contact of the batch meets
+numerics.cells_per_contact), the window from the largest contact, the grid from the union
+of the travels; each point keeps its own parameters (layer rates, friction, beta, control
+tables: leaves of `transient.model.Model`) and its own step dt_i = cells_per_step dx
+R_i/|V_i|. All run the same number of lockstep steps (the largest point's); a point's
+steps after its end time are skipped. A point that fails (a failure code, a non-finite
+value) stops at the failing step and is reported; the others go on.
+
+Shapes, so that the batches of a sweep share one compiled program: the window is
+rounded up to WIN_BUCKET cells, the grid to GRID_BUCKET, the chunk to STEP_BUCKET steps,
+and a short batch is padded with inert lanes (``pad_to``). Where the travel is long
+against the window, each lane works on its own sliding part of the grid (`_LocalGrid`:
+the window and one chunk's travel, moved along between chunks), so that the per-step
+work on the layer's cells does not grow with the rolled distance.
 
 End state (as `transient.check`): the mean over the last max(8, 1/cells_per_step) steps
 of the edges, moment, T and slip velocity, mirrored into the paper's frame for V < 0;
@@ -130,6 +138,78 @@ def batch_models(scenarios: list):
     return models, np.array(dts), np.array(steps), G
 
 
+# lockstep steps per call on sliding local grids (the local grid holds a chunk's travel)
+LOCAL_CHUNK = 64
+
+
+class _LocalGrid:
+    """Each lane's sliding part of the batch's grid: n cells (a multiple of GRID_BUCKET)
+    starting at the grid's cell start[i], so that the per-step work on the layer of every
+    cell (`transient.core.stepper.advance_layer` and the energy terms) covers the window
+    and the travel of one chunk instead of the whole travel. After each chunk `follow`
+    moves a lane's part forward (in its direction of motion) so that its window starts
+    `back` cells from the trailing end: the cells left behind are dropped, the cells
+    entering ahead are virgin (zero state; nothing has touched them). The protocol rolls
+    at a speed of constant sign, so a dropped cell never re-enters the window: the
+    window's results (pressure, shear, edges, forces, moment) are those of the whole grid
+    to the solvers' tolerance (tests/test_batch.py); the energies and stored energy of the
+    dropped cells are not tracked (the batch reports neither). A window that reaches a
+    local end fails the point (Failure.GRID_END), it does not go wrong silently."""
+
+    def __init__(self, n, back, x0, dx, n_win, start, sign):
+        self.n, self.back, self.x0, self.dx, self.n_win = n, back, x0, dx, n_win
+        self.start, self.sign = start, sign
+
+    @classmethod
+    def fit(cls, model, chunk: int, sign, dts, rates):
+        """The local grids for lanes of `model`'s grid (None when no smaller than the
+        grid): sign (lanes,) of the speed, dts [s] and rates |V|/R [1/s] (lanes,)."""
+        n_win, dx, x0 = model.n_win, float(model.dx), float(model.x0)
+        chunk = min(chunk, LOCAL_CHUNK)
+        travel = int(math.ceil(float(np.max(rates * dts)) * chunk / dx))  # cells per chunk
+        back = n_win // 2
+        n = _round_up(back + n_win + n_win // 2 + travel + 4, GRID_BUCKET)
+        if n >= model.n_grid:
+            return None
+        i_x = int(round(-x0 / dx))  # the cylinder's start x = 0
+        start = np.where(sign > 0, i_x - n_win // 2 - back, i_x + n_win // 2 + back - n)
+        return cls(n, back, x0, dx, n_win, start.astype(np.int64), sign)
+
+    def origins(self):
+        """x0 of each lane's local grid (lanes,), scaled: the grid's cells kept."""
+        return self.x0 + self.dx * self.start
+
+    def follow(self, y):
+        """The state with each lane's local grid moved after its window (class docstring)."""
+        import jax
+        import jax.numpy as jnp
+
+        xc = np.asarray(y.xc)
+        mid = 0.5 * (np.asarray(y.diag.contact_left) + np.asarray(y.diag.contact_right))
+        i0 = np.round((xc + mid - self.origins()) / self.dx).astype(np.int64) - self.n_win // 2
+        target = np.where(self.sign > 0, self.back, self.n - self.n_win - self.back)
+        s = np.where(self.sign * (i0 - target) > 0, i0 - target, 0)   # only forward
+        if not s.any():
+            return y
+        self.start = self.start + s
+
+        def move(a):
+            a = np.asarray(a)
+            if a.ndim < 2 or a.shape[-1] != self.n:
+                return a
+            out = np.zeros_like(a)
+            for i, k in enumerate(s):
+                if k > 0:
+                    out[i, ..., :self.n - k] = a[i, ..., k:]
+                elif k < 0:
+                    out[i, ..., -k:] = a[i, ..., :self.n + k]
+                else:
+                    out[i] = a[i]
+            return out
+
+        return jax.tree_util.tree_map(lambda a: jnp.asarray(move(a)), y)
+
+
 def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
               chunk_steps: int | None = None, pad_to: int | None = None) -> list:
     """Run a batch of points [(index, values)] (values: the sweep's operating keys and
@@ -163,16 +243,25 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     # batch runs the program of the others
     n_lanes = max(B, int(pad_to or 0))
     models = models + [models[0]] * (n_lanes - B)
+    n_max = int(steps.max())
+    chunk = int(chunk_steps or scns[0].output.chunk_steps)
+    sign = np.array([1.0 if info["V"] > 0 else -1.0 for _, _, info, _ in live]
+                    + [1.0] * (n_lanes - B))
+    dts_l = np.concatenate([dts, np.full(n_lanes - B, dts[0])])
+    loc = _LocalGrid.fit(models[0], chunk, sign, dts_l,
+                         np.array([abs(info["V"]) / s.problem.radius_m for _, s, info, _ in live]
+                                  + [0.0] * (n_lanes - B)))
+    if loc is not None:  # each lane on its own sliding part of the grid (`_LocalGrid`)
+        chunk = min(chunk, LOCAL_CHUNK)
+        models = [dataclasses.replace(m, n_grid=loc.n) for m in models]
+    else:  # the run in one call if chunk_steps allows, rounded up to a bucket (lockstep
+        chunk = min(chunk, _round_up(n_max, STEP_BUCKET))  # steps with no live point: skipped)
     mb = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *models)
+    if loc is not None:
+        mb = dataclasses.replace(mb, x0=jnp.asarray(loc.origins(), jnp.float64))
     y = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_lanes,) + a.shape),
                                initial_state(models[0]))  # every lane's virgin layer
-    n_max = int(steps.max())
-    # the chunk: the run in one call if chunk_steps allows, its length rounded up to a
-    # bucket (lockstep steps with no live point are skipped, `run_batch_chunk`)
-    chunk = int(chunk_steps or scns[0].output.chunk_steps)
-    chunk = min(chunk, _round_up(n_max, STEP_BUCKET))
     f8 = jnp.float64
-    dts_l = np.concatenate([dts, np.full(n_lanes - B, dts[0])])
     t_stop = np.concatenate([steps * dts, np.full(n_lanes - B, -np.inf)])
     dt_j = jnp.asarray(dts_l, f8)
     cols = ("W", "V", "c", "T", "moment", "contact_left", "contact_right", "v3_max")
@@ -203,6 +292,9 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
                 fail[i] = f"step {done + good + 1} at t = {(done + good + 1) * dts[i]:.6g} s: {msg}"
                 t_stop[i] = -np.inf  # a failed point stops (its later steps are discarded)
         done += chunk
+        if loc is not None and done < n_max:
+            y = loc.follow(y)
+            mb = dataclasses.replace(mb, x0=jnp.asarray(loc.origins(), jnp.float64))
     P_end = np.asarray(y.P)
     for i, (index, scn, info, op) in enumerate(live):
         if fail[i] is not None:

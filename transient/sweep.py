@@ -438,7 +438,7 @@ def _transient_task(task: dict) -> list:
     from .batch import run_batch
 
     return run_batch(task["scenario"], task["points"], widths=task["widths"],
-                     ramp_widths=task["ramp_widths"])
+                     ramp_widths=task["ramp_widths"], pad_to=task.get("batch_size"))
 
 
 def _run_task(task: dict) -> list:
@@ -579,6 +579,8 @@ def _tasks(spec: SweepSpec, pending: list[int], n_parallel: int) -> list[dict]:
         size = max(1, min(50, math.ceil(len(pending) / (4 * max(1, n_parallel)))))
     base = dict(mode=spec.mode, scenario=spec.scenario, widths=spec.widths,
                 ramp_widths=spec.ramp_widths)
+    if spec.mode == "transient":  # a short last batch runs the others' program (padded lanes)
+        base["batch_size"] = min(size, len(pending))
     return [dict(base, points=[(i, spec.point(i)) for i in pending[j:j + size]])
             for j in range(0, len(pending), size)]
 
