@@ -29,7 +29,7 @@ def batched():
 @pytest.mark.slow
 def test_batched_points_equal_their_runs_alone(batched):
     """Each point of the batch equals `simulate` of its protocol (its own grid: the
-    same cells, the window narrower by the batch's rounding to WIN_BUCKET cells) to the
+    same cells, the window narrower: the batch rounds it up to its bucket) to the
     solvers' tolerance: end-state D, Q, the moment (mu_R) and the iteration-dependent
     stick/slip split, although the lanes' while-loops ran to the batch's largest count."""
     from transient.batch import _point_scenario

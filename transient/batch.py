@@ -14,7 +14,7 @@ steps after its end time are skipped. A point that fails (a failure code, a non-
 value) stops at the failing step and is reported; the others go on.
 
 Shapes, so that the batches of a sweep share one compiled program: the window is
-rounded up to WIN_BUCKET cells, the grid to GRID_BUCKET, the chunk to STEP_BUCKET steps,
+rounded up to a bucket (`_window_bucket`), the grid to GRID_BUCKET, the chunk to STEP_BUCKET steps,
 and a short batch is padded with inert lanes (``pad_to``). Where the travel is long
 against the window, each lane works on its own sliding part of the grid (`_LocalGrid`:
 the window and one chunk's travel, moved along between chunks), so that the per-step
@@ -76,7 +76,6 @@ def _point_scenario(scenario, values: dict, widths: float, ramp_widths: float):
 
 
 # shape buckets: batches whose sizes round to the same buckets share one compiled program
-WIN_BUCKET = 8      # window cells
 GRID_BUCKET = 64    # grid cells
 STEP_BUCKET = 64    # lockstep steps per chunk
 
@@ -85,12 +84,22 @@ def _round_up(n: int, k: int) -> int:
     return -(-int(n) // k) * k
 
 
+def _window_bucket(n: int) -> int:
+    """The window's bucket: the smallest of 8, 12, 16, 24, 32, 48, ... (2^k and 1.5 2^k)
+    >= n (coarse, so that the batches of a sweep, whose largest contacts differ by some
+    ten percent, share one; at most 1.5 times the cells)."""
+    b = 8
+    while b < n:
+        b = b * 3 // 2 if b & (b - 1) == 0 else b * 4 // 3
+    return b
+
+
 def batch_models(scenarios: list):
     """Per-point `Model`s on one shared grid (module docstring), and per-point (dt [s],
     n_steps). Returns (models, dts, n_steps, G) with G the shared kernel (n_win, n_win)
     or None when the points' reference lengths differ (then each model keeps its own).
 
-    The window is widened to a multiple of WIN_BUCKET cells (the extra cells split over
+    The window is widened to its bucket (`_window_bucket`; the extra cells split over
     both ends, the grid extended by as many cells before x0, the cell centres kept) and
     the grid padded at its end to a multiple of GRID_BUCKET, so that the batches of a
     sweep share a compiled program; the reference length stays the unwidened window's.
@@ -116,7 +125,7 @@ def batch_models(scenarios: list):
     ells = [num.reference_length_m / r if num.reference_length_m is not None
             else default_reference_length(n_win * dx) for r in R]
     # the buckets (docstring): `extra` window cells, half of them before the grid's start
-    extra = _round_up(n_win, WIN_BUCKET) - n_win
+    extra = _window_bucket(n_win) - n_win
     x0 -= (extra // 2) * dx
     n_win += extra
     n_grid = _round_up(n_grid + extra, GRID_BUCKET)
