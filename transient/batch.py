@@ -1,16 +1,24 @@
 """Batched transient runs: many operating points on one grid, one compiled program.
 
 `run_batch` runs the convergence study's protocol (the tables of
-`transient.study.convergence_scenario`: virgin layer, load ramp, rolling at constant speed) for a batch of points through
-`jax.vmap` of `transient.core.stepper.run_chunk`. The points share the grid (scaled units,
-docs/model.md section 4): the cell dx = 2 min(a_est)/cells_per_contact (the finest
-contact of the batch meets numerics.cells_per_contact), the window from the largest
-contact, the grid from the union of the travels; each point keeps its own parameters
-(layer rates, friction, beta, control tables: leaves of `transient.model.Model`) and its
-own step dt_i = cells_per_step dx R_i/|V_i|. All run the same number of lockstep steps
-(the largest point's); the steps after a point's end time are no-ops (`run_chunk`'s
-t_stop). A point that fails (a failure code, a non-finite value) is frozen at its last
-good state and reported; the others go on.
+`transient.study.convergence_scenario`: virgin layer, load ramp, rolling at constant
+speed) for a batch of points with `transient.core.batched.run_batch_chunk`: the step of a
+single run (`transient.core.stepper.step`) vmapped over the points inside one diffrax
+solve. The points share the grid (scaled units, docs/model.md section 4): the cell
+dx = 2 min(a_est)/cells_per_contact (the finest contact of the batch meets
+numerics.cells_per_contact), the window from the largest contact, the grid from the union
+of the travels; each point keeps its own parameters (layer rates, friction, beta, control
+tables: leaves of `transient.model.Model`) and its own step dt_i = cells_per_step dx
+R_i/|V_i|. All run the same number of lockstep steps (the largest point's); a point's
+steps after its end time are skipped. A point that fails (a failure code, a non-finite
+value) stops at the failing step and is reported; the others go on.
+
+Shapes, so that the batches of a sweep share one compiled program: the window is
+rounded up to a bucket (`_window_bucket`), the grid to GRID_BUCKET, the chunk to STEP_BUCKET steps,
+and a short batch is padded with inert lanes (``pad_to``). Where the travel is long
+against the window, each lane works on its own sliding part of the grid (`_LocalGrid`:
+the window and one chunk's travel, moved along between chunks), so that the per-step
+work on the layer's cells does not grow with the rolled distance.
 
 End state (as `transient.check`): the mean over the last max(8, 1/cells_per_step) steps
 of the edges, moment, T and slip velocity, mirrored into the paper's frame for V < 0;
@@ -67,10 +75,36 @@ def _point_scenario(scenario, values: dict, widths: float, ramp_widths: float):
     return scn, info, op
 
 
+# shape buckets: batches whose sizes round to the same buckets share one compiled program
+GRID_BUCKET = 64    # grid cells
+STEP_BUCKET = 64    # lockstep steps per chunk
+
+
+def _round_up(n: int, k: int) -> int:
+    return -(-int(n) // k) * k
+
+
+def _window_bucket(n: int) -> int:
+    """The window's bucket: the smallest of 8, 12, 16, 24, 32, 48, ... (2^k and 1.5 2^k)
+    >= n (coarse, so that the batches of a sweep, whose largest contacts differ by some
+    ten percent, share one; at most 1.5 times the cells)."""
+    b = 8
+    while b < n:
+        b = b * 3 // 2 if b & (b - 1) == 0 else b * 4 // 3
+    return b
+
+
 def batch_models(scenarios: list):
     """Per-point `Model`s on one shared grid (module docstring), and per-point (dt [s],
     n_steps). Returns (models, dts, n_steps, G) with G the shared kernel (n_win, n_win)
-    or None when the points' reference lengths differ (then each model keeps its own)."""
+    or None when the points' reference lengths differ (then each model keeps its own).
+
+    The window is widened to its bucket (`_window_bucket`; the extra cells split over
+    both ends, the grid extended by as many cells before x0, the cell centres kept) and
+    the grid padded at its end to a multiple of GRID_BUCKET, so that the batches of a
+    sweep share a compiled program; the reference length stays the unwidened window's.
+    Extra window cells lie outside the contact (P = 0 there): the solution is the same
+    to the solvers' tolerance; extra grid cells at the end are never reached."""
     import jax.numpy as jnp
 
     from .core.kernels import log_kernel_matrix
@@ -84,6 +118,11 @@ def batch_models(scenarios: list):
     rng = np.array([s.position_range_m for s in scenarios]) / R[:, None]
     dx, n_win, x0, n_grid = grid_layout(num, a_est, a_max, rng)  # shared by the points
     ells = [reference_length(num, r, n_win, dx) for r in R]
+    # the buckets (docstring): `extra` window cells, half of them before the grid's start
+    extra = _window_bucket(n_win) - n_win
+    x0 -= (extra // 2) * dx
+    n_win += extra
+    n_grid = _round_up(n_grid + extra, GRID_BUCKET)
     shared = all(e == ells[0] for e in ells)
     G = jnp.asarray(log_kernel_matrix(n_win, dx, ells[0])) if shared else None
     models, dts, steps = [], [], []
@@ -100,41 +139,92 @@ def batch_models(scenarios: list):
     return models, np.array(dts), np.array(steps), G
 
 
-_BATCHED = None
+# lockstep steps per call on sliding local grids (the local grid holds a chunk's travel)
+LOCAL_CHUNK = 64
 
 
-def _batched_chunk():
-    """The jitted, vmapped chunk (built once per process)."""
-    global _BATCHED
-    if _BATCHED is None:
-        import equinox as eqx
+class _LocalGrid:
+    """Each lane's sliding part of the batch's grid: n cells (a multiple of GRID_BUCKET)
+    starting at the grid's cell start[i], so that the per-step work on the layer of every
+    cell (`transient.core.stepper.advance_layer` and the energy terms) covers the window
+    and the travel of one chunk instead of the whole travel. After each chunk `follow`
+    moves a lane's part forward (in its direction of motion) so that its window starts
+    `back` cells from the trailing end: the cells left behind are dropped, the cells
+    entering ahead are virgin (zero state; nothing has touched them). The protocol rolls
+    at a speed of constant sign, so a dropped cell never re-enters the window: the
+    window's results (pressure, shear, edges, forces, moment) are those of the whole grid
+    to the solvers' tolerance (tests/test_batch.py); the energies and stored energy of the
+    dropped cells are not tracked (the batch reports neither). A window that reaches a
+    local end fails the point (Failure.GRID_END), it does not go wrong silently."""
+
+    def __init__(self, n, back, x0, dx, n_win, start, sign):
+        self.n, self.back, self.x0, self.dx, self.n_win = n, back, x0, dx, n_win
+        self.start, self.sign = start, sign
+
+    @classmethod
+    def fit(cls, model, chunk: int, sign, dts, rates):
+        """The local grids for lanes of `model`'s grid (None when no smaller than the
+        grid): sign (lanes,) of the speed, dts [s] and rates |V|/R [1/s] (lanes,)."""
+        n_win, dx, x0 = model.n_win, float(model.dx), float(model.x0)
+        chunk = min(chunk, LOCAL_CHUNK)
+        travel = int(math.ceil(float(np.max(rates * dts)) * chunk / dx))  # cells per chunk
+        back = n_win // 2
+        n = _round_up(back + n_win + n_win // 2 + travel + 4, GRID_BUCKET)
+        if n >= model.n_grid:
+            return None
+        i_x = int(round(-x0 / dx))  # the cylinder's start x = 0
+        start = np.where(sign > 0, i_x - n_win // 2 - back, i_x + n_win // 2 + back - n)
+        return cls(n, back, x0, dx, n_win, start.astype(np.int64), sign)
+
+    def origins(self):
+        """x0 of each lane's local grid (lanes,), scaled: the grid's cells kept."""
+        return self.x0 + self.dx * self.start
+
+    def follow(self, y):
+        """The state with each lane's local grid moved after its window (class docstring)."""
         import jax
+        import jax.numpy as jnp
 
-        from .core.stepper import run_chunk
+        xc = np.asarray(y.xc)
+        mid = 0.5 * (np.asarray(y.diag.contact_left) + np.asarray(y.diag.contact_right))
+        i0 = np.round((xc + mid - self.origins()) / self.dx).astype(np.int64) - self.n_win // 2
+        target = np.where(self.sign > 0, self.back, self.n - self.n_win - self.back)
+        s = np.where(self.sign * (i0 - target) > 0, i0 - target, 0)   # only forward
+        if not s.any():
+            return y
+        self.start = self.start + s
 
-        @eqx.filter_jit
-        def chunk(G, models, y, t0, dt, t_stop, n_steps, field_every):
-            def one(m, y, t0, dt, ts):
-                if G is not None:
-                    m = eqx.tree_at(lambda m: m.G, m, G)
-                return run_chunk(m, y, t0, dt, ts, n_steps, field_every)
+        def move(a):
+            a = np.asarray(a)
+            if a.ndim < 2 or a.shape[-1] != self.n:
+                return a
+            out = np.zeros_like(a)
+            for i, k in enumerate(s):
+                if k > 0:
+                    out[i, ..., :self.n - k] = a[i, ..., k:]
+                elif k < 0:
+                    out[i, ..., -k:] = a[i, ..., :self.n + k]
+                else:
+                    out[i] = a[i]
+            return out
 
-            return jax.vmap(one)(models, y, t0, dt, t_stop)
-
-        _BATCHED = chunk
-    return _BATCHED
+        return jax.tree_util.tree_map(lambda a: jnp.asarray(move(a)), y)
 
 
 def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
-              chunk_steps: int | None = None) -> list:
+              chunk_steps: int | None = None, pad_to: int | None = None) -> list:
     """Run a batch of points [(index, values)] (values: the sweep's operating keys and
     dotted scenario keys) of the base ``scenario``; returns [(index, status, message,
-    values)] with values the transient mode's `transient.sweep.SWEEP_VARIABLES`."""
+    values)] with values the transient mode's `transient.sweep.SWEEP_VARIABLES`.
+    chunk_steps: lockstep steps per compiled call (default: the scenario's
+    output.chunk_steps); pad_to: run at least this many lanes (the sweep's batch_size:
+    its last batch then shares the others' program)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)  # float64 everywhere (explicit entry point)
     import jax.numpy as jnp
 
+    from .core.batched import run_batch_chunk
     from .core.stepper import Failure, initial_state
     from .study import _despike, _measure, _within
     from .sweep import STATUS, _nan_values
@@ -150,29 +240,42 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     scns = [s for _, s, _, _ in live]
     models, dts, steps, G = batch_models(scns)
     B = len(models)
-    stack = lambda *xs: jnp.stack(xs)
-    mb = jax.tree_util.tree_map(stack, *models)
-    y = jax.tree_util.tree_map(stack, *[initial_state(m) for m in models])
+    # inert lanes up to pad_to (never live: t_stop = -inf), so that a sweep's last, short
+    # batch runs the program of the others
+    n_lanes = max(B, int(pad_to or 0))
+    models = models + [models[0]] * (n_lanes - B)
     n_max = int(steps.max())
     chunk = int(chunk_steps or scns[0].output.chunk_steps)
-    chunk = min(chunk, n_max)
+    sign = np.array([1.0 if info["V"] > 0 else -1.0 for _, _, info, _ in live]
+                    + [1.0] * (n_lanes - B))
+    dts_l = np.concatenate([dts, np.full(n_lanes - B, dts[0])])
+    loc = _LocalGrid.fit(models[0], chunk, sign, dts_l,
+                         np.array([abs(info["V"]) / s.problem.radius_m for _, s, info, _ in live]
+                                  + [0.0] * (n_lanes - B)))
+    if loc is not None:  # each lane on its own sliding part of the grid (`_LocalGrid`)
+        chunk = min(chunk, LOCAL_CHUNK)
+        models = [dataclasses.replace(m, n_grid=loc.n) for m in models]
+    else:  # the run in one call if chunk_steps allows, rounded up to a bucket (lockstep
+        chunk = min(chunk, _round_up(n_max, STEP_BUCKET))  # steps with no live point: skipped)
+    mb = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *models)
+    if loc is not None:
+        mb = dataclasses.replace(mb, x0=jnp.asarray(loc.origins(), jnp.float64))
+    y = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_lanes,) + a.shape),
+                               initial_state(models[0]))  # every lane's virgin layer
     f8 = jnp.float64
-    dt_j = jnp.asarray(dts, f8)
-    t_stop = jnp.asarray(steps * dts, f8)
+    t_stop = np.concatenate([steps * dts, np.full(n_lanes - B, -np.inf)])
+    dt_j = jnp.asarray(dts_l, f8)
     cols = ("W", "V", "c", "T", "moment", "contact_left", "contact_right", "v3_max")
     rows = [{k: [] for k in cols + ("xc",)} for _ in range(B)]
     fail = [None] * B
-    run = _batched_chunk()
     done = 0
     while done < n_max:
-        t0 = jnp.asarray(done * dts, f8)
-        y_new, raw, _ = run(G, mb, y, t0, dt_j, t_stop, chunk, chunk)
-        diag = jax.tree_util.tree_map(np.asarray, raw["diag"])  # Diagnostics of (B, chunk)
+        t0 = jnp.asarray(done * dts_l, f8)
+        y, raw = run_batch_chunk(mb, G, y, t0, dt_j, jnp.asarray(t_stop, f8), chunk)
+        diag = jax.tree_util.tree_map(np.asarray, raw["diag"])  # Diagnostics of (lanes, chunk)
         xc = np.asarray(raw["xc"])
-        keep = np.ones(B, bool)
         for i in range(B):
             if fail[i] is not None:
-                keep[i] = False
                 continue
             k = int(np.clip(steps[i] - done, 0, chunk))
             d = jax.tree_util.tree_map(lambda a: a[i, :k], diag)
@@ -188,12 +291,11 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
                 msg = (code.message if code != Failure.NONE else
                        "a non-finite value (NaN or inf) in the step's results")
                 fail[i] = f"step {done + good + 1} at t = {(done + good + 1) * dts[i]:.6g} s: {msg}"
-                keep[i] = False
-        # a failed point stays at its last good state (its later steps are discarded)
-        kj = jnp.asarray(keep)
-        y = jax.tree_util.tree_map(
-            lambda a, b: jnp.where(kj.reshape((B,) + (1,) * (a.ndim - 1)), a, b), y_new, y)
+                t_stop[i] = -np.inf  # a failed point stops (its later steps are discarded)
         done += chunk
+        if loc is not None and done < n_max:
+            y = loc.follow(y)
+            mb = dataclasses.replace(mb, x0=jnp.asarray(loc.origins(), jnp.float64))
     P_end = np.asarray(y.P)
     for i, (index, scn, info, op) in enumerate(live):
         if fail[i] is not None:
