@@ -125,7 +125,7 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     own rules (`transient.model.grid_layout`, `time_step`), so a batch of one point is
     on the point's own `Grid`, bit for bit; two points share the finer cell and the
     wider window and travel."""
-    from transient.batch import _point_scenario, batch_models
+    from transient.batch import GRID_BUCKET, _point_scenario, _round_up, _window_bucket, batch_models
     from transient.model import build_model
     from transient.scenario import parse_scenario
 
@@ -135,7 +135,12 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     grids = [build_model(p)[1] for p in pts]
     for p, g in zip(pts, grids):
         (m,), dts, steps, G = batch_models([p])
-        assert (float(m.dx), float(m.x0), m.n_grid, m.n_win) == (g.dx, g.x0, g.n_grid, g.n_win)
+        # the point's own grid, widened to the batch's buckets (the window's extra cells
+        # split over both ends, the cell centres kept, the grid's length rounded up)
+        extra = _window_bucket(g.n_win) - g.n_win
+        assert float(m.dx) == g.dx and m.n_win == g.n_win + extra
+        assert float(m.x0) == g.x0 - (extra // 2) * g.dx
+        assert m.n_grid == _round_up(g.n_grid + extra, GRID_BUCKET)
         assert (dts[0], steps[0]) == (g.dt_s, g.n_steps)
     models, dts, steps, G = batch_models(pts)
     m = models[0]
