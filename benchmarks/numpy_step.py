@@ -97,28 +97,35 @@ class NumpyLaw:
         return 0.5 * self.e_inf * eps**2 + 0.5 * np.sum(inv[:, None] * S**2, axis=0)
 
     def dissipation(self, dt, S0, eps0, S1, eps1):
-        """Energy dissipated over the step per cell (n,): the branches' (exact for the
-        exponential rule: closed form when dt/tau > 1/2, 4-point Gauss-Legendre on the
-        smooth S(t) otherwise; the theta rules' booked S_bar dz) plus visc r^2 dt."""
+        """Energy dissipated over the step per cell (n,): the branches' (exponential rule:
+        the sum of squares c (d + b S_inf)^2 + k S_inf^2 per branch, d = S0 - S_inf, its
+        coefficients in closed form when dt/tau > 1/2 and by 4-point Gauss-Legendre
+        otherwise, as `LayerLaw._dissipation_coefficients`; the theta rules' booked
+        S_bar dz) plus visc r^2 dt."""
         r = (eps1 - eps0) / dt
-        live = (self.e > 0)[:, None]
-        et = np.where(live, (self.e * self.tau)[:, None], 1.0)
+        live = self.e > 0
         if self.rule == "exponential":
-            tau = self.tau[:, None]
+            tau = self.tau
             x = dt / tau
-            Sinf = self.e[:, None] * tau * r[None, :]
-            d = S0 - Sinf
             a = np.exp(-x)
-            fast = Sinf**2 * dt + 2 * Sinf * d * tau * (1 - a) + d**2 * tau * 0.5 * (1 - a * a)
-            ts = _GL_X[:, None, None] * dt
-            St = S0[None] * np.exp(-ts / tau[None]) - Sinf[None] * np.expm1(-ts / tau[None])
-            slow = dt * np.sum(_GL_W[:, None, None] * St**2, axis=0)
-            D = np.where(x > 0.5, fast, slow) / et
+            A = np.exp(-_GL_X[:, None] * x[None, :])
+            W = _GL_W[:, None]
+            m1, m2 = np.sum(W * A, axis=0), np.sum(W * A * A, axis=0)
+            var = np.sum(W * (A - m1) ** 2, axis=0)
+            fast = x > 0.5
+            inv_et = np.where(live, 1.0 / np.where(live, self.e * tau, 1.0), 0.0)
+            c = (np.where(fast, tau * 0.5 * (1 - a * a), dt * m2) * inv_et)[:, None]
+            b = np.where(fast, 2.0 / (1 + a), m1 / m2)[:, None]
+            k = (np.where(fast, tau * (x - 2 * np.tanh(0.5 * x)), dt * var / m2) * inv_et)[:, None]
+            Sinf = self.e[:, None] * tau[:, None] * r[None, :]
+            D = np.sum(c * (S0 - Sinf + b * Sinf) ** 2 + k * Sinf * Sinf, axis=0)
         else:
+            lv = live[:, None]
+            et = np.where(lv, (self.e * self.tau)[:, None], 1.0)
             th = 0.5 if self.rule == "trapezoidal" else 1.0
             dz = dt * (th * S1 + (1 - th) * S0) / et
-            D = 0.5 * (S0 + S1) * dz
-        return np.sum(np.where(live, D, 0.0), axis=0) + self.visc * r * r * dt
+            D = np.sum(np.where(lv, 0.5 * (S0 + S1) * dz, 0.0), axis=0)
+        return D + self.visc * r * r * dt
 
 
 def numpy_model(model) -> SimpleNamespace:
@@ -149,12 +156,13 @@ def _masked_mean(x, mask):
 
 
 def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
-    """Polonsky-Keer CG, as `transient.core.contact.solve_normal_lcp`.
-    Returns (P (n,), gamma, iterations, error)."""
+    """Polonsky-Keer CG, as `transient.core.contact.solve_normal_lcp` (A P carried:
+    updated by linearity in an iteration that keeps the contact set, else one product).
+    Returns (P (n,), gamma, iterations, error, A P (n,))."""
     n = h.shape[0]
     Wpos = max(W, 0.0)
     if Wpos <= 0:
-        return np.zeros(n), 0.0, 0, 0.0
+        return np.zeros(n), 0.0, 0, 0.0, np.zeros(n)
     P = np.maximum(P0, 0.0)
     s0 = dx * P.sum()
     if s0 > 0:
@@ -162,20 +170,21 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
     else:
         P = np.zeros(n)
         P[np.argmin(h)] = Wpos / dx
+    AP = matvec(P)
     t = np.zeros(n)
     G_old, delta, it, err = 1.0, 0.0, 0, np.inf
     while err > tol and it < max_iter:
         S = P > 0
-        g = matvec(P) + h
+        g = AP + h
         g = g - _masked_mean(g, S)
         Gn = float(np.sum(g[S] ** 2))
         t = np.where(S, g + delta * (Gn / (G_old if G_old > 0 else 1.0)) * t, 0.0)
-        rt = matvec(t)
-        rt = rt - _masked_mean(rt, S)
+        At = matvec(t)
+        rt = At - _masked_mean(At, S)
         den = float(np.sum(rt[S] * t[S]))
         alpha = float(np.sum(g[S] * t[S])) / den if den > 0 else 0.0
-        Pn = np.where(S, P - alpha * t, 0.0)
-        np.maximum(Pn, 0.0, out=Pn)
+        Pa = np.where(S, P - alpha * t, 0.0)
+        Pn = np.maximum(Pa, 0.0)
         collapsed = not bool(np.any(Pn > 0))  # all clipped: the Jacobi-scaled steepest step
         if collapsed:
             Pn = np.maximum(np.where(S, P - g / diag, 0.0), 0.0)
@@ -183,13 +192,16 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
         any_ol = bool(overlap.any()) or collapsed
         stp = alpha if alpha > 0 else 1.0 / diag
         Pn[overlap] -= stp * g[overlap]
+        APn = matvec(Pn) if np.any(Pn != Pa) else AP - alpha * At
         s = dx * Pn.sum()
-        Pn *= Wpos / (s if s > 0 else 1.0)
+        scale = Wpos / (s if s > 0 else 1.0)
+        Pn *= scale
+        APn *= scale
         err = dx * np.sum(np.abs(Pn - P)) / Wpos
-        P, G_old, delta, it = Pn, Gn, (0.0 if any_ol else 1.0), it + 1
+        P, AP, G_old, delta, it = Pn, APn, Gn, (0.0 if any_ol else 1.0), it + 1
     S = P > 0
-    gamma = _masked_mean(matvec(P) + h, S)
-    return P, gamma, it, err
+    gamma = _masked_mean(AP + h, S)
+    return P, gamma, it, err, AP
 
 
 def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter):
@@ -335,7 +347,7 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     h = 0.5 * (xw - xc1) ** 2 + ln.offset(dt, y.Sn[:, sl_], en0)
     An = lambda p: G @ p + cn * p
     t_n = time.perf_counter()
-    P1, gam, it_n, err_n = solve_normal_lcp(An, G[0, 0] + cn, h, W1, dx, shift(P0), m.tol, m.max_iter)
+    P1, gam, it_n, err_n, AP1 = solve_normal_lcp(An, G[0, 0] + cn, h, W1, dx, shift(P0), m.tol, m.max_iter)
     t_n = time.perf_counter() - t_n
 
     # tangential_solve: S = c dt - A_t q + r
@@ -360,7 +372,9 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
         q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, shift(q0), c_dt, None,
                                                      0.0, m.tol, m.max_iter)
     t_t = time.perf_counter() - t_t
-    S = c_dt + r - At(q1)
+    Gq1 = G @ q1
+    S = c_dt + r - (Gq1 + ct * q1)
+    GP1 = AP1 - cn * P1  # the solver's (G + c_n I) P1
 
     # advance_layer: every cell, p = 0 outside the window
     Pf, qf = np.zeros_like(y.P), np.zeros_like(y.q)
@@ -381,8 +395,8 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     Dt = ls.dissipation(dt, y.St, y.et, St1, et1)
     Un0, Un1 = ln.stored(y.Sn, y.en), ln.stored(Sn1, en1)
     Ut0, Ut1 = ls.stored(y.St, y.et), ls.stored(St1, et1)
-    stored = 0.5 * dx * (P1 @ (G @ P1) + q1 @ (G @ q1)) + dx * np.sum(Un1 + Ut1)
-    gap1 = G @ P1 + f1 + en1w - gamma1
+    stored = 0.5 * dx * (P1 @ GP1 + q1 @ Gq1) + dx * np.sum(Un1 + Ut1)
+    gap1 = GP1 + f1 + en1w - gamma1
     gap0 = G @ P0 + f0 + en0 - gamma0
     layer_disc = dx * np.sum(0.5 * (y.P + Pf) * (en1 - y.en) - (Un1 - Un0) - Dn
                              + 0.5 * (y.q + qf) * (et1 - y.et) - (Ut1 - Ut0) - Dt)

@@ -160,29 +160,47 @@ class LayerLaw(eqx.Module):
         inv = jnp.where(live, 1.0 / jnp.where(live, self.e, 1.0), 0.0)
         return 0.5 * self.e_inf * eps**2 + 0.5 * jnp.sum(inv[:, None] * S**2, axis=0)
 
+    def _dissipation_coefficients(self, dt):
+        """(c, b, k) (nb, 1) of the exponential rule's branch dissipation per cell as a
+        sum of squares, D_i = c (d + b S_inf)^2 + k S_inf^2 >= 0 (module docstring):
+        over the step S(t) = d A(t) + S_inf with A = e^{-t/tau}, S_inf = e tau r and
+        d = S^n - S_inf, so that D_i = (1/(e tau)) int_0^dt S^2 dt
+        = (dt/(e tau)) [m2 d^2 + 2 m1 d S_inf + S_inf^2], m_j = mean of A^j over the step.
+        Fast branch (dt/tau > 1/2): the exact means, dt m1 = tau (1 - a), dt m2 =
+        tau (1 - a^2)/2 (a = e^{-dt/tau}), i.e. c = tau (1 - a^2)/2, b = 2/(1 + a),
+        k = tau (x - 2 tanh(x/2)), x = dt/tau. Slow branch: 4-point Gauss-Legendre on
+        the smooth A(t) (m_j = sum w_k A_k^j), k = dt sum w_k (A_k - m1)^2/m2.
+        Per-branch constants (the exponentials once per step, not per cell); inert
+        branches (e = 0) get zeros."""
+        live = self.e > 0
+        tau = self.tau
+        x = dt / tau
+        a = jnp.exp(-x)
+        A = jnp.exp(-jnp.asarray(_GL_X)[:, None] * x[None, :])          # (4, nb)
+        W = jnp.asarray(_GL_W)[:, None]
+        m1, m2 = jnp.sum(W * A, axis=0), jnp.sum(W * A * A, axis=0)
+        var = jnp.sum(W * (A - m1) ** 2, axis=0)
+        fast = x > 0.5
+        c = jnp.where(fast, tau * 0.5 * (1 - a * a), dt * m2)
+        b = jnp.where(fast, 2.0 / (1 + a), m1 / m2)
+        k = jnp.where(fast, tau * (x - 2 * jnp.tanh(0.5 * x)), dt * var / m2)
+        inv_et = jnp.where(live, 1.0 / jnp.where(live, self.e * tau, 1.0), 0.0)
+        return (c * inv_et)[:, None], b[:, None], (k * inv_et)[:, None]
+
     def dissipation(self, dt, S0, eps0, S1, eps1):
         """Energy dissipated over the step per cell (n,) (module docstring)."""
         r = (eps1 - eps0) / dt
-        live = (self.e > 0)[:, None]
-        et = jnp.where(live, (self.e * self.tau)[:, None], 1.0)  # branch viscosity e tau
         if self.rule == "exponential":
-            tau = self.tau[:, None]
-            x = dt / tau
-            Sinf = self.e[:, None] * tau * r[None, :]
-            d = S0 - Sinf
-            # fast branch: the closed form (no cancellation: |S_inf| <= 2 e |r| dt)
-            a = jnp.exp(-x)
-            fast = (Sinf**2 * dt + 2 * Sinf * d * tau * (1 - a) + d**2 * tau * 0.5 * (1 - a * a))
-            # slow branch: Gauss-Legendre on the smooth S(t) = S0 e^{-t/tau} + e r t phi(t/tau)
-            ts = jnp.asarray(_GL_X)[:, None, None] * dt
-            St = (S0[None] * jnp.exp(-ts / tau[None]) - Sinf[None] * jnp.expm1(-ts / tau[None]))
-            slow = dt * jnp.sum(jnp.asarray(_GL_W)[:, None, None] * St**2, axis=0)
-            D = jnp.where(x > 0.5, fast, slow) / et
+            c, b, k = self._dissipation_coefficients(dt)
+            Sinf = self.e[:, None] * self.tau[:, None] * r[None, :]
+            D = jnp.sum(c * (S0 - Sinf + b * Sinf) ** 2 + k * Sinf * Sinf, axis=0)
         else:
+            live = (self.e > 0)[:, None]
+            et = jnp.where(live, (self.e * self.tau)[:, None], 1.0)  # branch viscosity e tau
             th = 0.5 if self.rule == "trapezoidal" else 1.0
             dz = dt * (th * S1 + (1 - th) * S0) / et
-            D = 0.5 * (S0 + S1) * dz
-        return jnp.sum(jnp.where(live, D, 0.0), axis=0) + self.visc * r * r * dt
+            D = jnp.sum(jnp.where(live, 0.5 * (S0 + S1) * dz, 0.0), axis=0)
+        return D + self.visc * r * r * dt
 
 
 # --- numpy helpers (no tracing): grid sizing and warnings --------------------------

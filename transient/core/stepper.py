@@ -318,6 +318,14 @@ def _interval(mask, value, xw, dx, ell):
     return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
 
 
+def _sums(rows):
+    """The sums of equal-length vectors, (k,), as one product with ones (as
+    `transient.core.contact._sums`: on the CPU each reduction is several operations,
+    and at these sizes their number, not their length, is the step's cost)."""
+    a = jnp.stack(rows)
+    return a @ jnp.ones(a.shape[1], a.dtype)
+
+
 def _table(t, tt, vv):
     """Piecewise-linear control table vv(tt) at time t, constant outside (small tables:
     cheaper to compile than jnp.interp)."""
@@ -451,8 +459,9 @@ def advance_layer(model: Model, w: Window, dt, y: State, P1, q1) -> LayerUpdate:
 
 
 def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, nres, P1, q1,
-                      Atq1, S, dB, c_dt, h):
-    """Sub-step 5: the step's energy terms (module docstring): (increments of
+                      GP1, Gq1, GP0, S, dB, c_dt):
+    """Sub-step 5: the step's energy terms (module docstring), given the products
+    G P1, G q1, G P0 (n_win,) that the step has already formed: (increments of
     ENERGY_NAMES (5,), stored energy, gamma1)."""
     dx = model.dx
     cpl = model.beta if model.coupled else 0.0
@@ -463,31 +472,35 @@ def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, n
     f0 = 0.5 * (w.xw - y.xc) ** 2
     gamma0 = jnp.where(jnp.isnan(y.gamma), jnp.min(f0 + w.en0), y.gamma)
     gamma1 = jnp.where(w.W1 > 0, nres.gamma, jnp.min(f1 + en1w))
-    ext = (0.5 * (w.W0 + w.W1) * (gamma1 - gamma0) - dx * jnp.sum(Pb * (f1 - f0))
-           + c_dt * dx * jnp.sum(qb))
-    if not model.coupled:  # decoupled: the dropped normal displacement's defect
-        ext = ext - model.beta * dx * jnp.sum(qb * dB)
     # the layer, every cell: branch dissipation and stored energy (transient.core.layer)
     Dn = model.normal.dissipation(dt, y.Sn, y.en, lay.Sn, lay.en)
     Dt = model.shear.dissipation(dt, y.St, y.et, lay.St, lay.et)
     Un0, Un1 = model.normal.stored(y.Sn, y.en), model.normal.stored(lay.Sn, lay.en)
     Ut0, Ut1 = model.shear.stored(y.St, y.et), model.shear.stored(lay.St, lay.et)
-    d_n, d_t = dx * jnp.sum(Dn), dx * jnp.sum(Dt)
-    d_f = dx * jnp.sum(q1 * S)
-    stored = 0.5 * dx * (P1 @ (model.G @ P1) + q1 @ (model.G @ q1)) + dx * jnp.sum(Un1 + Ut1)
-    if model.coupled:  # the reciprocal cross term (Betti): beta q.B P
-        stored = stored + cpl * dx * q1 @ beta_operator(P1, dx)
+    Pbf = 0.5 * (y.P + lay.Pf)
+    qbf = 0.5 * (y.q + lay.qf)
     # the scheme's exact balance: ext = d(stored) + d_n + d_t + d_f + disc, with
     # disc = -dx sum dq S/2 - dx sum P_bar dgap (friction booked with q^{n+1}; the
     # complementarity gaps at the contact edges) + the layer's own: its work
     # int P d(eps) (trapezoid) less its stored energy and booked dissipation
-    gap1 = model.G @ P1 + f1 + en1w - cpl * beta_operator(q1, dx) - gamma1
-    gap0 = model.G @ P0 + f0 + w.en0 - cpl * beta_operator(q0, dx) - gamma0
-    Pbf = 0.5 * (y.P + lay.Pf)
-    qbf = 0.5 * (y.q + lay.qf)
-    layer_disc = dx * jnp.sum(Pbf * (lay.en - y.en) - (Un1 - Un0) - Dn
-                              + qbf * (lay.et - y.et) - (Ut1 - Ut0) - Dt)
-    disc = -0.5 * dx * jnp.sum((q1 - q0) * S) - dx * jnp.sum(Pb * (gap1 - gap0)) + layer_disc
+    gap1 = GP1 + f1 + en1w - cpl * beta_operator(q1, dx) - gamma1
+    gap0 = GP0 + f0 + w.en0 - cpl * beta_operator(q0, dx) - gamma0
+    # every sum over cells at once (one product with ones per grid: the step's cost is
+    # the number of operations more than their size)
+    grid = _sums([Dn, Dt, Un1 + Ut1, Pbf * (lay.en - y.en) - (Un1 - Un0) - Dn
+                  + qbf * (lay.et - y.et) - (Ut1 - Ut0) - Dt])
+    win = _sums([Pb * (f1 - f0), qb, qb * dB, q1 * S, (q1 - q0) * S, Pb * (gap1 - gap0),
+                 P1 * GP1, q1 * Gq1])
+    ext = 0.5 * (w.W0 + w.W1) * (gamma1 - gamma0) - dx * win[0] + c_dt * dx * win[1]
+    if not model.coupled:  # decoupled: the dropped normal displacement's defect
+        ext = ext - model.beta * dx * win[2]
+    d_n, d_t = dx * grid[0], dx * grid[1]
+    d_f = dx * win[3]
+    stored = 0.5 * dx * (win[6] + win[7]) + dx * grid[2]
+    if model.coupled:  # the reciprocal cross term (Betti): beta q.B P
+        stored = stored + cpl * dx * q1 @ beta_operator(P1, dx)
+    layer_disc = dx * grid[3]
+    disc = -0.5 * dx * win[4] - dx * win[5] + layer_disc
     return jnp.stack([ext, d_n, d_t, d_f, disc]), stored, gamma1
 
 
@@ -534,6 +547,7 @@ def step(model: Model, t0, t1, y: State) -> State:
     w = place_window(model, t0, t1, y)
     shift = lambda a: _shift(a, (w.xc1 - y.xc) / model.dx)
     Gq0 = model.G @ w.q0  # the explicit part of the slip, the same in every sweep
+    GP0 = model.G @ w.P0  # the energy terms' old gap
     c_prev = y.diag.c
 
     def solve_pair(q_est, P_warm, q_warm, c_warm):
@@ -554,11 +568,12 @@ def step(model: Model, t0, t1, y: State) -> State:
     nres, tres, r, dB, bound, h = out
     P1, q1, c_dt = nres.P, tres.q, tres.c
     ct = model.shear.compliance(dt)
-    Atq1 = model.G @ q1 + ct * q1
-    S = c_dt + r - Atq1
+    Gq1 = model.G @ q1
+    S = c_dt + r - (Gq1 + ct * q1)
+    GP1 = nres.AP - model.normal.compliance(dt) * P1  # the solver's (G + c_n I) P1
 
     lay = advance_layer(model, w, dt, y, P1, q1)
-    dE, stored, gamma1 = energy_increments(model, w, dt, y, lay, nres, P1, q1, Atq1, S, dB, c_dt, h)
+    dE, stored, gamma1 = energy_increments(model, w, dt, y, lay, nres, P1, q1, GP1, Gq1, GP0, S, dB, c_dt)
     en1w = jax.lax.dynamic_slice(lay.en, (w.i0c,), (model.n_win,))
     diag = diagnostics(model, w, t1, dt, nres, tres, P1, q1, en1w, c_dt, bound, gamma1, stored)
     return State(zn=model.normal.viscous_displacement(lay.en, lay.Pf),
