@@ -34,6 +34,9 @@ ap.add_argument("--chunk", type=int, default=25)
 ap.add_argument("--repeat", type=int, default=5)
 ap.add_argument("--window-contact-widths", type=float, default=None,
                 help="override numerics.window_contact_widths (default: the scenario's)")
+ap.add_argument("--baseline", metavar="REF", default=None,
+                help="also time the step of git revision REF (its transient/core, extracted to a "
+                     "temporary package), diffrax and scan drivers, interleaved with this tree's")
 ap.add_argument("--cache", action="store_true",
                 help="keep the package's persistent compilation cache on (default: off, so that "
                      "the compile times are cold ones)")
@@ -51,6 +54,18 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import numpy_step  # noqa: E402
+if args.baseline:  # the baseline's transient/core as the package `baseline_core` (same Model fields)
+    import subprocess  # noqa: E402
+    import tarfile  # noqa: E402
+    import tempfile  # noqa: E402
+    _tmp = tempfile.mkdtemp(prefix="bench-baseline-")
+    _tar = subprocess.run(["git", "-C", ROOT, "archive", args.baseline, "transient/core"],
+                          check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=__import__("io").BytesIO(_tar)) as tf:
+        tf.extractall(_tmp)
+    os.rename(os.path.join(_tmp, "transient", "core"), os.path.join(_tmp, "baseline_core"))
+    sys.path.insert(0, _tmp)
+    import baseline_core.stepper as base_stp  # noqa: E402
 import transient.core.stepper as stp  # noqa: E402
 from transient.core.contact import NormalResult, TangentialResult  # noqa: E402
 from transient.model import build_model  # noqa: E402
@@ -147,11 +162,30 @@ def scan_call(fn):
 
 # --- per-step timings ----------------------------------------------------------------
 # the drivers alternate within each repeat, so that the shared machine's load hits both alike
-runs = {"diffrax": [], "scan": []}
-calls = {"diffrax": dfx_call, "scan": scan_call(scan_chunk)}
+calls = {"diffrax": (dfx_call, y0), "scan": (scan_call(scan_chunk), y0)}
+if args.baseline:
+    base_scan = make_scan(base_stp.step)
+    y0_base = base_stp.initial_state(model)
+
+    def base_dfx_call(y, done):
+        ye, series, _fields = base_stp.run_chunk(model, y, jnp.asarray(done * dt), jnp.asarray(dt),
+                                                 jnp.asarray(n_steps * dt), K, K)
+        return ye, series["diag"][:K]
+
+    def base_scan_call(y, done):
+        r = base_scan(model, y, jnp.asarray(done * dt), jnp.asarray(dt), K)
+        return r[0], r[1][1]
+
+    tc = time.perf_counter()
+    block(base_dfx_call(y0_base, 0))
+    block(base_scan_call(y0_base, 0))
+    print(f"baseline {args.baseline}: both drivers compiled in {time.perf_counter() - tc:.2f} s")
+    calls.update({f"diffrax@{args.baseline}": (base_dfx_call, y0_base),
+                  f"scan@{args.baseline}": (base_scan_call, y0_base)})
+runs = {name: [] for name in calls}
 for _ in range(args.repeat):
-    for name, call in calls.items():
-        runs[name].append(run_chunked(call, y0, n_steps, K))
+    for name, (call, y_start) in calls.items():
+        runs[name].append(run_chunked(call, y_start, n_steps, K))
 res = {}
 for name, reps in runs.items():
     per = np.concatenate([r[0] for r in reps]) / K
@@ -202,7 +236,7 @@ def no_tangential(matvec, diag_, r, bound, dx, q0, *, c=None, T=None, c0=0.0, to
 
 
 def no_normal(matvec, diag_, h, W, dx, P0, *, tol=0, max_iter=0):
-    return NormalResult(P0, jnp.asarray(0.0), jnp.array(0), jnp.array(0.0), jnp.array(True))
+    return NormalResult(P0, jnp.asarray(0.0), jnp.array(0), jnp.array(0.0), jnp.array(True), matvec(P0))
 
 
 # the stubbed variants run from the state at the middle of the run (rolling, in contact)
@@ -240,11 +274,22 @@ for label, over in (("as shipped (fields every 1 ms, 500-step chunks)", {}),
 d, s_, n_ = res["diffrax"], res["scan"], np_per
 print(f"\nper-step time, median over {args.repeat} x {n_steps // K} chunks of {K} steps "
       f"({n_contact} cells in contact, n_win = {disc.n_win})")
-print(f"{'driver':<10} {'compile [s]':>12} {'steps':>6} {'ms/step':>9} {'run (no compile) [s]':>21} {'/ diffrax':>10}")
-for name, comp, per, tot in (("diffrax", t_lower + t_comp, d["per"], d["total"]),
-                             ("scan", t_lower_s + t_comp_s, s_["per"], s_["total"]),
-                             ("numpy", 0.0, n_, np_total)):
-    print(f"{name:<10} {comp:>12.2f} {n_steps:>6d} {1e3 * per:>9.3f} {tot:>21.2f} {per / d['per']:>10.2f}")
+print(f"{'driver':<18} {'compile [s]':>12} {'steps':>6} {'ms/step':>9} {'run (no compile) [s]':>21} {'/ diffrax':>10}")
+rows = [("diffrax", t_lower + t_comp, d["per"], d["total"]),
+        ("scan", t_lower_s + t_comp_s, s_["per"], s_["total"]),
+        ("numpy", 0.0, n_, np_total)]
+if args.baseline:
+    rows += [(name, float("nan"), res[name]["per"], res[name]["total"]) for name in res if "@" in name]
+for name, comp, per, tot in rows:
+    print(f"{name:<18} {comp:>12.2f} {n_steps:>6d} {1e3 * per:>9.3f} {tot:>21.2f} {per / d['per']:>10.2f}")
+if args.baseline:
+    for name in ("diffrax", "scan"):
+        b = res[f"{name}@{args.baseline}"]
+        dP = max(float(np.max(np.abs(np.asarray(e1.P) - np.asarray(e0.P))) / max(float(np.max(np.asarray(e0.P))), 1e-300))
+                 for e0, e1 in zip(b["ends"], res[name]["ends"]))
+        it_diff = int(np.sum(b["diag"][:, _D["iterations_normal"]] != res[name]["diag"][:, _D["iterations_normal"]]))
+        print(f"{name} vs {args.baseline}: ms/step ratio {res[name]['per'] / b['per']:.2f}; max |dP|/max P over the "
+              f"chunk ends {dP:.1e}; steps with another normal iteration count {it_diff}")
 print(f"diffrax chunks that took other than {K} steps (must be 0 with StepTo): "
       f"{n_extra} of {len(dfx_steps)}")
 print(f"numpy vs JAX scan: max |P_numpy - P_jax| / max P over the chunk ends = {dev:.2e}; "
