@@ -189,7 +189,7 @@ for _ in range(args.repeat):
 res = {}
 for name, reps in runs.items():
     per = np.concatenate([r[0] for r in reps]) / K
-    res[name] = dict(per=float(np.median(per)),
+    res[name] = dict(per=float(np.median(per)), fastest=float(np.min(per)),
                      total=float(np.median([r[0].sum() + np.median(r[0]) for r in reps])),
                      ends=reps[0][1], diag=reps[0][2])
 dfx_steps = dfx_steps[:len(dfx_steps) // args.repeat]
@@ -255,6 +255,7 @@ for _ in range(10 * args.repeat):                          # round robin over th
         tc = time.perf_counter()
         block(call(y_mid, n_steps // 2))
         variant[label].append((time.perf_counter() - tc) / K)
+variant_fast = {label: float(np.min(v)) for label, v in variant.items()}
 variant = {label: float(np.median(v)) for label, v in variant.items()}
 stp.solve_normal_lcp, stp.solve_tangential_box = orig
 
@@ -274,21 +275,25 @@ for label, over in (("as shipped (fields every 1 ms, 500-step chunks)", {}),
 d, s_, n_ = res["diffrax"], res["scan"], np_per
 print(f"\nper-step time, median over {args.repeat} x {n_steps // K} chunks of {K} steps "
       f"({n_contact} cells in contact, n_win = {disc.n_win})")
-print(f"{'driver':<18} {'compile [s]':>12} {'steps':>6} {'ms/step':>9} {'run (no compile) [s]':>21} {'/ diffrax':>10}")
-rows = [("diffrax", t_lower + t_comp, d["per"], d["total"]),
-        ("scan", t_lower_s + t_comp_s, s_["per"], s_["total"]),
-        ("numpy", 0.0, n_, np_total)]
+print(f"{'driver':<18} {'compile [s]':>12} {'steps':>6} {'ms/step':>9} {'fastest':>8} {'run (no compile) [s]':>21} {'/ diffrax':>10}")
+rows = [("diffrax", t_lower + t_comp, d["per"], d["fastest"], d["total"]),
+        ("scan", t_lower_s + t_comp_s, s_["per"], s_["fastest"], s_["total"]),
+        ("numpy", 0.0, n_, float(np.min(chunk_np)) / K, np_total)]
 if args.baseline:
-    rows += [(name, float("nan"), res[name]["per"], res[name]["total"]) for name in res if "@" in name]
-for name, comp, per, tot in rows:
-    print(f"{name:<18} {comp:>12.2f} {n_steps:>6d} {1e3 * per:>9.3f} {tot:>21.2f} {per / d['per']:>10.2f}")
+    rows += [(name, float("nan"), res[name]["per"], res[name]["fastest"], res[name]["total"])
+             for name in res if "@" in name]
+for name, comp, per, fastest, tot in rows:
+    print(f"{name:<18} {comp:>12.2f} {n_steps:>6d} {1e3 * per:>9.3f} {1e3 * fastest:>8.3f} {tot:>21.2f} "
+          f"{per / d['per']:>10.2f}")
+print("(fastest: the fastest chunk's ms/step, the best estimate of an unloaded machine's when it is shared)")
 if args.baseline:
     for name in ("diffrax", "scan"):
         b = res[f"{name}@{args.baseline}"]
         dP = max(float(np.max(np.abs(np.asarray(e1.P) - np.asarray(e0.P))) / max(float(np.max(np.asarray(e0.P))), 1e-300))
                  for e0, e1 in zip(b["ends"], res[name]["ends"]))
         it_diff = int(np.sum(b["diag"][:, _D["iterations_normal"]] != res[name]["diag"][:, _D["iterations_normal"]]))
-        print(f"{name} vs {args.baseline}: ms/step ratio {res[name]['per'] / b['per']:.2f}; max |dP|/max P over the "
+        print(f"{name} vs {args.baseline}: ms/step ratio {res[name]['per'] / b['per']:.2f} (median), "
+              f"{res[name]['fastest'] / b['fastest']:.2f} (fastest); max |dP|/max P over the "
               f"chunk ends {dP:.1e}; steps with another normal iteration count {it_diff}")
 print(f"diffrax chunks that took other than {K} steps (must be 0 with StepTo): "
       f"{n_extra} of {len(dfx_steps)}")
@@ -299,10 +304,13 @@ print("numpy per-step parts (median ms): normal solve {:.3f}, tangential solve {
 
 print(f"\nwhere the JAX step's time goes (scan, {K} steps from the mid-run state, median ms/step)")
 full, not_, nos = variant["full step"], variant["no tangential solve"], variant["no solves"]
-print(f"  normal solve      {1e3 * (not_ - nos):8.3f}")
-print(f"  tangential solve  {1e3 * (full - not_):8.3f}")
-print(f"  rest of the step  {1e3 * nos:8.3f}")
-print(f"  full step         {1e3 * full:8.3f}")
+fv = variant_fast
+fast_full, fast_not, fast_nos = fv["full step"], fv["no tangential solve"], fv["no solves"]
+print(f"  {'':18s} {'median':>8s} {'fastest':>8s}")
+print(f"  normal solve       {1e3 * (not_ - nos):8.3f} {1e3 * (fast_not - fast_nos):8.3f}")
+print(f"  tangential solve   {1e3 * (full - not_):8.3f} {1e3 * (fast_full - fast_not):8.3f}")
+print(f"  rest of the step   {1e3 * nos:8.3f} {1e3 * fast_nos:8.3f}")
+print(f"  full step          {1e3 * full:8.3f} {1e3 * fast_full:8.3f}")
 
 print("\nend to end, simulate() in this process (includes build and compile) [s]")
 print(f"{'setting':<46} {'total':>7} {'1st chunk':>9} {'steps':>6} {'chunks':>7} {'rows':>6}")

@@ -156,8 +156,7 @@ def _masked_mean(x, mask):
 
 
 def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
-    """Polonsky-Keer CG, as `transient.core.contact.solve_normal_lcp` (A P carried:
-    updated by linearity in an iteration that keeps the contact set, else one product).
+    """Polonsky-Keer CG, as `transient.core.contact.solve_normal_lcp`.
     Returns (P (n,), gamma, iterations, error, A P (n,))."""
     n = h.shape[0]
     Wpos = max(W, 0.0)
@@ -170,21 +169,20 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
     else:
         P = np.zeros(n)
         P[np.argmin(h)] = Wpos / dx
-    AP = matvec(P)
     t = np.zeros(n)
     G_old, delta, it, err = 1.0, 0.0, 0, np.inf
     while err > tol and it < max_iter:
         S = P > 0
-        g = AP + h
+        g = matvec(P) + h
         g = g - _masked_mean(g, S)
         Gn = float(np.sum(g[S] ** 2))
         t = np.where(S, g + delta * (Gn / (G_old if G_old > 0 else 1.0)) * t, 0.0)
-        At = matvec(t)
-        rt = At - _masked_mean(At, S)
+        rt = matvec(t)
+        rt = rt - _masked_mean(rt, S)
         den = float(np.sum(rt[S] * t[S]))
         alpha = float(np.sum(g[S] * t[S])) / den if den > 0 else 0.0
-        Pa = np.where(S, P - alpha * t, 0.0)
-        Pn = np.maximum(Pa, 0.0)
+        Pn = np.where(S, P - alpha * t, 0.0)
+        np.maximum(Pn, 0.0, out=Pn)
         collapsed = not bool(np.any(Pn > 0))  # all clipped: the Jacobi-scaled steepest step
         if collapsed:
             Pn = np.maximum(np.where(S, P - g / diag, 0.0), 0.0)
@@ -192,14 +190,12 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
         any_ol = bool(overlap.any()) or collapsed
         stp = alpha if alpha > 0 else 1.0 / diag
         Pn[overlap] -= stp * g[overlap]
-        APn = matvec(Pn) if np.any(Pn != Pa) else AP - alpha * At
         s = dx * Pn.sum()
-        scale = Wpos / (s if s > 0 else 1.0)
-        Pn *= scale
-        APn *= scale
+        Pn *= Wpos / (s if s > 0 else 1.0)
         err = dx * np.sum(np.abs(Pn - P)) / Wpos
-        P, AP, G_old, delta, it = Pn, APn, Gn, (0.0 if any_ol else 1.0), it + 1
+        P, G_old, delta, it = Pn, Gn, (0.0 if any_ol else 1.0), it + 1
     S = P > 0
+    AP = matvec(P)
     gamma = _masked_mean(AP + h, S)
     return P, gamma, it, err, AP
 

@@ -65,14 +65,6 @@ class TangentialResult(NamedTuple):
     converged: jax.Array
 
 
-def _sums(rows):
-    """The sums of equal-length vectors, (k,), as one product with ones: on the CPU
-    each reduction is several operations, and at these sizes their number, not their
-    length, is the iteration's cost."""
-    a = jnp.stack(rows)
-    return a @ jnp.ones(a.shape[1], a.dtype)
-
-
 def _masked_mean(x, mask):
     m = jnp.sum(mask, dtype=x.dtype)
     return jnp.where(m > 0, jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(m, 1), 0.0)
@@ -84,12 +76,6 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     matvec: P (n,) -> A P (n,); diag: A's (constant) diagonal; h (n,); W: load (scaled, = dx sum P); dx: cell width;
     P0 (n,): warm start (any; made feasible here). Returns `NormalResult`.
     W <= 0 returns P = 0.
-
-    The gap's A P is carried from iteration to iteration: an iteration that keeps
-    the contact set (no cell clipped out, none re-admitted: P_new = s (P - alpha t),
-    s the rescaling to the load) updates it by linearity, A P_new = s (A P - alpha A t),
-    so that it costs one product (A t) instead of two; any other iteration, and the
-    start, take the full product.
     """
     n = h.shape[0]
     Wpos = jnp.maximum(W, 0.0)
@@ -100,21 +86,22 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     deepest = jnp.zeros(n).at[jnp.argmin(h)].set(1.0 / dx)
     P0 = jnp.where(s0 > 0, P0 * (Wpos / jnp.where(s0 > 0, s0, 1.0)), deepest * Wpos)
 
+    def gap_of(P, S):
+        g = matvec(P) + h
+        gbar = _masked_mean(g, S)
+        return g - gbar, gbar
+
     def body(state):
-        P, AP, t, G_old, delta, it, _ = state
+        P, t, G_old, delta, it, _ = state
         S = P > 0
-        g = AP + h
-        m, sg = _sums([S.astype(g.dtype), jnp.where(S, g, 0.0)])   # the masked mean of g
-        g = g - jnp.where(m > 0, sg / jnp.maximum(m, 1), 0.0)
+        g, _ = gap_of(P, S)
         Gn = jnp.sum(jnp.where(S, g * g, 0.0))
         t = jnp.where(S, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
-        At = matvec(t)
-        sAt, num = _sums([jnp.where(S, At, 0.0), jnp.where(S, g * t, 0.0)])
-        rt = At - jnp.where(m > 0, sAt / jnp.maximum(m, 1), 0.0)
+        rt = matvec(t)
+        rt = rt - _masked_mean(rt, S)
         den = jnp.sum(jnp.where(S, rt * t, 0.0))
-        alpha = jnp.where(den > 0, num / jnp.where(den > 0, den, 1.0), 0.0)
-        Pa = jnp.where(S, P - alpha * t, 0.0)     # = P - alpha t (both vanish off S)
-        Pn = jnp.maximum(Pa, 0.0)
+        alpha = jnp.where(den > 0, jnp.sum(jnp.where(S, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
+        Pn = jnp.maximum(jnp.where(S, P - alpha * t, 0.0), 0.0)
         # a conjugate step that clips every cell to zero (seen with a stiff, nearly
         # diagonal A) would "converge" on P = 0: take the Jacobi-scaled steepest step
         # instead (it keeps the sum over the contact set, so it cannot collapse) and
@@ -122,30 +109,25 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         collapsed = ~jnp.any(Pn > 0)
         Pn = jnp.where(collapsed, jnp.maximum(jnp.where(S, P - g / diag, 0.0), 0.0), Pn)
         overlap = (Pn == 0.0) & (g < 0.0)
+        any_ol = jnp.any(overlap)
         step = jnp.where(alpha > 0, alpha, 1.0 / diag)
         Pn = jnp.where(overlap, Pn - step * g, Pn)
-        n_ol, n_changed, sP = _sums([overlap.astype(Pn.dtype), (Pn != Pa).astype(Pn.dtype), Pn])
-        any_ol = n_ol > 0
-        # A Pn: by linearity A P - alpha A t when no cell was clipped or re-admitted
-        # (the contact set kept: the late iterations), else one product
-        APn = jax.lax.cond(n_changed > 0, matvec, lambda _: AP - alpha * At, Pn)
-        s = dx * sP
-        scale = Wpos / jnp.where(s > 0, s, 1.0)
-        Pn, APn = Pn * scale, APn * scale
+        s = dx * jnp.sum(Pn)
+        Pn = Pn * (Wpos / jnp.where(s > 0, s, 1.0))
         err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
-        return Pn, APn, t, Gn, jnp.where(any_ol | collapsed, 0.0, 1.0), it + 1, err
+        return Pn, t, Gn, jnp.where(any_ol | collapsed, 0.0, 1.0), it + 1, err
 
     def cond(state):
         *_, it, err = state
         return (err > tol) & (it < max_iter)
 
-    init = (P0, matvec(P0), jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0), jnp.array(jnp.inf))
-    init = jax.lax.cond(Wpos > 0, lambda s: s, lambda s: s[:6] + (jnp.array(0.0),), init)
-    P, AP, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
+    init = (P0, jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0), jnp.array(jnp.inf))
+    init = jax.lax.cond(Wpos > 0, lambda s: s, lambda s: s[:5] + (jnp.array(0.0),), init)
+    P, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
     P = jnp.where(Wpos > 0, P, 0.0)
-    AP = jnp.where(Wpos > 0, AP, 0.0)
     S = P > 0
-    gamma = _masked_mean(AP + h, S)
+    AP = matvec(P)
+    gamma = _masked_mean(AP + h, S)   # the gap's mean on the contact (as gap_of)
     return NormalResult(P, gamma, it, err, err <= tol, AP)
 
 
