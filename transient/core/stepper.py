@@ -318,14 +318,6 @@ def _interval(mask, value, xw, dx, ell):
     return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
 
 
-def _sums(rows):
-    """The sums of equal-length vectors, (k,), as one product with ones (as
-    `transient.core.contact._sums`: on the CPU each reduction is several operations,
-    and at these sizes their number, not their length, is the step's cost)."""
-    a = jnp.stack(rows)
-    return a @ jnp.ones(a.shape[1], a.dtype)
-
-
 def _table(t, tt, vv):
     """Piecewise-linear control table vv(tt) at time t, constant outside (small tables:
     cheaper to compile than jnp.interp)."""
@@ -485,12 +477,10 @@ def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, n
     # int P d(eps) (trapezoid) less its stored energy and booked dissipation
     gap1 = GP1 + f1 + en1w - cpl * beta_operator(q1, dx) - gamma1
     gap0 = GP0 + f0 + w.en0 - cpl * beta_operator(q0, dx) - gamma0
-    # every sum over cells at once (one product with ones per grid: the step's cost is
-    # the number of operations more than their size)
-    grid = _sums([Dn, Dt, Un1 + Ut1, Pbf * (lay.en - y.en) - (Un1 - Un0) - Dn
-                  + qbf * (lay.et - y.et) - (Ut1 - Ut0) - Dt])
-    win = _sums([Pb * (f1 - f0), qb, qb * dB, q1 * S, (q1 - q0) * S, Pb * (gap1 - gap0),
-                 P1 * GP1, q1 * Gq1])
+    grid = [jnp.sum(v) for v in (Dn, Dt, Un1 + Ut1, Pbf * (lay.en - y.en) - (Un1 - Un0) - Dn
+                                 + qbf * (lay.et - y.et) - (Ut1 - Ut0) - Dt)]
+    win = [jnp.sum(v) for v in (Pb * (f1 - f0), qb, qb * dB, q1 * S, (q1 - q0) * S,
+                                Pb * (gap1 - gap0))] + [P1 @ GP1, q1 @ Gq1]
     ext = 0.5 * (w.W0 + w.W1) * (gamma1 - gamma0) - dx * win[0] + c_dt * dx * win[1]
     if not model.coupled:  # decoupled: the dropped normal displacement's defect
         ext = ext - model.beta * dx * win[2]
