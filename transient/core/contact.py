@@ -42,13 +42,16 @@ __all__ = ["NormalResult", "TangentialResult", "solve_normal_lcp", "solve_tangen
 
 class NormalResult(NamedTuple):
     """P (n,): scaled pressure; gamma: approach multiplier (scaled by R);
-    iterations: int; error: last relative change dx sum|dP|/W; converged: bool."""
+    iterations: int; error: last relative change dx sum|dP|/W; converged: bool;
+    AP (n,): the operator applied to the returned P (the caller's energy terms reuse
+    it: one product fewer)."""
 
     P: jax.Array
     gamma: jax.Array
     iterations: jax.Array
     error: jax.Array
     converged: jax.Array
+    AP: jax.Array = None
 
 
 class TangentialResult(NamedTuple):
@@ -123,8 +126,9 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     P, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
     P = jnp.where(Wpos > 0, P, 0.0)
     S = P > 0
-    _, gamma = gap_of(P, S)
-    return NormalResult(P, gamma, it, err, err <= tol)
+    AP = matvec(P)
+    gamma = _masked_mean(AP + h, S)   # the gap's mean on the contact (as gap_of)
+    return NormalResult(P, gamma, it, err, err <= tol, AP)
 
 
 def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0.0,
