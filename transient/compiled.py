@@ -1,20 +1,32 @@
 """A disk cache of exported chunk programs: a second run of the same size class
-neither re-traces diffrax nor re-lowers the step.
+neither imports diffrax nor re-traces or re-lowers the step.
 
 `run_chunk_cached(model, y0, t0, dt, t_stop, n_steps, field_every)` has the signature
-and the results of `transient.core.stepper.run_chunk`. It flattens the arguments'
-pytree ``(model, y0, t0, dt, t_stop)``: the array leaves become the inputs of a
-function of flat arrays, exported once per key with
-``jax.export.export(jax.jit(...))`` and serialised to ``<compilation cache>/exported/``
-(the folder `transient.configure_jax` gives JAX's persistent compilation cache), with
-the output treedef pickled alongside. The key holds everything that defines the
-program and is not an input array: the input treedef (the static fields of `Model`
-and the layer laws, the structure of the state, whatever it is), the non-array leaves,
-the arrays' shapes and dtypes, n_steps and field_every, the package version and a
-digest of its sources, the jax, jaxlib, diffrax and equinox versions, the x64 flag,
-``EQX_ON_ERROR`` and the backend. On a hit the program is deserialised and called
-(``Exported.call``): nothing of diffrax is traced, and the compilation of the
-(identical) StableHLO module hits JAX's persistent cache.
+and the results of `transient.core.integrate.run_chunk`. It runs
+`transient.core.integrate.chunk` (the snapshot cadence traced) on shapes rounded up to
+buckets (`bucket`: at most 25 % more, so that scenarios of one size class share one
+program, issue 11 item 1): the chunk's step count (the steps past the chunk's end are
+no-ops: its stop time is passed as the chunk's end), the number of field snapshots
+(the extra ones are dropped) and the control tables (padded in front, before t = 0,
+with their first value: the same segment and weights for every t >= 0). The grid's
+bucket is `transient.model.build_model`'s (a longer grid of virgin layer beyond the
+travel). The results equal the unpadded `run_chunk`'s bit for bit
+(tests/test_compiled.py).
+
+It flattens the arguments' pytree ``(model, y0, t0, dt, t_stop, snap_every)``: the
+array leaves become the inputs of a function of flat arrays, exported once per key
+with ``jax.export.export(jax.jit(...))`` and serialised to ``<compilation
+cache>/exported/`` (the folder `transient.configure_jax` gives JAX's persistent
+compilation cache), with the output treedef pickled alongside. The key holds
+everything that defines the program and is not an input array: the input treedef (the
+static fields of `Model` and the layer laws, the structure of the state, whatever it
+is), the non-array leaves, the arrays' shapes and dtypes, the bucketed step and
+snapshot counts, the package version and a digest of its sources, the jax, jaxlib,
+diffrax and equinox versions (from the installed packages' metadata: a hit imports
+neither library), the x64 flag, ``EQX_ON_ERROR`` and the backend. On a hit the program
+is deserialised and called (``Exported.call``): nothing of diffrax is imported or
+traced, and the compilation of the (identical) StableHLO module hits JAX's persistent
+cache.
 
 The program is generic over the pytree structure of the state (no field list here):
 the input treedef is part of the key, the output treedef is stored with the program.
@@ -29,6 +41,7 @@ cache (another value names its folder); so does a switched-off compilation cache
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import logging
 import os
@@ -37,15 +50,50 @@ import pickle
 import jax
 import numpy as np
 
-from .core.stepper import run_chunk
-
-__all__ = ["run_chunk_cached", "cache_folder", "STATS"]
+__all__ = ["run_chunk_cached", "cache_folder", "bucket", "STATS"]
 
 _LOG = logging.getLogger(__name__)
 STATS = {"hit": 0, "miss": 0, "memory": 0, "fallback": 0}
 _PROGRAMS: dict = {}   # key -> (jitted call of the exported program, out treedef)
 _WARNED: list = []
-FORMAT = 1             # bump when the file layout changes
+FORMAT = 2             # bump when the file layout changes
+
+
+def bucket(n: int) -> int:
+    """n rounded up to a shape bucket: n itself up to 4, else the smallest m 2^k >= n
+    with m in 4..7 (4, 5, 6, 7, 8, 10, 12, 14, 16, 20, ...: at most 25 % more)."""
+    n = int(n)
+    if n <= 4:
+        return max(n, 0)
+    k = (n - 1).bit_length() - 3   # 2^(k+2) < n <= 2^(k+3)
+    m = -(-n // (1 << k))          # ceil(n / 2^k), in 5..8
+    return m << k
+
+
+def _run_chunk(*args):
+    """The plain jit path (imports diffrax: only on a miss or a fallback)."""
+    from .core.integrate import run_chunk
+
+    return run_chunk(*args)
+
+
+def _versions() -> str:
+    """The libraries' versions from their metadata (importing diffrax and equinox
+    would cost about 1 s)."""
+    if not _VERSIONS:
+        from importlib.metadata import PackageNotFoundError, version
+
+        parts = []
+        for name in ("jax", "jaxlib", "diffrax", "equinox"):
+            try:
+                parts.append(f"{name}={version(name)}")
+            except PackageNotFoundError:
+                parts.append(f"{name}=?")
+        _VERSIONS.append(" ".join(parts))
+    return _VERSIONS[0]
+
+
+_VERSIONS: list = []
 
 
 def cache_folder() -> str | None:
@@ -86,22 +134,16 @@ def _source_digest() -> str:
     return _SOURCE[0]
 
 
-def _key(treedef, leaves, n_steps: int, field_every: int) -> str:
+def _key(treedef, leaves, n_steps: int, n_snap: int) -> str:
     """Hex digest of everything that defines the compiled chunk (module docstring)."""
     from . import __version__
 
-    import jaxlib
-
-    import diffrax
-    import equinox
-
     parts = [f"format={FORMAT}", f"viscoroll={__version__}", f"source={_source_digest()}",
-             f"jax={jax.__version__}", f"jaxlib={jaxlib.__version__}",
-             f"diffrax={diffrax.__version__}", f"equinox={equinox.__version__}",
+             f"jax={jax.__version__}", _versions(),
              f"x64={bool(jax.config.jax_enable_x64)}",
              f"eqx_on_error={os.environ.get('EQX_ON_ERROR', '')}",
              f"backend={jax.default_backend()}", f"n_steps={int(n_steps)}",
-             f"field_every={int(field_every)}", f"tree={treedef}"]
+             f"n_snap={int(n_snap)}", f"tree={treedef}"]
     for x in leaves:
         if _is_array(x):
             parts.append(f"a{tuple(np.shape(x))}{np.dtype(x.dtype)}"
@@ -117,16 +159,18 @@ def _split(leaves):
     return pos, [leaves[i] for i in pos]
 
 
-def _export(treedef, leaves, pos, arrays, n_steps, field_every):
+def _export(treedef, leaves, pos, arrays, n_steps, n_snap):
     """Export the chunk as a function of the flat array leaves; (Exported, out treedef)."""
+    from .core.integrate import chunk
+
     out_tree = []
 
     def flat_chunk(*arrs):
         full = list(leaves)
         for i, a in zip(pos, arrs):
             full[i] = a
-        model, y0, t0, dt, t_stop = jax.tree_util.tree_unflatten(treedef, full)
-        out = run_chunk(model, y0, t0, dt, t_stop, n_steps, field_every)
+        model, y0, t0, dt, t_stop, snap_every = jax.tree_util.tree_unflatten(treedef, full)
+        out = chunk(model, y0, t0, dt, t_stop, snap_every, n_steps, n_snap)
         flat, tree = jax.tree_util.tree_flatten(out)
         out_tree.append(tree)
         return flat
@@ -166,10 +210,10 @@ def _fallback(why: str, exc: BaseException, then: str = "using the plain jit pat
         _LOG.warning("exported-program cache: %s (%s: %s); %s", why, type(exc).__name__, exc, then)
 
 
-def _program(folder, treedef, leaves, pos, arrays, n_steps, field_every):
+def _program(folder, treedef, leaves, pos, arrays, n_steps, n_snap):
     """The jitted call of the exported program and its out treedef, from memory,
     disk, or a fresh export (written to disk)."""
-    key = _key(treedef, leaves, n_steps, field_every)
+    key = _key(treedef, leaves, n_steps, n_snap)
     if key in _PROGRAMS:
         STATS["memory"] += 1
         return _PROGRAMS[key]
@@ -183,7 +227,7 @@ def _program(folder, treedef, leaves, pos, arrays, n_steps, field_every):
             _fallback(f"cannot read {path}", exc, "exporting it again")
             exp = None
     if exp is None:
-        exp, out_tree = _export(treedef, leaves, pos, arrays, n_steps, field_every)
+        exp, out_tree = _export(treedef, leaves, pos, arrays, n_steps, n_snap)
         STATS["miss"] += 1
         try:
             _save(path, exp, out_tree)
@@ -194,18 +238,46 @@ def _program(folder, treedef, leaves, pos, arrays, n_steps, field_every):
     return prog
 
 
+def _pad_tables(model, k: int):
+    """The model with its control tables padded to k points in front: times t_0 - j
+    (j = k - n .. 1, seconds; t = 0 is never before t_0) holding the first values.
+    For every t >= t_0 the piecewise-linear table (`transient.core.stepper._table`)
+    then picks the same segment with the same weight: the same floats."""
+    t = np.asarray(model.t_tab, np.float64)
+    p = k - t.shape[0]
+    if p <= 0:
+        return model
+    front = lambda a: np.concatenate([np.full(p, np.asarray(a)[0]), np.asarray(a)])
+    return dataclasses.replace(
+        model, t_tab=np.concatenate([t[0] - np.arange(p, 0, -1, dtype=np.float64), t]),
+        W_tab=front(model.W_tab), V_tab=front(model.V_tab), Tc_tab=front(model.Tc_tab))
+
+
 def run_chunk_cached(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
-    """`transient.core.stepper.run_chunk` through the exported-program cache (module
-    docstring); the plain `run_chunk` when the cache is off or anything fails."""
+    """`transient.core.integrate.run_chunk` through the exported-program cache and the
+    shape buckets (module docstring); the plain `run_chunk` when the cache is off or
+    anything fails. The results are host (numpy) arrays of `run_chunk`'s shapes, but
+    for y_end (as the program gives it)."""
     folder = cache_folder()
     if folder is None:
-        return run_chunk(model, y0, t0, dt, t_stop, n_steps, field_every)
+        return _run_chunk(model, y0, t0, dt, t_stop, n_steps, field_every)
     try:
-        leaves, treedef = jax.tree_util.tree_flatten((model, y0, t0, dt, t_stop))
+        n_snap = n_steps // field_every
+        nb_steps, nb_snap = bucket(n_steps), bucket(n_snap)
+        f8 = np.float64
+        t0, dt = np.asarray(t0, f8), np.asarray(dt, f8)
+        # the padded steps past this chunk's end are no-ops (ContactStep: t1 > t_stop)
+        t_end = np.minimum(np.asarray(t_stop, f8), t0 + dt * n_steps)
+        args = (_pad_tables(model, max(8, bucket(np.shape(model.t_tab)[0]))), y0, t0, dt,
+                t_end, np.asarray(field_every, np.int32))
+        leaves, treedef = jax.tree_util.tree_flatten(args)
         pos, arrays = _split(leaves)
-        call, out_tree = _program(folder, treedef, leaves, pos, arrays, n_steps, field_every)
+        call, out_tree = _program(folder, treedef, leaves, pos, arrays, nb_steps, nb_snap)
         out = call(*arrays)
-        return jax.tree_util.tree_unflatten(out_tree, list(out))
+        y_end, series, fields = jax.tree_util.tree_unflatten(out_tree, list(out))
+        series = jax.tree_util.tree_map(lambda a: np.asarray(a)[:n_steps], series)
+        fields = jax.tree_util.tree_map(lambda a: np.asarray(a)[:n_snap], fields)
+        return y_end, series, fields
     except Exception as exc:
         _fallback("export or call failed", exc)
-        return run_chunk(model, y0, t0, dt, t_stop, n_steps, field_every)
+        return _run_chunk(model, y0, t0, dt, t_stop, n_steps, field_every)

@@ -15,12 +15,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import jax.numpy as jnp
 import numpy as np
 
 from steady.params import Problem
 from steady import reference as ref
 
+from .compiled import bucket
 from .core.kernels import default_reference_length, log_kernel_matrix
 from .core.layer import LayerLaw, creep_compliance, instantaneous_compliance
 from .core.model import Model
@@ -142,7 +142,8 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     The cell width follows from `numerics.cells_per_contact` over the estimated
     contact width at the peak load (the creep of one passage at the peak speed
     included); the window from the largest estimated contact (creep over the time
-    at rest included); the time step from `cells_per_step` at the peak speed, or
+    at rest included); the grid from the travel and margins, its cell count rounded
+    up to a shape bucket (`transient.compiled.bucket`); the time step from `cells_per_step` at the peak speed, or
     `dt_s`. ``elastic=False`` switches off the bodies' elasticity (G = 0: rigid
     bodies on the layer, the setting of paper eq. 2.5; a reference mode, not a
     scenario key). Returns the model and a `Discretisation` summary.
@@ -177,6 +178,9 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
     margin = numerics.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
     x0 = lo / R - margin
     n_grid = int(math.ceil((hi / R + margin - x0) / dx)) + 1
+    # rounded up to a shape bucket (virgin layer beyond the travel: the same results),
+    # so that another load or travel of the same size class finds its compiled chunk
+    n_grid = bucket(n_grid)
     ell = (numerics.reference_length_m / R if numerics.reference_length_m is not None
            else default_reference_length(n_win * dx))
     G = log_kernel_matrix(n_win, dx, ell) if elastic else np.zeros((n_win, n_win))
@@ -187,13 +191,14 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Dis
         Tc = np.asarray(scenario.slip_velocity_m_per_s, float) / R
     laws = problem.scaled_layer() or (None, None)
     model = Model(
-        G=jnp.asarray(G),
-        t_tab=jnp.asarray(t - t[0]), W_tab=jnp.asarray(Wt), V_tab=jnp.asarray(Vt / R),
-        Tc_tab=jnp.asarray(Tc), coupled=numerics.coupling == "coupled",
+        # host (numpy) arrays: every eager JAX operation would cost a compilation
+        G=np.asarray(G, np.float64),
+        t_tab=t - t[0], W_tab=Wt, V_tab=Vt / R,
+        Tc_tab=np.asarray(Tc, np.float64), coupled=numerics.coupling == "coupled",
         normal=LayerLaw.from_scaled(laws[0], numerics.dashpot_rule),
         shear=LayerLaw.from_scaled(laws[1], numerics.dashpot_rule),
         # scalars as arrays: one compiled step serves every parameter set of a shape
-        **{k: jnp.asarray(v, dtype=jnp.float64) for k, v in dict(
+        **{k: np.asarray(v, dtype=np.float64) for k, v in dict(
             dx=dx, x0=x0, beta=problem.beta, mu=problem.friction_coefficient).items()},
         n_grid=n_grid, n_win=n_win, force_control=force_control,
         tol=float(numerics.tolerance), max_iter=int(numerics.max_iterations),

@@ -13,7 +13,6 @@ import time as _time
 from dataclasses import dataclass, field
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from .model import Discretisation, Model, build_model
@@ -121,7 +120,7 @@ def _state_to_numpy(y: State) -> dict:
 
 
 def _state_from_numpy(d: dict) -> State:
-    return State(*(Diagnostics.from_vector(d[k]) if k == "diag" else jnp.asarray(d[k])
+    return State(*(Diagnostics.from_vector(d[k]) if k == "diag" else np.asarray(d[k])
                    for k in STATE_KEYS))
 
 
@@ -217,8 +216,8 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
     bar = _Progress(n_total, progress)
     wall0 = _time.perf_counter()
     compile_s = 0.0
-    f8 = jnp.float64
-    t_stop = jnp.asarray(n_total * dt, f8)
+    f8 = np.float64  # host scalars and arrays in: no eager JAX operation (each compiles)
+    t_stop = np.asarray(n_total * dt, f8)
     if not keep and writer is None:
         raise ValueError("keep=False needs a writer (the results would be lost)")
     if done == 0:
@@ -227,8 +226,8 @@ def simulate(scenario: Scenario, *, writer=None, progress: bool = False, elastic
         k = min(chunk, n_total - done)
         t0, t1 = done * dt, (done + k) * dt
         tc = _time.perf_counter()
-        y_new, raw, rawf = run_chunk_cached(model, y, jnp.asarray(t0, f8), jnp.asarray(dt, f8), t_stop,
-                                     chunk, snap_every)
+        y_new, raw, rawf = run_chunk_cached(model, y, np.asarray(t0, f8), np.asarray(dt, f8), t_stop,
+                                            chunk, snap_every)
         raw = jax.tree_util.tree_map(lambda v: np.asarray(v)[:k], raw)
         if compile_s == 0.0:
             compile_s = _time.perf_counter() - tc

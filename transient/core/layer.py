@@ -53,7 +53,8 @@ and a standard linear solid share one compiled step.
 
 from __future__ import annotations
 
-import equinox as eqx
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -70,19 +71,22 @@ _GL_W = 0.5 * np.array([0.3478548451374538, 0.6521451548625461,
                         0.6521451548625461, 0.3478548451374538])
 
 
-class LayerLaw(eqx.Module):
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True, eq=False)
+class LayerLaw:
     """One direction of the layer (module docstring), scaled units.
 
     e_inf [-], visc [s]: scalars (arrays); e (nb,) [-], tau (nb,) [s]: the branches
     (inert padding: e = 0, tau = 1); rule (static): one of RULES. All methods act
-    elementwise on cells: S (nb, n), eps (n,), P (n,).
+    elementwise on cells: S (nb, n), eps (n,), P (n,). A JAX pytree (frozen dataclass,
+    `jax.tree_util.register_dataclass`; rule a meta field).
     """
 
     e_inf: jax.Array
     e: jax.Array
     tau: jax.Array
     visc: jax.Array
-    rule: str = eqx.field(static=True, default="exponential")
+    rule: str = dataclasses.field(default="exponential", metadata=dict(static=True))
 
     @classmethod
     def from_scaled(cls, law, rule: str = "exponential", n_branches: int | None = None) -> "LayerLaw":
@@ -97,10 +101,10 @@ class LayerLaw(eqx.Module):
             raise ValueError(f"n_branches = {nb} < the law's {len(e)} branches")
         e += [0.0] * (nb - len(e))
         tau += [1.0] * (nb - len(tau))
-        f8 = jnp.float64
-        return cls(e_inf=jnp.asarray(0.0 if law is None else law.e_inf, f8),
-                   e=jnp.asarray(e, f8), tau=jnp.asarray(tau, f8),
-                   visc=jnp.asarray(0.0 if law is None else law.visc, f8), rule=rule)
+        f8 = np.float64  # host arrays: no eager JAX operation (each would compile)
+        return cls(e_inf=np.asarray(0.0 if law is None else law.e_inf, f8),
+                   e=np.asarray(e, f8), tau=np.asarray(tau, f8),
+                   visc=np.asarray(0.0 if law is None else law.visc, f8), rule=rule)
 
     @property
     def n_branches(self) -> int:

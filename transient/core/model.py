@@ -9,7 +9,8 @@ this module knows nothing of scenarios or files.
 
 from __future__ import annotations
 
-import equinox as eqx
+import dataclasses
+
 import jax
 import numpy as np
 
@@ -18,7 +19,15 @@ from .layer import LayerLaw
 __all__ = ["Model"]
 
 
-class Model(eqx.Module):
+def _static(**kw):
+    """A meta field of a `jax.tree_util.register_dataclass` pytree: part of the
+    treedef (hashed, static under jit), not a leaf."""
+    return dataclasses.field(metadata=dict(static=True), **kw)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True, eq=False)
+class Model:
     """Everything the time step needs (scaled units; see module docstring).
 
     Arrays: G (n_win, n_win) log kernel;
@@ -29,6 +38,10 @@ class Model(eqx.Module):
     arrays, the branch count a static shape, the integration rule static).
     Static: coupled (shear acts on the pressure), n_grid, n_win, force_control, tol,
     max_iter.
+
+    A JAX pytree (a frozen dataclass registered with `jax.tree_util.register_dataclass`:
+    the arrays and scalars are its leaves, the static fields its treedef);
+    `dataclasses.replace` makes a changed copy.
     """
 
     G: jax.Array
@@ -42,12 +55,12 @@ class Model(eqx.Module):
     mu: float
     normal: LayerLaw
     shear: LayerLaw
-    coupled: bool = eqx.field(static=True)
-    n_grid: int = eqx.field(static=True)
-    n_win: int = eqx.field(static=True)
-    force_control: bool = eqx.field(static=True)
-    tol: float = eqx.field(static=True)
-    max_iter: int = eqx.field(static=True)
+    coupled: bool = _static()
+    n_grid: int = _static()
+    n_win: int = _static()
+    force_control: bool = _static()
+    tol: float = _static()
+    max_iter: int = _static()
 
     @property
     def x_grid(self) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""One time step of the fixed-frame simulator, and diffrax driving it.
+"""One time step of the fixed-frame simulator (diffrax drives it: `transient.core.integrate`).
 
 Frame and units: fixed (base) frame, scaled units of `transient.core.kernels` (lengths
 over R, P = 2p/(pi E*), q = 2 tau/(pi E*)), time in seconds. The layer at every base
@@ -55,8 +55,6 @@ from __future__ import annotations
 import enum
 from typing import NamedTuple
 
-import diffrax
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -65,7 +63,7 @@ from .contact import solve_normal_lcp, solve_tangential_box
 from .kernels import beta_operator
 from .model import Model
 
-__all__ = ["State", "initial_state", "step", "ContactStep", "run_chunk", "Diagnostics", "Failure",
+__all__ = ["State", "initial_state", "step", "Diagnostics", "Failure",
            "stick_mask", "Window", "LayerUpdate", "place_window", "normal_solve", "tangential_solve",
            "advance_layer", "energy_increments", "diagnostics"]
 
@@ -149,8 +147,9 @@ class Diagnostics(NamedTuple):
 
     @classmethod
     def zeros(cls) -> "Diagnostics":
-        """The diagnostics of the initial state (no step yet): all zero."""
-        return cls(**{k: jnp.zeros((), _DIAG_DTYPES.get(k, jnp.float64)) for k in cls._fields})
+        """The diagnostics of the initial state (no step yet): all zero (numpy scalars
+        of the fields' dtypes: no JAX computation)."""
+        return cls(**{k: np.zeros((), _DIAG_DTYPES.get(k, np.float64)) for k in cls._fields})
 
     def to_vector(self) -> np.ndarray:
         """The fields as one float64 vector in field order (the checkpoint's ``diag``
@@ -172,19 +171,22 @@ class Diagnostics(NamedTuple):
         if v.shape != (len(cls._fields),):
             raise ValueError(f"checkpoint 'diag': {len(cls._fields)} values expected "
                              f"(transient.core.stepper.Diagnostics), got shape {v.shape}")
-        return cls(**{k: jnp.asarray(x, _DIAG_DTYPES.get(k, jnp.float64))
+        return cls(**{k: np.asarray(x, _DIAG_DTYPES.get(k, np.float64))
                       for k, x in zip(cls._fields, v)})
 
 
-_DIAG_DTYPES = dict(iterations_normal=jnp.int32, iterations_tangential=jnp.int32, failed=jnp.int32)
+_DIAG_DTYPES = dict(iterations_normal=np.int32, iterations_tangential=np.int32, failed=np.int32)
 
 
 def stick_mask(model: Model, P, q):
     """The stick cells of a pressure and shear (scaled, any shape): in contact and
     below the friction bound |q| < mu P by more than 1e-9 of its largest value (the
-    test of `diagnostics`)."""
-    bound = model.mu * P
-    return (P > 0) & (bound - jnp.abs(q) > 1e-9 * jnp.max(bound))
+    test of `diagnostics`). numpy arrays in, numpy out (no JAX computation: a run
+    converts its snapshots with it, and every eager JAX operation costs a compilation);
+    JAX arrays (traced or not) in, JAX out."""
+    xp = np if isinstance(P, np.ndarray) and isinstance(q, np.ndarray) else jnp
+    bound = (np.asarray(model.mu) if xp is np else model.mu) * P
+    return (P > 0) & (bound - xp.abs(q) > 1e-9 * xp.max(bound))
 
 
 class State(NamedTuple):
@@ -216,13 +218,14 @@ class State(NamedTuple):
 
 
 def initial_state(model: Model) -> State:
-    """A virgin layer, unloaded, the cylinder at x = 0."""
-    f8 = jnp.float64  # strong types: the chunk's output state must match its input
-    z = jnp.zeros(model.n_grid, f8)
-    return State(zn=z, zt=z, P=z, q=z, xc=jnp.asarray(0.0, f8), gamma=jnp.asarray(jnp.nan, f8),
-                 diag=Diagnostics.zeros(), energy=jnp.zeros(len(ENERGY_NAMES), f8),
-                 en=z, et=z, Sn=jnp.zeros((model.normal.n_branches, model.n_grid), f8),
-                 St=jnp.zeros((model.shear.n_branches, model.n_grid), f8))
+    """A virgin layer, unloaded, the cylinder at x = 0 (numpy arrays, float64: no JAX
+    computation; the chunk's output state has the same dtypes)."""
+    f8 = np.float64
+    z = np.zeros(model.n_grid, f8)
+    return State(zn=z, zt=z, P=z, q=z, xc=np.zeros((), f8), gamma=np.full((), np.nan, f8),
+                 diag=Diagnostics.zeros(), energy=np.zeros(len(ENERGY_NAMES), f8),
+                 en=z, et=z, Sn=np.zeros((model.normal.n_branches, model.n_grid), f8),
+                 St=np.zeros((model.shear.n_branches, model.n_grid), f8))
 
 
 def _edge(v, idx, direction):
@@ -567,76 +570,11 @@ def step(model: Model, t0, t1, y: State) -> State:
                  en=lay.en, et=lay.et, Sn=lay.Sn, St=lay.St)
 
 
-class ContactStep(diffrax.AbstractSolver):
-    """A diffrax solver whose step is the contact-constrained implicit step above
-    (diffrax's supported extension point for custom solvers). The ODE term is unused:
-    the layer's equations are integrated inside `step`."""
+def __getattr__(name):
+    """`ContactStep` and `run_chunk` moved to `transient.core.integrate` (the one module
+    that imports diffrax and equinox); still importable from here, on first use."""
+    if name in ("ContactStep", "run_chunk"):
+        from . import integrate
 
-    model: Model
-    term_structure = diffrax.AbstractTerm
-    interpolation_cls = diffrax.LocalLinearInterpolation
-
-    def order(self, terms):
-        return 1 if self.model.normal.rule == "backward_euler" else 2
-
-    def init(self, terms, t0, t1, y0, args):
-        return None
-
-    def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
-        # args = t_stop: steps that end after it leave the state as it is
-        live = t1 <= args + 0.5 * (t1 - t0)
-        # y0 as diffrax holds it (every leaf promoted to float64): the step's integer
-        # diagnostics are stored in it exactly, `run_chunk` types them back
-        like = lambda y: jax.tree_util.tree_map(lambda a, b: a.astype(b.dtype), y, y0)
-        y1 = jax.lax.cond(live, lambda y: like(step(self.model, t0, t1, y)), lambda y: y, y0)
-        return y1, None, dict(y0=y0, y1=y1), None, diffrax.RESULTS.successful
-
-    def func(self, terms, t0, y0, args):
-        return jax.tree_util.tree_map(jnp.zeros_like, y0)
-
-
-def _series(t, y, args):
-    return dict(t=t, xc=y.xc, diag=y.diag, energy=y.energy)
-
-
-def _fields(t, y, args):
-    return dict(P=y.P, q=y.q, zn=y.zn, zt=y.zt)
-
-
-def _failed(t, y, args, **kwargs):
-    return y.diag.failed != Failure.NONE
-
-
-@eqx.filter_jit
-def run_chunk(model: Model, y0: State, t0, dt, t_stop, n_steps: int, field_every: int):
-    """Advance n_steps steps of dt from t0 [s] with diffrax (t0, dt, t_stop: float64
-    scalars, traced; n_steps, field_every: static). The step times are given exactly
-    (`diffrax.StepTo`); steps that end after t_stop are no-ops, so that every chunk
-    of a run, the last included, has one compiled shape.
-
-    Returns (y_end, series, fields): series is a dict of per-step arrays (t, xc,
-    energy (n_steps, len(ENERGY_NAMES)), and diag: a `Diagnostics` of (n_steps,)
-    arrays; rows for steps ending after t_stop or after a failure are to be dropped
-    by the caller); fields a dict (P, q, zn, zt: (n_steps // field_every, n_grid)) at
-    every field_every-th step. A failing step stops the chunk (a diffrax Event) with
-    its `Failure` code in ``diag.failed``.
-    """
-    ts = t0 + dt * jnp.arange(n_steps + 1, dtype=jnp.float64)
-    fts = ts[field_every::field_every]  # the same floats as the step times (within [t0, t1])
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(lambda t, y, args: y),
-        ContactStep(model),
-        t0=ts[0], t1=ts[-1], dt0=None, y0=y0, args=t_stop,
-        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(steps=True, fn=_series),
-                                    diffrax.SubSaveAt(ts=fts, fn=_fields),
-                                    diffrax.SubSaveAt(t1=True)]),
-        stepsize_controller=diffrax.StepTo(ts=ts),
-        event=diffrax.Event(_failed),
-        max_steps=n_steps,
-        throw=False,
-    )
-    series, fields, final = sol.ys
-    y_end = jax.tree_util.tree_map(lambda a: a[-1], final)
-    y_end = y_end._replace(diag=y_end.diag.typed())
-    series = dict(series, diag=series["diag"].typed())  # (rows after the last step: junk)
-    return y_end, series, fields
+        return getattr(integrate, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
