@@ -1,7 +1,9 @@
 """The exported-program cache of the chunk (issue 11.1, `transient.compiled`): a run
-through the exported program equals the plain jit run bit for bit; a second process
-finds the program on disk and runs without tracing diffrax; a corrupt cache file falls
-back cleanly (re-exported, the same results)."""
+through the exported program (its shapes padded to buckets) equals the plain jit run
+bit for bit; a second process finds the program on disk and runs without importing
+diffrax or equinox; another scenario of the same size class finds the same program; a
+grid rounded up to its bucket gives the unpadded grid's results; a corrupt cache file
+falls back cleanly (re-exported, the same results)."""
 
 from __future__ import annotations
 
@@ -66,14 +68,11 @@ def test_exported_run_equals_plain_jit_bitwise(runs):
     _assert_bitwise(plain, exported)
 
 
-def test_second_process_hits_the_cache_without_tracing(runs, tmp_path):
+def test_second_process_hits_the_cache_without_diffrax(runs, tmp_path):
     plain, _, cache, _ = runs
     out = tmp_path / "second.npz"
     code = (
-        "import json, sys, numpy as np, diffrax\n"
-        "def boom(*a, **k):\n"
-        "    raise RuntimeError('diffrax traced')\n"
-        "diffrax.diffeqsolve = boom\n"
+        "import json, sys, numpy as np\n"
         "import transient\n"
         "from transient import compiled, load_scenario, simulate\n"
         f"s = load_scenario({str(SCN)!r}).with_overrides(cells_per_contact=12)\n"
@@ -82,7 +81,8 @@ def test_second_process_hits_the_cache_without_tracing(runs, tmp_path):
         "d.update({f'fields/{k}': np.asarray(v) for k, v in r.fields.items()})\n"
         "d['field_time_s'] = np.asarray(r.field_time_s)\n"
         f"np.savez({str(out)!r}, **d)\n"
-        "print(json.dumps(compiled.STATS))\n"
+        "print(json.dumps(dict(compiled.STATS, mods=[m for m in ('diffrax', 'equinox')\n"
+        "                                              if m in sys.modules])))\n"
     )
     env = dict(os.environ, VISCOROLL_EXPORT_CACHE=str(cache),
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -90,6 +90,7 @@ def test_second_process_hits_the_cache_without_tracing(runs, tmp_path):
                          text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     stats = json.loads(res.stdout.strip().splitlines()[-1])
+    assert stats.pop("mods") == [], "a cache hit imported diffrax or equinox"
     assert stats["hit"] == 1 and stats["miss"] == 0 and stats["fallback"] == 0, stats
     with np.load(out) as f:
         second = {k: f[k] for k in f.files}
@@ -122,3 +123,73 @@ def test_cache_off_uses_the_plain_path(monkeypatch):
     assert compiled.cache_folder() is None
     monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", "/some/folder")
     assert compiled.cache_folder() == "/some/folder"
+
+
+def test_bucket_rounds_up_by_at_most_a_quarter():
+    from transient.compiled import bucket
+
+    got = [bucket(n) for n in range(1, 5000)]
+    assert got[:12] == [1, 2, 3, 4, 5, 6, 7, 8, 10, 10, 12, 12]
+    for n, b in enumerate(got, start=1):
+        assert n <= b <= max(4, 1.25 * n), (n, b)
+        assert bucket(b) == b  # a bucket is its own bucket
+    assert sorted(got) == got  # monotonic
+    assert len(set(got)) < 60  # few programs for 5000 sizes
+
+
+def _scenario_text_load(w: float) -> str:
+    return SCN.read_text().replace("90623.0", repr(w))
+
+
+def test_same_size_class_finds_the_program(runs, monkeypatch):
+    """Another load (another cell width, grid and step count, in the same buckets)
+    runs the program of the fixture's scenario: no new export, no re-tracing."""
+    from transient import compiled, parse_scenario, simulate
+    from transient.compiled import bucket
+    from transient.model import build_model
+    from transient.runner import cadence
+
+    _, exported, cache, _ = runs
+    other = parse_scenario(_scenario_text_load(97000.0)).with_overrides(cells_per_contact=12)
+    (_, d0), (_, d1) = build_model(_scenario()), build_model(other)
+    c0 = cadence(_scenario().output, d0.dt_s, d0.n_steps, d0.n_grid)
+    c1 = cadence(other.output, d1.dt_s, d1.n_steps, d1.n_grid)
+    # the premise: another size, the same buckets (grid, chunk steps, snapshots)
+    assert (d0.dx_m, d0.n_steps) != (d1.dx_m, d1.n_steps) and d0.n_win == d1.n_win
+    assert d0.n_grid == d1.n_grid and bucket(c0[0]) == bucket(c1[0])
+    assert bucket(c0[0] // c0[1]) == bucket(c1[0] // c1[1])
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
+    monkeypatch.setattr(compiled, "_PROGRAMS", {})   # as in a new process: from disk
+    before = dict(compiled.STATS)
+    res = simulate(other)
+    delta = {k: compiled.STATS[k] - before[k] for k in before}
+    assert delta["miss"] == 0 and delta["fallback"] == 0 and delta["hit"] == 1, delta
+    assert len(list(cache.glob("chunk-*.jaxexport"))) == 1
+    assert res.series["time_s"].size == d1.n_steps
+    np.testing.assert_allclose(res.series["normal_load_N_per_m"][-10:], 97000.0, rtol=1e-12)
+
+
+def test_grid_bucket_changes_no_result(runs, monkeypatch):
+    """The grid rounded up to its bucket (virgin layer beyond the travel) against the
+    grid as sized: the same series and, on the common cells, the same fields, to
+    round-off (the energy's sums run over every cell: summed in another order)."""
+    import transient.model as tm
+    from transient import simulate
+
+    plain, _, _, _ = runs
+    monkeypatch.setattr(tm, "bucket", lambda n: n)
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", "off")
+    exact = _arrays(simulate(_scenario()))
+    n_exact = exact["fields/pressure_Pa"].shape[1]
+    assert n_exact < plain["fields/pressure_Pa"].shape[1]  # the premise: it was padded
+    assert sorted(exact) == sorted(plain)
+    for k, a in exact.items():
+        b = plain[k]
+        if k.startswith("fields/"):
+            assert not np.any(b[:, n_exact:]), k   # the padded cells stay virgin
+            b = b[:, :n_exact]
+        assert a.shape == b.shape, k
+        if "energy" in k or "work" in k or "dissipation" in k:
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)), err_msg=k)
+        else:
+            assert a.tobytes() == b.tobytes(), k
