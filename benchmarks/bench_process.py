@@ -1,6 +1,7 @@
 """Whole-process times and peak memory of the `viscoroll` commands: prints tables of medians.
 
     python benchmarks/bench_process.py [--repeat 5] [--skip-memory] [--ab]
+    python benchmarks/bench_process.py --runs [--baseline OTHER_CHECKOUT] [--repeat 5]
     VISCOROLL_EXPORT_CACHE=off python benchmarks/bench_process.py ...   (no exported programs)
 
 Each measurement starts a fresh Python process (`python -m transient.cli ...`, this
@@ -16,6 +17,19 @@ user waits for it. Cases (issue 11):
   run warm      the same, the cache filled by an earlier run
   run new       benchmarks/carter-R40mm.toml: another radius, the same size class, with
                 the warm cache (a new scenario: does it find the compiled program?)
+
+--runs: only `viscoroll run`, the cases below, each with wall and CPU time (user +
+system of the child: less sensitive to a loaded machine than the wall clock); with
+--baseline, the same cases of another checkout (e.g. ``git archive`` of the commit
+before a change), interleaved run by run, and the ratios:
+
+  cold          carter.toml, an empty compilation cache
+  warm          carter.toml, the cache filled by an earlier run of it
+  new R40mm     carter-R40mm.toml against a cache of carter.toml only
+  new load      carter.toml at 1.2 times the load (and the force): another cell width,
+                grid and step count (1052 -> 1026 cells, 301 -> 275 steps), same buckets
+  new travel    carter.toml with 0.95 of the travel (286 steps, 1037 cells)
+(each "new" run gets a fresh copy of the cache that carter.toml filled).
 
 Memory (unless --skip-memory): the peak resident set (getrusage of the child) and the
 file size of `viscoroll run` of a long roll (16 cells per contact width, a field
@@ -40,6 +54,10 @@ ap.add_argument("--skip-memory", action="store_true")
 ap.add_argument("--only-memory", action="store_true")
 ap.add_argument("--ab", action="store_true",
                 help="only the exported-program cache on/off, interleaved (load-robust ratios)")
+ap.add_argument("--runs", action="store_true",
+                help="only the run cases (cold, warm, new scenarios), wall and CPU time")
+ap.add_argument("--baseline", default=None,
+                help="with --runs: another checkout to time the same cases against, interleaved")
 ap.add_argument("--lengths", type=float, nargs="+", default=[0.5, 2.0],
                 help="rolling times [s] of the memory runs")
 args = ap.parse_args()
@@ -48,14 +66,25 @@ ENV = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH
 CLI = [sys.executable, "-m", "transient.cli"]
 
 
-def timed(cmd, env=None):
-    """Wall time [s] of one process; raises on a non-zero exit."""
+def timed(cmd, env=None, cwd=ROOT):
+    """Wall time [s] of one process (run in cwd: `python -m` puts it first on the path);
+    raises on a non-zero exit."""
     t0 = time.perf_counter()
-    out = subprocess.run(cmd, cwd=ROOT, env=env or ENV, capture_output=True, text=True)
+    out = subprocess.run(cmd, cwd=cwd, env=env or ENV, capture_output=True, text=True)
     el = time.perf_counter() - t0
     if out.returncode != 0:
         raise RuntimeError(f"{cmd}: exit {out.returncode}: {out.stderr[-2000:]}")
     return el
+
+
+def timed_cpu(cmd, env=None, cwd=ROOT):
+    """(wall [s], CPU time user + system [s]) of one process; raises on a non-zero exit."""
+    import resource
+
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    el = timed(cmd, env, cwd)
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return el, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def peak_rss(cmd, env=None):
@@ -86,6 +115,64 @@ steady = [*CLI, "steady", "--K", "0", "--C", "0", "--W", "1e-3", "--mu", "0.3",
 run = lambda scn: [*CLI, "run", scn, "--out", out_h5, "--overwrite", "--quiet"]
 
 rows = {}
+
+
+def _variant(load: float = 1.0, travel: float = 1.0) -> str:
+    """carter.toml at `load` times its load and force and `travel` times its duration
+    (and field interval), written to the temporary folder."""
+    text = open(carter).read()
+    t_end = "0.001346113923840103"
+    text = (text.replace("90623.0", repr(90623.0 * load))
+            .replace("13593.449999999999", repr(13593.449999999999 * load))
+            .replace(t_end, repr(float(t_end) * travel)))
+    path = os.path.join(tmp, f"carter-w{load:g}-t{travel:g}.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+if args.runs:
+    import shutil
+
+    checkouts = {"this": ROOT} if args.baseline is None else {
+        "baseline": os.path.abspath(args.baseline), "this": ROOT}
+    envs = {k: dict(os.environ, PYTHONPATH=r + os.pathsep + os.environ.get("PYTHONPATH", ""))
+            for k, r in checkouts.items()}
+    cases = {"new R40mm": carter2, "new load": _variant(load=1.2),
+             "new travel": _variant(travel=0.95)}
+    names = ["cold", "warm", *cases]
+    res = {(c, k): [] for c in names for k in checkouts}
+    runk = lambda scn: [sys.executable, "-m", "transient.cli", "run", scn, "--out", out_h5,
+                        "--overwrite", "--quiet"]
+    for k in checkouts:  # a cache of carter.toml only, per checkout
+        filled = os.path.join(tmp, f"filled-{k}")
+        timed(runk(carter), dict(envs[k], VISCOROLL_JAX_CACHE=filled), checkouts[k])
+    for i in range(args.repeat):
+        for c in names:
+            for k, root in checkouts.items():
+                cache = os.path.join(tmp, f"c-{k}-{c.replace(' ', '_')}-{i}")
+                if c != "cold":
+                    shutil.copytree(os.path.join(tmp, f"filled-{k}"), cache)
+                env = dict(envs[k], VISCOROLL_JAX_CACHE=cache)
+                res[(c, k)].append(timed_cpu(runk(cases.get(c, carter)), env, root))
+                if c != "cold":
+                    shutil.rmtree(cache, ignore_errors=True)
+    print(f"viscoroll run, whole process, medians of {args.repeat} [s]: wall (CPU = user + "
+          f"system); {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at the end"
+          + ("" if args.baseline is None else f"; baseline {args.baseline}, interleaved"))
+    cols = list(checkouts)
+    head = " | ".join(f"{k} wall | {k} CPU" for k in cols)
+    ratio = " | this/baseline wall | this/baseline CPU" if args.baseline else ""
+    print(f"| case | {head}{ratio} |")
+    print("|---" * (1 + 2 * len(cols) + (2 if args.baseline else 0)) + "|")
+    for c in names:
+        w = {k: median([x[0] for x in res[(c, k)]]) for k in cols}
+        u = {k: median([x[1] for x in res[(c, k)]]) for k in cols}
+        line = " | ".join(f"{w[k]:.2f} | {u[k]:.2f}" for k in cols)
+        if args.baseline:
+            line += f" | {w['this'] / w['baseline']:.2f} | {u['this'] / u['baseline']:.2f}"
+        print(f"| {c} | {line} |")
+    sys.exit(0)
 if args.ab:  # warm and new-scenario runs with the export cache off and on, alternating
     ab = {}
     for mode in ("off", "on"):
