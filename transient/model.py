@@ -32,13 +32,18 @@ __all__ = ["Model", "Discretisation", "build_model", "estimate_half_width"]
 def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> float:
     """Half-width (b + a)/(2R) = D of the steady rolling contact at the peak load and
     speed, from `steady.solve_normal` (it sizes the grid so that `cells_per_contact`
-    means what it says); the Hertz/Winkler estimate at rest or if the solve fails.
+    means what it says); the Hertz/Winkler estimate at rest or if the solve fails;
+    Hertz's exact half-width without a layer.
     A general law (not the paper's Maxwell element): the static contact with the
     creep compliance J over the passage time 2 D R/V (a fixed point, a few sweeps
     from the instantaneous compliance; an estimate for sizing); at rest, a solid's
     equilibrium contact (compliance 1/e_inf), a fluid's instantaneous one."""
     from steady import solve_normal
 
+    if problem.layer is None and elastic:
+        # bare half-planes: the steady contact is Hertz's at every speed (docs/model.md
+        # 5.1; steady.solve_normal gives it to 1e-9 at 0.15 s of factorisations)
+        return ref.hertz_half_width(W)
     if not problem.is_maxwell:
         n = problem.scaled_layer()[0]
         D = estimate_half_width(problem, W)
