@@ -69,10 +69,21 @@ def test_exported_run_equals_plain_jit_bitwise(runs):
 
 
 def test_second_process_hits_the_cache_without_diffrax(runs, tmp_path):
+    """A new process runs the program from disk: diffrax and equinox are not even
+    imported, nothing but the program is compiled, the results are the same bits."""
     plain, _, cache, _ = runs
     out = tmp_path / "second.npz"
     code = (
-        "import json, sys, numpy as np\n"
+        "import json, logging, sys, numpy as np\n"
+        "import jax\n"
+        "compiles = []\n"
+        "class Log(logging.Handler):\n"
+        "    def emit(self, rec):\n"
+        "        m = rec.getMessage()\n"
+        "        if m.startswith('Compiling '):\n"
+        "            compiles.append(m.split()[1])\n"
+        "logging.getLogger('jax').addHandler(Log())\n"
+        "jax.config.update('jax_log_compiles', True)\n"
         "import transient\n"
         "from transient import compiled, load_scenario, simulate\n"
         f"s = load_scenario({str(SCN)!r}).with_overrides(cells_per_contact=12)\n"
@@ -81,8 +92,8 @@ def test_second_process_hits_the_cache_without_diffrax(runs, tmp_path):
         "d.update({f'fields/{k}': np.asarray(v) for k, v in r.fields.items()})\n"
         "d['field_time_s'] = np.asarray(r.field_time_s)\n"
         f"np.savez({str(out)!r}, **d)\n"
-        "print(json.dumps(dict(compiled.STATS, mods=[m for m in ('diffrax', 'equinox')\n"
-        "                                              if m in sys.modules])))\n"
+        "print(json.dumps(dict(compiled.STATS, compiles=compiles,\n"
+        "                      mods=[m for m in ('diffrax', 'equinox') if m in sys.modules])))\n"
     )
     env = dict(os.environ, VISCOROLL_EXPORT_CACHE=str(cache),
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -91,6 +102,9 @@ def test_second_process_hits_the_cache_without_diffrax(runs, tmp_path):
     assert res.returncode == 0, res.stderr[-3000:]
     stats = json.loads(res.stdout.strip().splitlines()[-1])
     assert stats.pop("mods") == [], "a cache hit imported diffrax or equinox"
+    # the chunk program is the one thing compiled (from JAX's persistent cache when it
+    # holds it): no eager JAX operation (a small compile each) anywhere in the run
+    assert stats.pop("compiles") == ["jit(call)"]
     assert stats["hit"] == 1 and stats["miss"] == 0 and stats["fallback"] == 0, stats
     with np.load(out) as f:
         second = {k: f[k] for k in f.files}
