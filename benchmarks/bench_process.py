@@ -58,6 +58,11 @@ ap.add_argument("--runs", action="store_true",
                 help="only the run cases (cold, warm, new scenarios), wall and CPU time")
 ap.add_argument("--baseline", default=None,
                 help="with --runs: another checkout to time the same cases against, interleaved")
+ap.add_argument("--cases", default="cold,warm,new R40mm,new load,new travel",
+                help="with --runs: the cases to time, comma-separated")
+ap.add_argument("--with-exit", action="store_true",
+                help="with --runs: also this checkout through a console that ends with "
+                     "os._exit after flushing (no interpreter teardown)")
 ap.add_argument("--lengths", type=float, nargs="+", default=[0.5, 2.0],
                 help="rolling times [s] of the memory runs")
 args = ap.parse_args()
@@ -136,17 +141,24 @@ if args.runs:
 
     checkouts = {"this": ROOT} if args.baseline is None else {
         "baseline": os.path.abspath(args.baseline), "this": ROOT}
+    if args.with_exit:
+        checkouts["exit"] = ROOT
     envs = {k: dict(os.environ, PYTHONPATH=r + os.pathsep + os.environ.get("PYTHONPATH", ""))
             for k, r in checkouts.items()}
+    # "exit": `main`, flush, os._exit (the interpreter's teardown skipped: JAX's and
+    # XLA's objects, the garbage collector's last pass)
+    EXIT = ("import os, sys; from transient.cli import main; s = main(sys.argv[1:]); "
+            "sys.stdout.flush(); sys.stderr.flush(); os._exit(s)")
     cases = {"new R40mm": carter2, "new load": _variant(load=1.2),
              "new travel": _variant(travel=0.95)}
-    names = ["cold", "warm", *cases]
+    names = [c for c in args.cases.split(",") if c]
     res = {(c, k): [] for c in names for k in checkouts}
-    runk = lambda scn: [sys.executable, "-m", "transient.cli", "run", scn, "--out", out_h5,
-                        "--overwrite", "--quiet"]
+    runk = lambda scn, k="this": [sys.executable, *(["-c", EXIT] if k == "exit" else
+                                                    ["-m", "transient.cli"]),
+                                  "run", scn, "--out", out_h5, "--overwrite", "--quiet"]
     for k in checkouts:  # a cache of carter.toml only, per checkout
         filled = os.path.join(tmp, f"filled-{k}")
-        timed(runk(carter), dict(envs[k], VISCOROLL_JAX_CACHE=filled), checkouts[k])
+        timed(runk(carter, k), dict(envs[k], VISCOROLL_JAX_CACHE=filled), checkouts[k])
     for i in range(args.repeat):
         for c in names:
             for k, root in checkouts.items():
@@ -154,7 +166,9 @@ if args.runs:
                 if c != "cold":
                     shutil.copytree(os.path.join(tmp, f"filled-{k}"), cache)
                 env = dict(envs[k], VISCOROLL_JAX_CACHE=cache)
-                res[(c, k)].append(timed_cpu(runk(cases.get(c, carter)), env, root))
+                res[(c, k)].append(timed_cpu(runk(cases.get(c, carter), k), env, root))
+                print(f"# {i} {c} {k}: wall {res[(c, k)][-1][0]:.2f} s, CPU "
+                      f"{res[(c, k)][-1][1]:.2f} s", file=sys.stderr, flush=True)
                 if c != "cold":
                     shutil.rmtree(cache, ignore_errors=True)
     print(f"viscoroll run, whole process, medians of {args.repeat} [s]: wall (CPU = user + "
