@@ -126,7 +126,7 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     on the point's own `Grid`, bit for bit; two points share the finer cell and the
     wider window and travel."""
     from transient.batch import GRID_BUCKET, _point_scenario, _round_up, _window_bucket, batch_models
-    from transient.model import build_model
+    from transient.model import build_model, grid_layout
     from transient.scenario import parse_scenario
 
     scn = parse_scenario(LAYER.format(mu=0.3))
@@ -140,7 +140,10 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
         extra = _window_bucket(g.n_win) - g.n_win
         assert float(m.dx) == g.dx and m.n_win == g.n_win + extra
         assert float(m.x0) == g.x0 - (extra // 2) * g.dx
-        assert m.n_grid == _round_up(g.n_grid + extra, GRID_BUCKET)
+        # (build_model's own grid is rounded to the run's shape bucket instead)
+        raw = grid_layout(p.numerics, g.a_est, g.a_max,
+                          np.asarray(p.position_range_m, float) / g.radius_m)[3]
+        assert g.n_grid >= raw and m.n_grid == _round_up(raw + extra, GRID_BUCKET)
         assert (dts[0], steps[0]) == (g.dt_s, g.n_steps)
     models, dts, steps, G = batch_models(pts)
     m = models[0]

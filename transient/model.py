@@ -18,12 +18,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import jax.numpy as jnp
 import numpy as np
 
 from steady.params import Problem
 from steady import reference as ref
 
+from .compiled import bucket
 from .core.kernels import default_reference_length, log_kernel_matrix
 from .core.layer import LayerLaw, creep_compliance, instantaneous_compliance
 from .core.model import Model
@@ -36,13 +36,18 @@ __all__ = ["Model", "Grid", "Discretisation", "build_model", "estimate_half_widt
 def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> float:
     """Half-width (b + a)/(2R) = D of the steady rolling contact at the peak load and
     speed, from `steady.solve_normal` (it sizes the grid so that `cells_per_contact`
-    means what it says); the Hertz/Winkler estimate at rest or if the solve fails.
+    means what it says); the Hertz/Winkler estimate at rest or if the solve fails;
+    Hertz's exact half-width without a layer.
     A general law (not the paper's Maxwell element): the static contact with the
     creep compliance J over the passage time 2 D R/V (a fixed point, a few sweeps
     from the instantaneous compliance; an estimate for sizing); at rest, a solid's
     equilibrium contact (compliance 1/e_inf), a fluid's instantaneous one."""
     from steady import solve_normal
 
+    if problem.layer is None and elastic:
+        # bare half-planes: the steady contact is Hertz's at every speed (docs/model.md
+        # 5.1; steady.solve_normal gives it to 1e-9 at 0.15 s of factorisations)
+        return ref.hertz_half_width(W)
     if not problem.is_maxwell:
         n = problem.scaled_layer()[0]
         D = estimate_half_width(problem, W)
@@ -238,7 +243,8 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Gri
     The cell width follows from `numerics.cells_per_contact` over the estimated
     contact width at the peak load (the creep of one passage at the peak speed
     included); the window from the largest estimated contact (creep over the time
-    at rest included); the time step from `cells_per_step` at the peak speed, or
+    at rest included); the grid from the travel and margins, its cell count rounded
+    up to a shape bucket (`transient.compiled.bucket`); the time step from `cells_per_step` at the peak speed, or
     `dt_s`. ``elastic=False`` switches off the bodies' elasticity (G = 0: rigid
     bodies on the layer, the setting of paper eq. 2.5; a reference mode, not a
     scenario key). Returns the model and its `Grid` (the model's dx, x0, n_grid,
@@ -261,6 +267,10 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Gri
     dx, n_win, x0, n_grid = grid_layout(numerics, a_est, a_max,
                                         np.asarray(scenario.position_range_m, float) / R)
     t_end = float(t[-1] - t[0])
+    # the grid's cell count rounded up to a shape bucket (virgin layer beyond the travel:
+    # the same results), so that another load or travel of the same size class finds its
+    # compiled chunk (`transient.compiled`)
+    n_grid = bucket(n_grid)
     if numerics.dt_s is None and V_peak == 0:
         raise ValueError("numerics.dt_s: required when velocity_m_per_s is zero throughout")
     dt, n_steps = time_step(numerics, dx, R, V_peak, t_end)
@@ -276,13 +286,14 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Gri
         Tc = np.asarray(scenario.slip_velocity_m_per_s, float) / R
     laws = problem.scaled_layer() or (None, None)
     model = Model(
-        G=jnp.asarray(G),
-        t_tab=jnp.asarray(t - t[0]), W_tab=jnp.asarray(Wt), V_tab=jnp.asarray(Vt / R),
-        Tc_tab=jnp.asarray(Tc), coupled=numerics.coupling == "coupled",
+        # host (numpy) arrays: every eager JAX operation would cost a compilation
+        G=np.asarray(G, np.float64),
+        t_tab=t - t[0], W_tab=Wt, V_tab=Vt / R,
+        Tc_tab=np.asarray(Tc, np.float64), coupled=numerics.coupling == "coupled",
         normal=LayerLaw.from_scaled(laws[0], numerics.dashpot_rule),
         shear=LayerLaw.from_scaled(laws[1], numerics.dashpot_rule),
         # scalars as arrays: one compiled step serves every parameter set of a shape
-        **{k: jnp.asarray(v, dtype=jnp.float64) for k, v in dict(
+        **{k: np.asarray(v, dtype=np.float64) for k, v in dict(
             dx=grid.dx, x0=grid.x0, beta=problem.beta, mu=problem.friction_coefficient).items()},
         n_grid=grid.n_grid, n_win=grid.n_win, force_control=force_control,
         tol=float(numerics.tolerance), max_iter=int(numerics.max_iterations),
