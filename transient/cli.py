@@ -257,7 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     command = argv[0] if argv and argv[0] in COMMANDS else None
-    if command == "steady" and "numpy" not in sys.modules:
+    if command in ("steady", "run", "check") and "numpy" not in sys.modules:
+        # (run, check: their closing steady comparison; XLA does not use OpenBLAS)
         # a few dense solves of <= ~900 unknowns, tens of ms in all on one BLAS thread,
         # while OpenBLAS's spinning threads on a busy machine made each 0.2-0.6 s
         # instead of 44 ms (2 shared cores, load average 12); set before numpy loads,
@@ -284,9 +285,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 #: commands after which the process ends without the interpreter's teardown: nothing
-#: of theirs is left to close (no file, no child process), and the teardown cost a
-#: short `viscoroll steady` 0.06 s of CPU (measured, load average 12)
-_NO_TEARDOWN = frozenset({"steady"})
+#: of theirs is left to close when `main` returns (the run file is closed and its lock
+#: released, the compilation caches written, no child process), and the teardown cost a
+#: short `viscoroll steady` 0.06 s of CPU and a warm `viscoroll run` 0.2-0.3 s of CPU,
+#: 3-9 s of wall time on a loaded machine (measured, load average 7-14)
+_NO_TEARDOWN = frozenset({"steady", "run", "check"})
 
 
 def console() -> None:
