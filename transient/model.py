@@ -44,9 +44,10 @@ def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> f
     equilibrium contact (compliance 1/e_inf), a fluid's instantaneous one."""
     from steady import solve_normal
 
-    if problem.layer is None and elastic:
-        # bare half-planes: the steady contact is Hertz's at every speed (docs/model.md
-        # 5.1; steady.solve_normal gives it to 1e-9 at 0.15 s of factorisations)
+    if problem.layer is None and elastic and V > 0:
+        # bare half-planes rolling: the steady contact is Hertz's at every speed
+        # (docs/model.md 5.1; steady.solve_normal gives it to 1e-9 at 0.15 s of
+        # factorisations); at rest the estimate below, as before
         return ref.hertz_half_width(W)
     if not problem.is_maxwell:
         n = problem.scaled_layer()[0]
