@@ -356,3 +356,31 @@ def test_bundled_sweeps_parse(name):
     assert spec.n_points >= 2 and spec.scenario.problem.layer is not None
     text = (ROOT / "scenarios" / "sweeps" / name).read_text()
     assert text.startswith("#") and "viscoroll sweep scenarios/sweeps/" in text
+
+
+def test_scenario_key_axes_of_a_prony_layer(tmp_path):
+    # the bundled rubber (a Prony layer: [layer.normal], [layer.shear], [layer.shift]
+    # sub-tables): its temperature, a sub-table's key and another section's key are
+    # swept (a new user's sweep crashed on every scenario-key axis of such a layer);
+    # each point's scenario is the file's with that value written into its text
+    from transient.scenario import load_scenario
+    from transient.sweep import with_dotted
+
+    text = (ROOT / "scenarios" / "rubber-roll.toml").read_text()
+    base = load_scenario(str(ROOT / "scenarios" / "rubber-roll.toml"))
+    for key, old, new in (("layer.temperature_C", "\ntemperature_C = 20.0", 40.0),
+                          ("layer.normal.equilibrium_modulus_Pa",
+                           "\nequilibrium_modulus_Pa = 5e6", 2e6)):
+        assert text.count(old) == 1, old
+        expect = parse_scenario(text.replace(old, f"{old.split(' =')[0]} = {new!r}"))
+        assert with_dotted(base, {key: new}).problem == expect.problem, key
+    with pytest.raises(Exception, match="layer.normal.moduli_Pa: not a scalar key"):
+        with_dotted(base, {"layer.normal.moduli_Pa": 1e6})
+    with pytest.raises(Exception, match="layer.bogus.x: unknown key"):
+        with_dotted(base, {"layer.bogus.x": 1.0})
+    path = _files(tmp_path, text, 'mode = "steady"\n[operating_point]\nspeed_m_per_s = 1.0\n'
+                  'normal_load_N_per_m = 5000.0\n[axes]\n"layer.temperature_C" = [10.0, 40.0]\n')
+    res = run_sweep(path, tmp_path / "t.nc", processes=1)
+    assert list(res.status) == [STATUS["ok"]] * 2, res.message
+    # warmer rubber relaxes faster: at 1 m/s (above the loss peak here) mu_R changes
+    assert res.variables["mu_R"][0] != res.variables["mu_R"][1]

@@ -192,10 +192,17 @@ def _dump_toml(doc: dict) -> str:
         return ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
 
     lines = []
-    for sec, body in doc.items():
-        lines.append(f"[{sec}]")
-        lines += [f"{k} = {val(v)}" for k, v in body.items()]
+
+    def table(name, body):  # scalars and arrays under [name], then its sub-tables
+        lines.append(f"[{name}]")
+        lines.extend(f"{k} = {val(v)}" for k, v in body.items() if not isinstance(v, dict))
         lines.append("")
+        for k, v in body.items():
+            if isinstance(v, dict):  # e.g. [layer.normal], [layer.shift] of a Prony layer
+                table(f"{name}.{k}", v)
+
+    for sec, body in doc.items():
+        table(sec, body)
     return "\n".join(lines)
 
 
@@ -209,8 +216,9 @@ def with_dotted(scenario: Scenario, values: dict, *, context: str = "") -> Scena
     doc = tomllib.loads(scenario.to_toml())
     problems = []
     for key, v in values.items():
-        sec, _, name = key.partition(".")
-        if not name or sec not in doc:
+        parts = key.split(".")
+        sec, name = parts[0], parts[-1]
+        if len(parts) < 2 or sec not in doc:
             problems.append(f"{context}{key}: unknown key; give a scenario key as "
                             f"section.key (sections: {', '.join(doc)}) or one of "
                             f"{', '.join(OPERATING_KEYS)}")
@@ -219,11 +227,22 @@ def with_dotted(scenario: Scenario, values: dict, *, context: str = "") -> Scena
             problems.append(f"{context}{key}: numerics and output are not swept (the points "
                             "of a sweep share one discretisation); set them in the scenario")
             continue
-        if isinstance(doc[sec].get(name), list):
-            problems.append(f"{context}{key}: not a scalar key (a table of "
-                            f"{len(doc[sec][name])} entries); only scalar keys are swept")
+        table = doc[sec]  # down the sub-tables, e.g. layer.normal.equilibrium_modulus_Pa
+        for i, part in enumerate(parts[1:-1], start=1):
+            table = table.get(part) if isinstance(table, dict) else None
+            if not isinstance(table, dict):
+                break
+        if not isinstance(table, dict):
+            problems.append(f"{context}{key}: unknown key; {'.'.join(parts[:i + 1])} is not "
+                            "a table of the scenario")
             continue
-        doc[sec][name] = v
+        if isinstance(table.get(name), (list, dict)):
+            what = (f"a table of {len(table[name])} entries" if isinstance(table[name], list)
+                    else "a section")
+            problems.append(f"{context}{key}: not a scalar key ({what}); only scalar keys "
+                            "are swept")
+            continue
+        table[name] = v
     if problems:
         raise ScenarioError(problems)
     try:
