@@ -273,7 +273,12 @@ def run_chunk_cached(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
         leaves, treedef = jax.tree_util.tree_flatten(args)
         pos, arrays = _split(leaves)
         call, out_tree = _program(folder, treedef, leaves, pos, arrays, nb_steps, nb_snap)
-        out = call(*arrays)
+        # every input on the device, committed, as the previous chunk's outputs are: a
+        # host (numpy) input has an unspecified sharding, and jit compiled the program a
+        # second time for the second chunk (measured: 8.5 s more on a cold start-up run,
+        # and two executables to load from JAX's cache on a warm one)
+        dev = jax.devices()[0]
+        out = call(*[jax.device_put(a, dev) for a in arrays])
         y_end, series, fields = jax.tree_util.tree_unflatten(out_tree, list(out))
         series = jax.tree_util.tree_map(lambda a: np.asarray(a)[:n_steps], series)
         fields = jax.tree_util.tree_map(lambda a: np.asarray(a)[:n_snap], fields)
