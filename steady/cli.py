@@ -325,7 +325,10 @@ def _run_scenario(args) -> int:
     if args.speed is None or args.load is None:
         V, w, Q, slip = operating_point(scn)
     if args.speed is not None:
-        V = check_number("--speed-m-per-s", args.speed, "m/s", low=0.0, low_open=True)
+        V = check_number("--speed-m-per-s", args.speed, "m/s")
+        if V == 0.0:
+            raise ValueError("--speed-m-per-s = 0 m/s: must be non-zero (steady rolling; "
+                             "a negative speed rolls in -x, solved as the mirror image)")
     if args.load is not None:
         w = check_number("--load-N-per-m", args.load, "N/m", low=0.0, low_open=True)
     # rolling in -x is the mirror image: solve at |V| (the tangential force mirrors too)
@@ -347,7 +350,7 @@ def _run_scenario(args) -> int:
         results = {k: (None if k in ("K", "C") else float(getattr(sol, k))) for k, _ in NORMAL_KEYS}
         results.update(elastic=bool(sol.elastic), n=int(sol.n), layer_normal=_law_dict(normal))
         law = "prony"
-    results.update(law=law, speed_m_per_s=V, load_N_per_m=w,
+    results.update(law=law, speed_m_per_s=sign * V, load_N_per_m=w,
                    contact_trailing_m=sol.x_trailing * pr.radius_m,
                    contact_leading_m=sol.x_leading * pr.radius_m)
     shear_needed = (Q is not None and Q != 0.0) or slip is not None

@@ -46,6 +46,17 @@ def test_operating_point_overrides(capsys):
     assert d["K"] == pytest.approx(d1["K"] / 2, rel=1e-14)
 
 
+def test_negative_speed_rolls_in_minus_x_as_the_mirror_image(capsys):
+    # docs/steady.md: rolling in -x is solved as its mirror image (a new user's
+    # --speed-m-per-s -0.05 was refused): the same contact and mu_R, the speed signed
+    f = str(ROOT / "scenarios" / "start-up.toml")
+    a = _json(capsys, ["steady", f, "--speed-m-per-s", "0.05", "--json"])
+    b = _json(capsys, ["steady", f, "--speed-m-per-s", "-0.05", "--json"])
+    assert a["speed_m_per_s"] == 0.05 and b["speed_m_per_s"] == -0.05
+    for k in ("D", "L", "mu_R", "delta_max", "contact_trailing_m", "contact_leading_m"):
+        assert a[k] == b[k], k
+
+
 RUBBER_N = Prony(5e6, (4e6, 8e6, 2e7, 6e7), (1e-2, 1e-3, 1e-4, 1e-5), name="layer.normal")
 RUBBER_S = Prony(1.7e6, (1.3e6, 2.7e6, 6.7e6, 2e7), (1e-2, 1e-3, 1e-4, 1e-5), name="layer.shear")
 
@@ -132,8 +143,8 @@ def test_bad_input_exits_2(capsys):
     assert "--K" in err and "scenario" in err
     err = _json(capsys, ["steady", f, "--beta", "0.2"], rc=2)
     assert "--beta: not with a scenario file" in err
-    err = _json(capsys, ["steady", f, "--speed-m-per-s", "-1", "--load-N-per-m", "1e4"], rc=2)
-    assert "--speed-m-per-s = -1 m/s" in err
+    err = _json(capsys, ["steady", f, "--speed-m-per-s", "0", "--load-N-per-m", "1e4"], rc=2)
+    assert "--speed-m-per-s = 0 m/s: must be non-zero" in err
     err = _json(capsys, ["steady", "--K", "1", "--C", "0.1"], rc=2)
     assert "--W or --D" in err
     err = _json(capsys, ["steady", "--K", "1", "--C", "0.1", "--W", "1e-3",
