@@ -59,7 +59,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="viscoroll",
         description="Rolling/sliding contact of an elastic cylinder on a base with a "
-        "thin Maxwell coating: steady (moving-frame) and transient solutions.",
+        "thin visco-elastic coating (Maxwell or Prony): steady (moving-frame) and transient solutions.",
     )
     parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
