@@ -461,3 +461,30 @@ def test_unreadable_input_file_is_one_plain_line(tmp_path, capsys, command):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and why in err[0] and name in err[0], err
         assert "synchronously" not in err[0] and "flags" not in err[0], err
+
+
+def test_resume_of_a_file_on_another_grid_is_refused_in_one_line(tmp_path, capsys, monkeypatch):
+    # a run file whose checkpoint lies on another grid (a version before the grid's
+    # shape buckets, here imitated by another bucket): one line and exit 2, not a
+    # shape error from inside JAX; the file is left as it was (incomplete, resumable
+    # by the version that wrote it)
+    import h5py
+
+    import transient.model as tmodel
+    from transient.output import read_run
+
+    scn = tmp_path / "s.toml"
+    scn.write_text(_dump(_doc()))
+    out = tmp_path / "r.h5"
+    assert main(["run", str(scn), "--out", str(out), "--quiet"]) == 0
+    with h5py.File(out, "r+") as f:   # as if interrupted after a checkpoint
+        f.attrs["complete"] = False
+    before = read_run(out)
+    monkeypatch.setattr(tmodel, "bucket", lambda n: n + 8)
+    capsys.readouterr()
+    assert main(["run", str(scn), "--out", str(out), "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cells" in err[0] and "--overwrite" in err[0], err
+    after = read_run(out)
+    assert not after.complete and after.checkpoint_step == before.checkpoint_step
+    assert np.array_equal(after.time_s, before.time_s[: len(after.time_s)])

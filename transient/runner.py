@@ -493,6 +493,14 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
     if resume:
         writer, state, step, t = RunWriter.resume(
             path, scenario_text=_stored_text_if_same(path, scenario))
+        n_file = int(np.shape(state["P"])[-1])
+        if n_file != model.n_grid:  # e.g. a file of a version before the grid's buckets
+            writer.close(complete=False)
+            raise ValueError(
+                f"{path}: its checkpoint is on a grid of {n_file} cells, and this version "
+                f"lays the scenario on {model.n_grid} cells (the file was written by "
+                f"viscoroll {writer_version(path)}); it cannot be resumed here: start "
+                "again with --overwrite")
         start = (state, step)
         if on_resume is not None:
             on_resume(int(step), float(t))
@@ -526,6 +534,18 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
         except ValueError as exc:
             done.check_note = str(exc)
     return done
+
+
+def writer_version(path) -> str:
+    """The viscoroll version that wrote the run file (its root attribute), or "?"."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            v = f.attrs.get("viscoroll_version", "?")
+    except OSError:
+        return "?"
+    return v.decode() if isinstance(v, bytes) else str(v)
 
 
 def _stored_text_if_same(path, scn) -> str:
