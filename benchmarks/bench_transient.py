@@ -8,7 +8,7 @@ numerics overridden so that about 128 cells are in contact (the grid is sized fr
 an estimate of the contact width; the actual count in contact at the end is
 printed, with a warning when it is far from 128). Timed, all on the same steps:
 
-  diffrax   transient.core.stepper.run_chunk (diffeqsolve + the custom ContactStep solver),
+  diffrax   transient.core.integrate.run_chunk (diffeqsolve + the custom ContactStep solver),
             the run cut into chunks of --chunk steps (one compiled shape);
   scan      a bare jax.lax.scan over transient.core.stepper.step (the framework's overhead);
   numpy     benchmarks/numpy_step.py (the same algorithm, tolerance and iteration cap
@@ -66,7 +66,12 @@ if args.baseline:  # the baseline's transient/core as the package `baseline_core
     os.rename(os.path.join(_tmp, "transient", "core"), os.path.join(_tmp, "baseline_core"))
     sys.path.insert(0, _tmp)
     import baseline_core.stepper as base_stp  # noqa: E402
+    try:  # the diffrax driver: transient/core/integrate.py since 2026-12-15, stepper before
+        from baseline_core.integrate import run_chunk as base_run_chunk  # noqa: E402
+    except ImportError:
+        base_run_chunk = base_stp.run_chunk
 import transient.core.stepper as stp  # noqa: E402
+from transient.core.integrate import run_chunk  # noqa: E402
 from transient.core.contact import NormalResult, TangentialResult  # noqa: E402
 from transient.model import build_model  # noqa: E402
 from transient.scenario import load_scenario  # noqa: E402
@@ -130,7 +135,7 @@ print(f"{os.path.basename(scenario.source)}, cells_per_contact = {args.cells_per
 # --- compile split: trace+lower and XLA compile of run_chunk and of the scan -------------
 args_dfx = (model, y0, jnp.asarray(0.0), jnp.asarray(dt), jnp.asarray(n_steps * dt), K, K)
 tc = time.perf_counter()
-low = stp.run_chunk.lower(*args_dfx)
+low = run_chunk.lower(*args_dfx)
 t_lower = time.perf_counter() - tc
 tc = time.perf_counter()
 low.compile()
@@ -150,7 +155,7 @@ dfx_steps = []   # steps diffrax took per chunk (StepTo: always K)
 
 
 def dfx_call(y, done):
-    ye, series, _fields = stp.run_chunk(model, y, jnp.asarray(done * dt), jnp.asarray(dt),
+    ye, series, _fields = run_chunk(model, y, jnp.asarray(done * dt), jnp.asarray(dt),
                                         jnp.asarray(n_steps * dt), K, K)
     dfx_steps.append(int(np.sum(np.isfinite(np.asarray(series["t"])))))
     return ye, series["diag"][:K]
@@ -168,7 +173,7 @@ if args.baseline:
     y0_base = base_stp.initial_state(model)
 
     def base_dfx_call(y, done):
-        ye, series, _fields = base_stp.run_chunk(model, y, jnp.asarray(done * dt), jnp.asarray(dt),
+        ye, series, _fields = base_run_chunk(model, y, jnp.asarray(done * dt), jnp.asarray(dt),
                                                  jnp.asarray(n_steps * dt), K, K)
         return ye, series["diag"][:K]
 

@@ -35,7 +35,7 @@ _LAZY = {
     "estimate_run": "runner", "RunEstimate": "runner",
     "simulate": "runner", "RunResult": "runner", "SimulationError": "runner",
     "build_model": "model", "Model": "model", "Grid": "model", "Discretisation": "model",
-    "State": "core.stepper", "step": "core.stepper", "ContactStep": "core.stepper", "run_chunk": "core.stepper",
+    "State": "core.stepper", "step": "core.stepper", "ContactStep": "core.integrate", "run_chunk": "core.integrate",
     "initial_state": "core.stepper", "Diagnostics": "core.stepper", "Failure": "core.stepper", "LayerLaw": "core.layer",
     "check_run": "check", "check_result": "check", "CheckReport": "check",
 }

@@ -24,7 +24,8 @@ reports its end state (the mean over the last steps, as `transient.check`) and t
 rolled distance after which D, L, mu_R stay within 1% of steady (as
 `transient.study.convergence`). The points of one batch share one grid (the finest cell
 and the largest window and travel of the batch) and one compiled program, and run
-together through `jax.vmap` of `transient.core.stepper.run_chunk`, each with its own step
+together in one diffrax solve with `jax.vmap` of the step inside it
+(`transient.core.batched.run_batch_chunk`), each with its own step
 dt = cells_per_step dx R/|V| (points that finish first idle).
 
 Execution: in-process by default (steady: a pool of ``processes``); ``workers=N`` starts

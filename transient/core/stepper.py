@@ -573,13 +573,3 @@ def step(model: Model, t0, t1, y: State) -> State:
                  zt=model.shear.viscous_displacement(lay.et, lay.qf),
                  P=lay.Pf, q=lay.qf, xc=w.xc1, gamma=gamma1, diag=diag, energy=y.energy + dE,
                  en=lay.en, et=lay.et, Sn=lay.Sn, St=lay.St)
-
-
-def __getattr__(name):
-    """`ContactStep` and `run_chunk` moved to `transient.core.integrate` (the one module
-    that imports diffrax and equinox); still importable from here, on first use."""
-    if name in ("ContactStep", "run_chunk"):
-        from . import integrate
-
-        return getattr(integrate, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
