@@ -499,7 +499,7 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
             raise ValueError(
                 f"{path}: its checkpoint is on a grid of {n_file} cells, and this version "
                 f"lays the scenario on {model.n_grid} cells (the file was written by "
-                f"viscoroll {writer_version(path)}); it cannot be resumed here: start "
+                f"viscoroll {_writer_version(path)}); it cannot be resumed here: start "
                 "again with --overwrite")
         start = (state, step)
         if on_resume is not None:
@@ -536,7 +536,7 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
     return done
 
 
-def writer_version(path) -> str:
+def _writer_version(path) -> str:
     """The viscoroll version that wrote the run file (its root attribute), or "?"."""
     import h5py
 
