@@ -207,3 +207,32 @@ def test_grid_bucket_changes_no_result(runs, monkeypatch):
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)), err_msg=k)
         else:
             assert a.tobytes() == b.tobytes(), k
+
+
+def test_a_copied_compilation_cache_still_hits(tmp_path):
+    """JAX's cache keys must not depend on the cache folder's path: a cache that is
+    copied or moved (another HOME, a CI cache) is still found. Before, JAX wrote the
+    folder's path into the compile options (XLA's autotune cache) and every key
+    changed with it: a "warm" run in a copied cache compiled again."""
+    import shutil
+
+    code = (
+        "import jax, transient\n"
+        "transient.configure_jax()\n"
+        "jax.config.update('jax_persistent_cache_min_compile_time_secs', 0)\n"
+        "import jax.numpy as jnp\n"
+        "print(float(jax.jit(lambda x: jnp.sin(x) * 3.0 + x ** 2)(jnp.float64(0.5))))\n"
+    )
+
+    def run_in(folder):
+        env = dict(os.environ, VISCOROLL_JAX_CACHE=str(folder),
+                   PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, res.stderr[-3000:]
+        return sorted(p.name for p in Path(folder).iterdir() if p.name.startswith("jit_"))
+
+    first = run_in(tmp_path / "a")
+    assert any(n.startswith("jit__lambda") for n in first), first
+    shutil.copytree(tmp_path / "a", tmp_path / "b")
+    assert run_in(tmp_path / "b") == first, "the copied cache missed and compiled again"

@@ -55,6 +55,8 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
     - JAX's persistent compilation cache in ``VISCOROLL_JAX_CACHE`` (default
       ``~/.cache/viscoroll/jax``; "off" disables it): compilation is most of what a
       short run waits for. ``compilation_cache=False`` leaves JAX's setting as it is.
+      The keys do not depend on the folder's path (XLA's own caches are off), so a
+      copied or moved cache still hits.
     """
     os.environ.setdefault("EQX_ON_ERROR", "nan")
     import jax
@@ -73,6 +75,12 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
         return
     jax.config.update("jax_compilation_cache_dir", folder)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    # JAX writes the cache folder's path into the compile options (XLA's GPU autotune
+    # cache by default) and hashes them into every key: a copied or moved cache
+    # (another HOME, a CI cache, a benchmark's copy) then missed everything and
+    # compiled again (measured: 8 s on a "warm" Carter run). With none of XLA's
+    # caches the keys do not depend on where the folder is.
+    jax.config.update("jax_persistent_cache_enable_xla_caches", "none")
 
 
 _CONFIGURED: set = set()
