@@ -21,6 +21,12 @@ from .stepper import Failure, State, step
 
 __all__ = ["ContactStep", "run_chunk", "chunk"]
 
+# The step under its own jit: diffrax traces the solver's step four times while it
+# builds the loop (the state's shape, then the loop body); jit traces `step` once and
+# reuses its jaxpr for the others (the call is inlined when XLA compiles the chunk).
+# Measured on the Carter start-up: the chunk's trace and lowering 2.3 s -> 1.5 s.
+_step = jax.jit(step)
+
 
 class ContactStep(diffrax.AbstractSolver):
     """A diffrax solver whose step is the contact-constrained implicit step
@@ -44,7 +50,7 @@ class ContactStep(diffrax.AbstractSolver):
         # y0 as diffrax holds it (every leaf promoted to float64): the step's integer
         # diagnostics are stored in it exactly, `run_chunk` types them back
         like = lambda y: jax.tree_util.tree_map(lambda a, b: a.astype(b.dtype), y, y0)
-        y1 = jax.lax.cond(live, lambda y: like(step(self.model, t0, t1, y)), lambda y: y, y0)
+        y1 = jax.lax.cond(live, lambda y: like(_step(self.model, t0, t1, y)), lambda y: y, y0)
         return y1, None, dict(y0=y0, y1=y1), None, diffrax.RESULTS.successful
 
     def func(self, terms, t0, y0, args):
