@@ -15,9 +15,9 @@
      one by one  `transient.runner.simulate` of each point's protocol scenario (what a
                  hand-written loop does: each point its own grid, one compilation per
                  distinct grid shape; the count is printed).
-   Both include each point's setup (the steady reference solve, the model with its
-   sizing solve: timed alone, printed as "setup") and run BLAS on one thread (as a
-   sweep's task does). Cold: the first calls in the process (compilation included);
+   Both include each point's setup (one by one: the steady reference solve and the
+   model with its sizing solve; batched: the reference, which also sizes the grid;
+   timed alone, printed as "setup") and run BLAS on one thread (as a sweep's task does). Cold: the first calls in the process (compilation included);
    warm: the same calls again (compiled programs reused), median of --repeats. Wall and
    CPU seconds of the process (the machine is shared: CPU time is the steadier measure).
    Throughput = points per second; ratio = one by one over batched.
@@ -93,6 +93,11 @@ def transient():
 
     programs = set()
 
+    def setup_reference():  # what a batch pays per point: the steady reference alone
+        with threadpool_limits(1):
+            for _, v in pts:
+                _point_scenario(BASE, v, args.widths, 0.5)
+
     def setup():  # what both pay per point: the steady reference and the model (its sizing solve)
         with threadpool_limits(1):
             for _, v in pts:
@@ -105,6 +110,7 @@ def transient():
     steps = [r[3]["n_steps"] for r in out if r[1] == 1] or [0]
     warm = [(_timed(batched), _timed(one_by_one)) for _ in range(args.repeats)]
     ts = [_timed(setup) for _ in range(args.repeats)]
+    tr = [_timed(setup_reference) for _ in range(args.repeats)]
     med = lambda xs: float(np.median(xs))
     n = args.points
     print(f"\ntransient sweep ({n} points in {len(tasks)} batch(es) of {size}, {args.cells_per_contact} cells "
@@ -119,11 +125,14 @@ def transient():
     for label, (bw, bc), (ow, oc) in rows:
         print(f"{label:6s} {bw:8.2f}{bc:8.2f} {ow:8.2f}{oc:8.2f} {n / bw:14.2f} {n / ow:13.2f} "
               f"{ow / bw:11.2f} {oc / bc:10.2f}", flush=True)
-    sw, sc = med([t[0] for t in ts]), med([t[1] for t in ts])
-    print(f"where the time goes (CPU s): per-point setup both pay (steady reference + model with its "
-          f"sizing solve) {sc:.2f} ({sc / n * 1e3:.1f} ms/point); the rest, warm: batched "
-          f"{rows[1][1][1] - sc:.2f}, one by one {rows[1][2][1] - sc:.2f}; cold - warm (compilation): "
-          f"batched {cold[0][1] - rows[1][1][1]:.1f}, one by one {cold[1][1] - rows[1][2][1]:.1f}")
+    sc = med([t[1] for t in ts])
+    sr = med([t[1] for t in tr])
+    print(f"where the time goes (CPU s): per-point setup: one by one (steady reference + model with "
+          f"its sizing solve) {sc:.2f} ({sc / n * 1e3:.1f} ms/point), batched (the reference, which "
+          f"sizes the grid too) {sr:.2f} ({sr / n * 1e3:.1f} ms/point); the rest, warm: batched "
+          f"{rows[1][1][1] - sr:.2f}, one by one {rows[1][2][1] - sc:.2f}; cold - warm "
+          f"(compilation): batched {cold[0][1] - rows[1][1][1]:.1f}, one by one "
+          f"{cold[1][1] - rows[1][2][1]:.1f}")
 
 
 def steady():

@@ -151,3 +151,25 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     x_end = float(m.x0) + (m.n_grid - 1) * float(m.dx)
     for g in grids:
         assert float(m.x0) <= g.x0 and x_end >= g.x0 + (g.n_grid - 1) * g.dx - 1e-12
+
+
+def test_the_reference_solve_sizes_the_batch_grid():
+    """A batch sizes its grid from each point's steady reference (build_model's
+    half_width), not from a second solve of the same problem: the grid is the one
+    build_model chooses by itself (the same D to round-off), and a bad half_width is
+    refused naming it."""
+    from transient.batch import _point_scenario, _sizing_half_width
+    from transient.model import build_model
+    from transient.scenario import parse_scenario
+
+    scn = parse_scenario(LAYER.format(mu=0.3))
+    prot, _, op = _point_scenario(scn, dict(speed_m_per_s=0.1, normal_load_N_per_m=9e4), 3.0, 0.5)
+    hw = _sizing_half_width(prot, op)
+    assert hw == op.D
+    own, given = build_model(prot)[1], build_model(prot, half_width=hw)[1]
+    assert abs(given.a_est / own.a_est - 1) < 1e-12
+    assert (given.n_win, given.n_grid, given.n_steps) == (own.n_win, own.n_grid, own.n_steps)
+    assert abs(given.dx / own.dx - 1) < 1e-12
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="half_width"):
+            build_model(prot, half_width=bad)

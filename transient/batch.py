@@ -75,6 +75,14 @@ def _point_scenario(scenario, values: dict, widths: float, ramp_widths: float):
     return scn, info, op
 
 
+def _sizing_half_width(scn, op):
+    """The point's steady half-width for the grid's sizing (`build_model`'s half_width)
+    from its reference `op`, where it is the solve that build_model would repeat: the
+    paper's Maxwell layer (its steady solve at the protocol's peak, load w and speed V);
+    else None (a bare contact takes Hertz's, a general law its creep estimate)."""
+    return op.D if (scn.problem.is_maxwell and scn.problem.layer is not None) else None
+
+
 # shape buckets: batches whose sizes round to the same buckets share one compiled program
 GRID_BUCKET = 64    # grid cells
 STEP_BUCKET = 64    # lockstep steps per chunk
@@ -94,10 +102,12 @@ def _window_bucket(n: int) -> int:
     return b
 
 
-def batch_models(scenarios: list):
+def batch_models(scenarios: list, half_widths: list | None = None):
     """Per-point `Model`s on one shared grid (module docstring), and per-point (dt [s],
     n_steps). Returns (models, dts, n_steps, G) with G the shared kernel (n_win, n_win)
     or None when the points' reference lengths differ (then each model keeps its own).
+    half_widths: per point, its steady contact half-width over R where the caller has
+    solved it (`build_model`'s half_width: no second solve of the same problem), or None.
 
     The window is widened to its bucket (`_window_bucket`; the extra cells split over
     both ends, the grid extended by as many cells before x0, the cell centres kept) and
@@ -105,12 +115,11 @@ def batch_models(scenarios: list):
     sweep share a compiled program; the reference length stays the unwidened window's.
     Extra window cells lie outside the contact (P = 0 there): the solution is the same
     to the solvers' tolerance; extra grid cells at the end are never reached."""
-    import jax.numpy as jnp
-
     from .core.kernels import log_kernel_matrix
     from .model import build_model, grid_layout, reference_length, time_step
 
-    built = [build_model(s) for s in scenarios]
+    hw = half_widths or [None] * len(scenarios)
+    built = [build_model(s, half_width=h) for s, h in zip(scenarios, hw)]
     num = scenarios[0].numerics
     R = np.array([s.problem.radius_m for s in scenarios])
     a_est = np.array([g.a_est for _, g in built])  # the points' grids, over R
@@ -124,17 +133,17 @@ def batch_models(scenarios: list):
     n_win += extra
     n_grid = _round_up(n_grid + extra, GRID_BUCKET)
     shared = all(e == ells[0] for e in ells)
-    G = jnp.asarray(log_kernel_matrix(n_win, dx, ells[0])) if shared else None
+    G = log_kernel_matrix(n_win, dx, ells[0]) if shared else None
     models, dts, steps = [], [], []
     for (m, _), s, ell, r in zip(built, scenarios, ells, R):
         V_peak = float(np.abs(np.asarray(s.velocity_m_per_s)).max())
         dt, n = time_step(num, dx, r, V_peak, float(s.time_s[-1]))
         dts.append(dt)
         steps.append(n)
-        Gi = jnp.zeros(()) if shared else jnp.asarray(log_kernel_matrix(n_win, dx, ell))
+        Gi = np.zeros(()) if shared else log_kernel_matrix(n_win, dx, ell)
         # the point's own model (its layer laws, tables, friction) on the shared grid
         models.append(dataclasses.replace(
-            m, G=Gi, dx=jnp.asarray(dx, jnp.float64), x0=jnp.asarray(x0, jnp.float64),
+            m, G=Gi, dx=np.asarray(dx, np.float64), x0=np.asarray(x0, np.float64),
             n_grid=n_grid, n_win=n_win))
     return models, np.array(dts), np.array(steps), G
 
@@ -183,7 +192,6 @@ class _LocalGrid:
     def follow(self, y):
         """The state with each lane's local grid moved after its window (class docstring)."""
         import jax
-        import jax.numpy as jnp
 
         xc = np.asarray(y.xc)
         mid = 0.5 * (np.asarray(y.diag.contact_left) + np.asarray(y.diag.contact_right))
@@ -208,7 +216,7 @@ class _LocalGrid:
                     out[i] = a[i]
             return out
 
-        return jax.tree_util.tree_map(lambda a: jnp.asarray(move(a)), y)
+        return jax.device_put(jax.tree_util.tree_map(move, y))
 
 
 def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
@@ -222,7 +230,6 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     import jax
 
     jax.config.update("jax_enable_x64", True)  # float64 everywhere (explicit entry point)
-    import jax.numpy as jnp
 
     from .core.batched import run_batch_chunk
     from .core.stepper import Failure, initial_state
@@ -238,7 +245,9 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     if not live:
         return out
     scns = [s for _, s, _, _ in live]
-    models, dts, steps, G = batch_models(scns)
+    # the sizing solve of each model is the steady reference just solved (the same
+    # `steady.solve_normal` problem for the paper's Maxwell layer: peak load and speed)
+    models, dts, steps, G = batch_models(scns, [_sizing_half_width(s, op) for _, s, _, op in live])
     B = len(models)
     # inert lanes up to pad_to (never live: t_stop = -inf), so that a sweep's last, short
     # batch runs the program of the others
@@ -257,21 +266,27 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
         models = [dataclasses.replace(m, n_grid=loc.n) for m in models]
     else:  # the run in one call if chunk_steps allows, rounded up to a bucket (lockstep
         chunk = min(chunk, _round_up(n_max, STEP_BUCKET))  # steps with no live point: skipped)
-    mb = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *models)
+    # stacked on the host and put on the device once (an eager jnp.stack per leaf cost
+    # a dispatch each, 30 ms a batch); every chunk input a committed device array, so
+    # that no chunk compiles the program again for another input placement
+    mb = jax.tree_util.tree_map(lambda *xs: np.stack(xs), *models)
     if loc is not None:
-        mb = dataclasses.replace(mb, x0=jnp.asarray(loc.origins(), jnp.float64))
-    y = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_lanes,) + a.shape),
-                               initial_state(models[0]))  # every lane's virgin layer
-    f8 = jnp.float64
+        mb = dataclasses.replace(mb, x0=np.asarray(loc.origins(), np.float64))
+    mb = jax.device_put(mb)
+    y = jax.device_put(jax.tree_util.tree_map(  # every lane's virgin layer
+        lambda a: np.broadcast_to(a, (n_lanes,) + a.shape).copy(), initial_state(models[0])))
+    G = None if G is None else jax.device_put(G)
+    f8 = np.float64
     t_stop = np.concatenate([steps * dts, np.full(n_lanes - B, -np.inf)])
-    dt_j = jnp.asarray(dts_l, f8)
+    dt_j = jax.device_put(np.asarray(dts_l, f8))
     cols = ("W", "V", "c", "T", "moment", "contact_left", "contact_right", "v3_max")
     rows = [{k: [] for k in cols + ("xc",)} for _ in range(B)]
     fail = [None] * B
     done = 0
     while done < n_max:
-        t0 = jnp.asarray(done * dts_l, f8)
-        y, raw = run_batch_chunk(mb, G, y, t0, dt_j, jnp.asarray(t_stop, f8), chunk)
+        t0 = jax.device_put(np.asarray(done * dts_l, f8))
+        y, raw = run_batch_chunk(mb, G, y, t0, dt_j,
+                                 jax.device_put(np.asarray(t_stop, f8)), chunk)
         diag = jax.tree_util.tree_map(np.asarray, raw["diag"])  # Diagnostics of (lanes, chunk)
         xc = np.asarray(raw["xc"])
         for i in range(B):
@@ -295,7 +310,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
         done += chunk
         if loc is not None and done < n_max:
             y = loc.follow(y)
-            mb = dataclasses.replace(mb, x0=jnp.asarray(loc.origins(), jnp.float64))
+            mb = dataclasses.replace(mb, x0=jax.device_put(np.asarray(loc.origins(), np.float64)))
     P_end = np.asarray(y.P)
     for i, (index, scn, info, op) in enumerate(live):
         if fail[i] is not None:

@@ -238,7 +238,8 @@ def reference_length(numerics, radius_m: float, n_win: int, dx: float) -> float:
             else default_reference_length(n_win * dx))
 
 
-def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Grid]:
+def build_model(scenario: Scenario, *, elastic: bool = True,
+                half_width: float | None = None) -> tuple[Model, Grid]:
     """Discretise a scenario for the transient simulator.
 
     The cell width follows from `numerics.cells_per_contact` over the estimated
@@ -250,6 +251,10 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Gri
     bodies on the layer, the setting of paper eq. 2.5; a reference mode, not a
     scenario key). Returns the model and its `Grid` (the model's dx, x0, n_grid,
     n_win are the grid's).
+
+    half_width: the steady contact half-width D = (a + b)/(2R) at the peak load and
+    speed, where the caller has solved it already (a sweep's steady reference: the same
+    `steady.solve_normal` problem); it replaces the sizing solve. None: solved here.
     """
     from . import configure_jax
 
@@ -262,7 +267,13 @@ def build_model(scenario: Scenario, *, elastic: bool = True) -> tuple[Model, Gri
     Vt = np.asarray(scenario.velocity_m_per_s, dtype=np.float64)
     W_peak = float(Wt.max())
     V_peak = float(np.abs(Vt).max())
-    a_est = _steady_half_width(problem, W_peak, V_peak, elastic)
+    if half_width is None:
+        a_est = _steady_half_width(problem, W_peak, V_peak, elastic)
+    else:
+        a_est = float(half_width)
+        if not (math.isfinite(a_est) and a_est > 0):
+            raise ValueError(f"half_width = {half_width!r}: the contact half-width over R "
+                             "must be a finite number > 0")
     t_slow = _slow_time_s(t, Vt)
     a_max = max(a_est, _creep_half_width(problem, W_peak, t_slow, elastic)) if t_slow > 0 else a_est
     dx, n_win, x0, n_grid = grid_layout(numerics, a_est, a_max,
