@@ -236,3 +236,30 @@ def test_a_copied_compilation_cache_still_hits(tmp_path):
     assert any(n.startswith("jit__lambda") for n in first), first
     shutil.copytree(tmp_path / "a", tmp_path / "b")
     assert run_in(tmp_path / "b") == first, "the copied cache missed and compiled again"
+
+
+def test_another_load_of_a_layer_keeps_the_window_bucket():
+    """The window's cell count follows the ratio of the largest contact (creep at rest)
+    to the peak one, which moves with the load on a visco-elastic layer: at the bundled
+    start-up's resolution the windows as laid out differ (142-148 cells over loads 0.8-2
+    times the scenario's), and build_model rounds them to one bucket, so that the runs
+    share one program (a new-user finding: 1800 N/m compiled again, 1550 N/m did not).
+    The reference length stays the laid-out window's (the approach's datum)."""
+    import dataclasses
+
+    from transient import load_scenario
+    from transient.compiled import bucket
+    from transient.model import build_model, grid_layout, reference_length
+
+    base = load_scenario(str(SCN))
+    raws, wins = set(), set()
+    for f in (0.8, 1.0, 1.5, 2.0):
+        s = dataclasses.replace(base, normal_load_N_per_m=np.asarray(base.normal_load_N_per_m) * f)
+        m, g = build_model(s)
+        _, raw, _, _ = grid_layout(s.numerics, g.a_est, g.a_max,
+                                   np.asarray(s.position_range_m, float) / g.radius_m)
+        assert g.n_win == bucket(raw) == m.n_win == m.G.shape[0]
+        assert g.reference_length == reference_length(s.numerics, g.radius_m, raw, g.dx)
+        raws.add(raw)
+        wins.add(g.n_win)
+    assert len(raws) > 1 and len(wins) == 1, (raws, wins)

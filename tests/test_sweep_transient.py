@@ -126,6 +126,7 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     on the point's own `Grid`, bit for bit; two points share the finer cell and the
     wider window and travel."""
     from transient.batch import GRID_BUCKET, _point_scenario, _round_up, _window_bucket, batch_models
+    from transient.compiled import bucket
     from transient.model import build_model, grid_layout
     from transient.scenario import parse_scenario
 
@@ -135,15 +136,16 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     grids = [build_model(p)[1] for p in pts]
     for p, g in zip(pts, grids):
         (m,), dts, steps, G = batch_models([p])
-        # the point's own grid, widened to the batch's buckets (the window's extra cells
-        # split over both ends, the cell centres kept, the grid's length rounded up)
-        extra = _window_bucket(g.n_win) - g.n_win
-        assert float(m.dx) == g.dx and m.n_win == g.n_win + extra
-        assert float(m.x0) == g.x0 - (extra // 2) * g.dx
-        # (build_model's own grid is rounded to the run's shape bucket instead)
-        raw = grid_layout(p.numerics, g.a_est, g.a_max,
-                          np.asarray(p.position_range_m, float) / g.radius_m)[3]
-        assert g.n_grid >= raw and m.n_grid == _round_up(raw + extra, GRID_BUCKET)
+        # the point's own grid as laid out, widened to the batch's buckets (the window's
+        # extra cells split over both ends, the cell centres kept, the grid's length
+        # rounded up); build_model widens the same layout to the run's shape buckets
+        _, win, x0, raw = grid_layout(p.numerics, g.a_est, g.a_max,
+                                      np.asarray(p.position_range_m, float) / g.radius_m)
+        assert g.n_win == bucket(win) and g.x0 == x0 - ((g.n_win - win) // 2) * g.dx
+        extra = _window_bucket(win) - win
+        assert float(m.dx) == g.dx and m.n_win == win + extra
+        assert float(m.x0) == x0 - (extra // 2) * g.dx
+        assert g.n_grid >= raw + g.n_win - win and m.n_grid == _round_up(raw + extra, GRID_BUCKET)
         assert (dts[0], steps[0]) == (g.dt_s, g.n_steps)
     models, dts, steps, G = batch_models(pts)
     m = models[0]

@@ -116,7 +116,7 @@ def batch_models(scenarios: list, half_widths: list | None = None):
     Extra window cells lie outside the contact (P = 0 there): the solution is the same
     to the solvers' tolerance; extra grid cells at the end are never reached."""
     from .core.kernels import log_kernel_matrix
-    from .model import build_model, grid_layout, reference_length, time_step
+    from .model import build_model, grid_layout, reference_length, time_step, widen_window
 
     hw = half_widths or [None] * len(scenarios)
     built = [build_model(s, half_width=h) for s, h in zip(scenarios, hw)]
@@ -127,11 +127,9 @@ def batch_models(scenarios: list, half_widths: list | None = None):
     rng = np.array([s.position_range_m for s in scenarios]) / R[:, None]
     dx, n_win, x0, n_grid = grid_layout(num, a_est, a_max, rng)  # shared by the points
     ells = [reference_length(num, r, n_win, dx) for r in R]
-    # the buckets (docstring): `extra` window cells, half of them before the grid's start
-    extra = _window_bucket(n_win) - n_win
-    x0 -= (extra // 2) * dx
-    n_win += extra
-    n_grid = _round_up(n_grid + extra, GRID_BUCKET)
+    # the buckets (docstring): the window widened, half the extra cells before the start
+    n_win, x0, n_grid = widen_window(n_win, x0, n_grid, dx, _window_bucket(n_win))
+    n_grid = _round_up(n_grid, GRID_BUCKET)
     shared = all(e == ells[0] for e in ells)
     G = log_kernel_matrix(n_win, dx, ells[0]) if shared else None
     models, dts, steps = [], [], []

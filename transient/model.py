@@ -9,8 +9,8 @@ Grid (fixed frame, docs/model.md section 4): n_grid cells of width dx centred at
 x_j = x0 + j dx. The active window is n_win consecutive cells around the cylinder;
 its operators are the same Toeplitz matrices at every position. `Grid` is the one
 home of these numbers and of the time step (with SI views); `grid_layout`,
-`time_step` and `reference_length` are the rules that choose them (also for a batch
-of points sharing one grid, `transient.batch`).
+`widen_window`, `time_step` and `reference_length` are the rules that choose them (also
+for a batch of points sharing one grid, `transient.batch`).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from .core.model import Model
 from .scenario import Scenario
 
 __all__ = ["Model", "Grid", "Discretisation", "build_model", "estimate_half_width", "grid_layout",
-           "time_step", "reference_length"]
+           "widen_window", "time_step", "reference_length"]
 
 
 def _steady_half_width(problem: Problem, W: float, V: float, elastic: bool) -> float:
@@ -221,6 +221,20 @@ def grid_layout(numerics, a_est, a_max, position_range) -> tuple[float, int, flo
     return dx, n_win, x0, n_grid
 
 
+def widen_window(n_win: int, x0: float, n_grid: int, dx: float, to: int) -> tuple[int, float, int]:
+    """(n_win, x0, n_grid) with the window widened to ``to`` >= n_win cells (a shape
+    bucket): the extra cells split over both ends (the window stays centred on the
+    contact), the grid extended by as many cells, half of them before x0 (the cell
+    centres x0 + j dx stay on the same lattice). The extra window cells lie outside the
+    contact (P = 0 there): the solution is the same to the solvers' tolerance. Used by
+    `build_model` (bucket: `transient.compiled.bucket`) and a batch
+    (`transient.batch`, its coarser buckets)."""
+    extra = int(to) - int(n_win)
+    if extra < 0:
+        raise ValueError(f"widen_window: to = {to} < n_win = {n_win}")
+    return int(to), x0 - (extra // 2) * dx, int(n_grid) + extra
+
+
 def time_step(numerics, dx: float, radius_m: float, V_peak: float,
               t_end: float) -> tuple[float, int]:
     """(dt [s], n_steps): `numerics.dt_s`, else cells_per_step cells of dx (over R) at the
@@ -276,17 +290,23 @@ def build_model(scenario: Scenario, *, elastic: bool = True,
                              "must be a finite number > 0")
     t_slow = _slow_time_s(t, Vt)
     a_max = max(a_est, _creep_half_width(problem, W_peak, t_slow, elastic)) if t_slow > 0 else a_est
-    dx, n_win, x0, n_grid = grid_layout(numerics, a_est, a_max,
-                                        np.asarray(scenario.position_range_m, float) / R)
+    dx, n_win_raw, x0, n_grid = grid_layout(numerics, a_est, a_max,
+                                            np.asarray(scenario.position_range_m, float) / R)
     t_end = float(t[-1] - t[0])
-    # the grid's cell count rounded up to a shape bucket (virgin layer beyond the travel:
-    # the same results), so that another load or travel of the same size class finds its
-    # compiled chunk (`transient.compiled`)
+    # the log kernel's reference length from the window as laid out (the approach's
+    # datum does not move with the bucket below)
+    ell = reference_length(numerics, R, n_win_raw, dx)
+    # the window's and the grid's cell counts rounded up to shape buckets (`bucket`: at
+    # most 25 % more; extra window cells outside the contact, virgin layer beyond the
+    # travel: the same results to the solvers' tolerance), so that another radius, load,
+    # layer or travel of the same resolution finds its compiled chunk
+    # (`transient.compiled`; the window's cell count follows the ratio of the largest to
+    # the peak contact, which changes with the load and the layer's creep)
+    n_win, x0, n_grid = widen_window(n_win_raw, x0, n_grid, dx, bucket(n_win_raw))
     n_grid = bucket(n_grid)
     if numerics.dt_s is None and V_peak == 0:
         raise ValueError("numerics.dt_s: required when velocity_m_per_s is zero throughout")
     dt, n_steps = time_step(numerics, dx, R, V_peak, t_end)
-    ell = reference_length(numerics, R, n_win, dx)
     grid = Grid(dx=dx, x0=x0, n_grid=n_grid, n_win=n_win, dt_s=dt, n_steps=n_steps,
                 a_est=a_est, a_max=a_max, reference_length=ell, radius_m=R)
     G = (log_kernel_matrix(grid.n_win, grid.dx, grid.reference_length) if elastic
