@@ -263,3 +263,27 @@ def test_another_load_of_a_layer_keeps_the_window_bucket():
         raws.add(raw)
         wins.add(g.n_win)
     assert len(raws) > 1 and len(wins) == 1, (raws, wins)
+
+
+def test_the_estimate_knows_whether_the_program_is_cached(runs, monkeypatch, tmp_path):
+    """`estimate_run` (`viscoroll run --dry-run`) looks the chunk program up: found in
+    the cache the fixture filled, the estimate holds its load and not its compilation;
+    an empty cache, a first run's compilation (a new user found the estimate 5-10 times
+    low on a first run)."""
+    from transient import compiled
+    from transient.model import build_model
+    from transient.runner import _COMPILE_S, _LOAD_S, estimate_run
+
+    _, _, cache, _ = runs
+    monkeypatch.setattr(compiled, "_PROGRAMS", {})   # as in a new process: from disk
+    scn = _scenario()
+    model, disc = build_model(scn)
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
+    hit = estimate_run(scn, disc, model)
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(tmp_path / "empty"))
+    miss = estimate_run(scn, disc, model)
+    assert (hit.cached, miss.cached) == (True, False)
+    assert miss.wall_s - hit.wall_s == pytest.approx(_COMPILE_S - _LOAD_S)
+    assert "in the cache" in hit.describe() and "first run" in miss.describe()
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", "off")
+    assert estimate_run(scn, disc, model).cached is None

@@ -16,6 +16,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
+
+# the command's start (this module loads first, a few ms after the interpreter): the
+# run's closing line reports the whole command's time, start-up and check included
+_T_START = time.perf_counter()
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -160,7 +165,7 @@ def _cmd_run(args) -> int:
         print(f"viscoroll run: warning: {w}", file=sys.stderr)
     from .runner import RunInterrupted, SimulationError, estimate_run, fit_problems, run_to_file
 
-    est = estimate_run(scn, disc)
+    est = estimate_run(scn, disc, model)
     folder = os.path.dirname(os.path.abspath(args.out or "."))
     problems = fit_problems(est, folder) if os.path.isdir(folder) else []
     if args.dry_run:
@@ -193,7 +198,8 @@ def _cmd_run(args) -> int:
     print(f"wrote {args.out}: {res.disc.n_steps} steps of {res.disc.dt_s:.4g} s, "
           f"{res.disc.n_grid} cells of {res.disc.dx_m * 1e6:.4g} um "
           f"(window {res.disc.n_win}), {res.wall_s:.1f} s wall "
-          f"({res.compile_s:.1f} s first chunk incl. compilation)")
+          f"({res.compile_s:.1f} s first chunk incl. compilation); "
+          f"{time.perf_counter() - _T_START:.1f} s in all (start-up and the check included)")
     if res.check is not None:
         print("steady state vs `steady` (end of the last constant stretch):")
         print(res.check.table())

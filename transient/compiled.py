@@ -50,7 +50,7 @@ import pickle
 import jax
 import numpy as np
 
-__all__ = ["run_chunk_cached", "cache_folder", "bucket", "STATS"]
+__all__ = ["run_chunk_cached", "program_cached", "cache_folder", "bucket", "STATS"]
 
 _LOG = logging.getLogger(__name__)
 STATS = {"hit": 0, "miss": 0, "memory": 0, "fallback": 0}
@@ -253,6 +253,35 @@ def _pad_tables(model, k: int):
         W_tab=front(model.W_tab), V_tab=front(model.V_tab), Tc_tab=front(model.Tc_tab))
 
 
+def _prepared(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
+    """The chunk's arguments on the buckets (module docstring): (treedef, leaves,
+    positions of the array leaves, the arrays, bucketed step and snapshot counts)."""
+    n_snap = n_steps // field_every
+    f8 = np.float64
+    t0, dt = np.asarray(t0, f8), np.asarray(dt, f8)
+    # the padded steps past this chunk's end are no-ops (ContactStep: t1 > t_stop)
+    t_end = np.minimum(np.asarray(t_stop, f8), t0 + dt * n_steps)
+    args = (_pad_tables(model, max(8, bucket(np.shape(model.t_tab)[0]))), y0, t0, dt,
+            t_end, np.asarray(field_every, np.int32))
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    pos, arrays = _split(leaves)
+    return treedef, leaves, pos, arrays, bucket(n_steps), bucket(n_snap)
+
+
+def program_cached(model, y0, n_steps: int, field_every: int) -> bool | None:
+    """Whether the chunk program of this model's size class (`run_chunk_cached`'s
+    arguments: state y0, n_steps steps a chunk, a snapshot every field_every) is in the
+    exported-program cache already (a run then compiles nothing new); None when the
+    cache is off. Cheap: no tracing, a key and a file look-up."""
+    folder = cache_folder()
+    if folder is None:
+        return None
+    treedef, leaves, _, _, nb_steps, nb_snap = _prepared(model, y0, 0.0, 1.0, 1.0, n_steps,
+                                                         field_every)
+    key = _key(treedef, leaves, nb_steps, nb_snap)
+    return key in _PROGRAMS or os.path.exists(os.path.join(folder, f"chunk-{key}.jaxexport"))
+
+
 def run_chunk_cached(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
     """`transient.core.integrate.run_chunk` through the exported-program cache and the
     shape buckets (module docstring); the plain `run_chunk` when the cache is off or
@@ -263,15 +292,8 @@ def run_chunk_cached(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
         return _run_chunk(model, y0, t0, dt, t_stop, n_steps, field_every)
     try:
         n_snap = n_steps // field_every
-        nb_steps, nb_snap = bucket(n_steps), bucket(n_snap)
-        f8 = np.float64
-        t0, dt = np.asarray(t0, f8), np.asarray(dt, f8)
-        # the padded steps past this chunk's end are no-ops (ContactStep: t1 > t_stop)
-        t_end = np.minimum(np.asarray(t_stop, f8), t0 + dt * n_steps)
-        args = (_pad_tables(model, max(8, bucket(np.shape(model.t_tab)[0]))), y0, t0, dt,
-                t_end, np.asarray(field_every, np.int32))
-        leaves, treedef = jax.tree_util.tree_flatten(args)
-        pos, arrays = _split(leaves)
+        treedef, leaves, pos, arrays, nb_steps, nb_snap = _prepared(
+            model, y0, t0, dt, t_stop, n_steps, field_every)
         call, out_tree = _program(folder, treedef, leaves, pos, arrays, nb_steps, nb_snap)
         # every input on the device, committed, as the previous chunk's outputs are: a
         # host (numpy) input has an unspecified sharding, and jit compiled the program a

@@ -600,10 +600,12 @@ class RunEstimate:
     """What a run will take, before it runs (`estimate_run`; `viscoroll run --dry-run`).
 
     n_steps, n_snapshots (field snapshots, the initial one included), n_chunks;
-    wall_s: estimated wall time [s] (compilation included; this machine's costs);
-    file_bytes: estimated file size (fields compressed: the cells away from the
-    contact and the travel hold zeros); file_bytes_max: without compression;
-    peak_memory_bytes: estimated peak resident memory of the process."""
+    wall_s: estimated wall time of the whole process [s] (start-up, compilation or the
+    program's load from the cache, the steps, the output and the closing check; this
+    machine's costs); file_bytes: estimated file size (fields compressed: the cells away
+    from the contact and the travel hold zeros); file_bytes_max: without compression;
+    peak_memory_bytes: estimated peak resident memory of the process; cached: whether
+    the chunk program is in the compilation cache (None: not known, or the cache off)."""
 
     n_steps: int
     n_snapshots: int
@@ -612,11 +614,15 @@ class RunEstimate:
     file_bytes: float
     file_bytes_max: float
     peak_memory_bytes: float
+    cached: bool | None = None
 
     def describe(self) -> str:
         """One line, SI with binary prefixes."""
+        comp = {True: "its compiled program is in the cache",
+                False: f"a first run of this size class: about {_COMPILE_S:.0f} s of it compiling",
+                None: f"compilation included, about {_COMPILE_S:.0f} s"}[self.cached]
         return (f"{self.n_steps} steps in {self.n_chunks} chunks, {self.n_snapshots} field "
-                f"snapshots; estimated wall time {self.wall_s:.3g} s, file "
+                f"snapshots; estimated wall time {self.wall_s:.3g} s ({comp}), file "
                 f"{_bytes(self.file_bytes)} (at most {_bytes(self.file_bytes_max)} "
                 f"uncompressed), peak memory {_bytes(self.peak_memory_bytes)}")
 
@@ -638,18 +644,28 @@ _STEP_S = (3.0e-5, 1.0e-8)  # [s] per step: a + b n_win^2
 _CHUNK_S = 2.0e-3          # [s] per chunk
 _SNAP_S = 5.0e-5           # [s] per snapshot, plus its bytes at _WRITE_BPS
 _WRITE_BPS = 200e6         # [B/s] compressing and writing field data
-_COMPILE_S = 6.0           # [s] compiling a chunk (a persistent-cache hit: about 1 s)
+_START_S = 1.0             # [s] the process: Python, numpy, JAX and the package imported
+_COMPILE_S = 7.0           # [s] a chunk program not in the cache: diffrax imported, traced, compiled
+_LOAD_S = 0.5              # [s] a chunk program from the cache (deserialised, XLA's executable loaded)
+_CHECK_S = 0.3             # [s] the closing steady comparison
 _SERIES_BYTES = 8 * (len(Diagnostics._fields) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
 
 
-def estimate_run(scenario: Scenario, disc: Grid) -> RunEstimate:
+def estimate_run(scenario: Scenario, disc: Grid, model: Model | None = None) -> RunEstimate:
     """Steps, wall time, file size and peak memory of `run_to_file` for a scenario
     discretised as `disc` (`build_model`'s summary); a model of this machine's costs,
-    good to a factor of about 2 (benchmarks/README.md)."""
+    good to a factor of about 2 (benchmarks/README.md). The wall time is the whole
+    process's (start-up and the closing check included); with the `model`, whether its
+    chunk program is in the compilation cache already (`transient.compiled`) sets the
+    compilation's share (a first run of a size class pays about 7 s), else a first run
+    is assumed."""
+    from .compiled import program_cached
     from .output import FIELDS, SERIES
 
     n = disc.n_steps
     chunk, snap_every, field_every = cadence(scenario.output, disc.dt_s, n, disc.n_grid)
+    cached = (None if model is None else
+              program_cached(model, initial_state(model), chunk, snap_every))
     n_chunks = math.ceil(n / chunk)
     n_snap = 1 + n // field_every + (1 if n % field_every else 0)
     lo, hi = scenario.position_range_m
@@ -665,14 +681,16 @@ def estimate_run(scenario: Scenario, disc: Grid) -> RunEstimate:
         + 300 * len(FIELDS)
     file_bytes = 1e5 + series_bytes + n_snap * min(packed, row_bytes)
     file_max = 1e5 + series_bytes + n_snap * row_bytes
-    wall = (_COMPILE_S + n * (_STEP_S[0] + _STEP_S[1] * disc.n_win ** 2) + n_chunks * _CHUNK_S
+    wall = (_START_S + (_LOAD_S if cached else _COMPILE_S) + _CHECK_S
+            + n * (_STEP_S[0] + _STEP_S[1] * disc.n_win ** 2) + n_chunks * _CHUNK_S
             + n_snap * (_SNAP_S + row_bytes / _WRITE_BPS))
     per_chunk = chunk * (_SERIES_BYTES + 8 * len(SERIES)) * 3 \
         + (chunk // snap_every) * 4 * 8 * disc.n_grid * 2
     memory = (_BASE_RSS + 4 * 8 * disc.n_win ** 2 + 12 * 8 * disc.n_grid + per_chunk
               + 2 * row_bytes)
     return RunEstimate(n_steps=n, n_snapshots=n_snap, n_chunks=n_chunks, wall_s=wall,
-                       file_bytes=file_bytes, file_bytes_max=file_max, peak_memory_bytes=memory)
+                       file_bytes=file_bytes, file_bytes_max=file_max, peak_memory_bytes=memory,
+                       cached=cached)
 
 
 def fit_problems(estimate: RunEstimate, folder: str) -> list[str]:
