@@ -334,11 +334,20 @@ def _table(t, tt, vv):
 
 def _shift(a, s):
     """a moved by s cells (a(x - s dx)), linear between cells; s traced, |s| small.
-    Used for warm starts only: the window's ends hold zeros, so wrap-around is harmless."""
+    Used for warm starts only: the window's ends hold zeros, so wrap-around is harmless.
+
+    Values below 1e-8 of the largest |a| are set to zero: a shift that is a whole
+    number of cells up to round-off (cells_per_step = 1: s = 1 - 1e-9) leaves a residue
+    of ~1e-9 of the edge value in the cell beyond each contact edge, a spurious member
+    of the contact set that the normal solver then spent its iterations removing
+    (measured on Carter's rolling contact, 100 cells: 39 iterations a step instead of 1,
+    from a start 1.4e-10 from the solution). A start is only a start: the solvers'
+    tolerance sets the result."""
     k = jnp.floor(s)
     f = s - k
     k = k.astype(jnp.int32)
-    return (1 - f) * jnp.roll(a, k) + f * jnp.roll(a, k + 1)
+    out = (1 - f) * jnp.roll(a, k) + f * jnp.roll(a, k + 1)
+    return jnp.where(jnp.abs(out) > 1e-8 * jnp.max(jnp.abs(out)), out, 0.0)
 
 
 class Window(NamedTuple):
