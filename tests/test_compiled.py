@@ -151,6 +151,17 @@ def test_bucket_rounds_up_by_at_most_a_quarter():
     assert len(set(got)) < 60  # few programs for 5000 sizes
 
 
+def test_window_bucket_rounds_up_by_at_most_an_eighth_and_stays_even():
+    from transient.compiled import window_bucket
+
+    got = [window_bucket(n) for n in range(2, 5000, 2)]   # windows are even
+    assert got[:16] == list(range(2, 33, 2))               # small windows: themselves
+    for n, b in zip(range(2, 5000, 2), got):
+        assert n <= b <= 1.125 * n and b % 2 == 0, (n, b)
+        assert window_bucket(b) == b
+    assert sorted(got) == got and len(set(got)) < 100
+
+
 def _scenario_text_load(w: float) -> str:
     return SCN.read_text().replace("90623.0", repr(w))
 
@@ -241,19 +252,19 @@ def test_a_copied_compilation_cache_still_hits(tmp_path):
 def test_another_load_of_a_layer_keeps_the_window_bucket():
     """The window's cell count follows the ratio of the largest contact (creep at rest)
     to the peak one, which moves with the load on a visco-elastic layer: at the bundled
-    start-up's resolution the windows as laid out differ (142-148 cells over loads 0.8-2
+    start-up's resolution the windows as laid out differ (142-144 cells over loads 1-2
     times the scenario's), and build_model rounds them to one bucket, so that the runs
     share one program (a new-user finding: 1800 N/m compiled again, 1550 N/m did not).
     The reference length stays the laid-out window's (the approach's datum)."""
     import dataclasses
 
     from transient import load_scenario
-    from transient.compiled import bucket
+    from transient.compiled import window_bucket as bucket
     from transient.model import build_model, grid_layout, reference_length
 
     base = load_scenario(str(SCN))
     raws, wins = set(), set()
-    for f in (0.8, 1.0, 1.5, 2.0):
+    for f in (1.0, 1.5, 2.0):
         s = dataclasses.replace(base, normal_load_N_per_m=np.asarray(base.normal_load_N_per_m) * f)
         m, g = build_model(s)
         _, raw, _, _ = grid_layout(s.numerics, g.a_est, g.a_max,

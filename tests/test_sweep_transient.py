@@ -126,7 +126,7 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     on the point's own `Grid`, bit for bit; two points share the finer cell and the
     wider window and travel."""
     from transient.batch import GRID_BUCKET, _point_scenario, _round_up, _window_bucket, batch_models
-    from transient.compiled import bucket
+    from transient.compiled import window_bucket
     from transient.model import build_model, grid_layout
     from transient.scenario import parse_scenario
 
@@ -141,7 +141,7 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
         # rounded up); build_model widens the same layout to the run's shape buckets
         _, win, x0, raw = grid_layout(p.numerics, g.a_est, g.a_max,
                                       np.asarray(p.position_range_m, float) / g.radius_m)
-        assert g.n_win == bucket(win) and g.x0 == x0 - ((g.n_win - win) // 2) * g.dx
+        assert g.n_win == window_bucket(win) and g.x0 == x0 - ((g.n_win - win) // 2) * g.dx
         extra = _window_bucket(win) - win
         assert float(m.dx) == g.dx and m.n_win == win + extra
         assert float(m.x0) == x0 - (extra // 2) * g.dx

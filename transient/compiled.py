@@ -50,7 +50,7 @@ import pickle
 import jax
 import numpy as np
 
-__all__ = ["run_chunk_cached", "program_cached", "cache_folder", "bucket", "STATS"]
+__all__ = ["run_chunk_cached", "program_cached", "cache_folder", "bucket", "window_bucket", "STATS"]
 
 _LOG = logging.getLogger(__name__)
 STATS = {"hit": 0, "miss": 0, "memory": 0, "fallback": 0}
@@ -67,6 +67,19 @@ def bucket(n: int) -> int:
         return max(n, 0)
     k = (n - 1).bit_length() - 3   # 2^(k+2) < n <= 2^(k+3)
     m = -(-n // (1 << k))          # ceil(n / 2^k), in 5..8
+    return m << k
+
+
+def window_bucket(n: int) -> int:
+    """The active window's cell count n rounded up to a finer bucket than `bucket`: n
+    itself up to 16, else the smallest even m 2^k >= n with m in 8..15 (..., 128, 144,
+    160, 176, ..., 256, 288, 320, ...: at most 12.5 % more). The window sets the cost of
+    every contact iteration (dense n x n products), the grid only the layer's work."""
+    n = int(n)
+    if n <= 16:
+        return max(n + n % 2, 0)
+    k = (n - 1).bit_length() - 4   # 2^(k+3) < n <= 2^(k+4)
+    m = -(-n // (1 << k))          # ceil(n / 2^k), in 9..16
     return m << k
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from steady.params import Problem
 from steady import reference as ref
 
-from .compiled import bucket
+from .compiled import bucket, window_bucket
 from .core.kernels import default_reference_length, log_kernel_matrix
 from .core.layer import LayerLaw, creep_compliance, instantaneous_compliance
 from .core.model import Model
@@ -227,7 +227,7 @@ def widen_window(n_win: int, x0: float, n_grid: int, dx: float, to: int) -> tupl
     contact), the grid extended by as many cells, half of them before x0 (the cell
     centres x0 + j dx stay on the same lattice). The extra window cells lie outside the
     contact (P = 0 there): the solution is the same to the solvers' tolerance. Used by
-    `build_model` (bucket: `transient.compiled.bucket`) and a batch
+    `build_model` (`transient.compiled.window_bucket`) and a batch
     (`transient.batch`, its coarser buckets)."""
     extra = int(to) - int(n_win)
     if extra < 0:
@@ -296,13 +296,13 @@ def build_model(scenario: Scenario, *, elastic: bool = True,
     # the log kernel's reference length from the window as laid out (the approach's
     # datum does not move with the bucket below)
     ell = reference_length(numerics, R, n_win_raw, dx)
-    # the window's and the grid's cell counts rounded up to shape buckets (`bucket`: at
-    # most 25 % more; extra window cells outside the contact, virgin layer beyond the
-    # travel: the same results to the solvers' tolerance), so that another radius, load,
-    # layer or travel of the same resolution finds its compiled chunk
-    # (`transient.compiled`; the window's cell count follows the ratio of the largest to
-    # the peak contact, which changes with the load and the layer's creep)
-    n_win, x0, n_grid = widen_window(n_win_raw, x0, n_grid, dx, bucket(n_win_raw))
+    # the window's and the grid's cell counts rounded up to shape buckets (at most 12.5 %
+    # and 25 % more: `window_bucket`, `bucket`; extra window cells outside the contact,
+    # virgin layer beyond the travel: the same results to the solvers' tolerance), so
+    # that another radius, load, layer or travel of the same resolution mostly finds its
+    # compiled chunk (`transient.compiled`; the window's cell count follows the ratio of
+    # the largest to the peak contact, which changes with the load and the layer's creep)
+    n_win, x0, n_grid = widen_window(n_win_raw, x0, n_grid, dx, window_bucket(n_win_raw))
     n_grid = bucket(n_grid)
     if numerics.dt_s is None and V_peak == 0:
         raise ValueError("numerics.dt_s: required when velocity_m_per_s is zero throughout")
