@@ -97,18 +97,23 @@ def test_second_process_hits_the_cache_without_diffrax(runs, tmp_path):
     )
     env = dict(os.environ, VISCOROLL_EXPORT_CACHE=str(cache),
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
-                         text=True, timeout=600)
-    assert res.returncode == 0, res.stderr[-3000:]
-    stats = json.loads(res.stdout.strip().splitlines()[-1])
-    assert stats.pop("mods") == [], "a cache hit imported diffrax or equinox"
-    # the chunk program is the one thing compiled (from JAX's persistent cache when it
-    # holds it): no eager JAX operation (a small compile each) anywhere in the run
-    assert stats.pop("compiles") == ["jit(call)"]
-    assert stats["hit"] == 1 and stats["miss"] == 0 and stats["fallback"] == 0, stats
-    with np.load(out) as f:
-        second = {k: f[k] for k in f.files}
-    _assert_bitwise(plain, second)
+    for attempt in range(2):
+        res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
+                             capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, res.stderr[-3000:]
+        stats = json.loads(res.stdout.strip().splitlines()[-1])
+        assert stats.pop("mods") == [], "a cache hit imported diffrax or equinox"
+        compiles = stats.pop("compiles")
+        assert stats["hit"] == 1 and stats["miss"] == 0 and stats["fallback"] == 0, stats
+        with np.load(out) as f:
+            _assert_bitwise(plain, {k: f[k] for k in f.files})
+        # the first process finds this machine's executable that the fixture's process
+        # wrote (or compiles the exported program and writes it); the second compiles
+        # nothing: the executable is loaded as serialised (no lowering, no
+        # look-up in JAX's cache), and no eager JAX operation (a small compile each)
+        # runs anywhere in the run
+        assert compiles == [] if attempt else set(compiles) <= {"jit(call)"}, compiles
+        assert len(list(cache.glob("chunk-*.xla"))) == 1
 
 
 def test_corrupt_cache_file_falls_back_and_is_rewritten(runs, monkeypatch, caplog):
@@ -128,6 +133,68 @@ def test_corrupt_cache_file_falls_back_and_is_rewritten(runs, monkeypatch, caplo
     assert any("cannot read" in rec.getMessage() for rec in caplog.records)
     _assert_bitwise(plain, _arrays(again))
     compiled._load(str(path))  # re-exported and written whole: readable again
+
+
+def test_corrupt_executable_falls_back_and_is_rewritten(runs, monkeypatch, caplog):
+    """This machine's serialised executable (`chunk-<key>-<machine>.xla`) unreadable:
+    the exported program is compiled again (a warning), the executable rewritten, the
+    results the same bits."""
+    from transient import compiled, simulate
+
+    plain, _, cache, _ = runs
+    (path,) = cache.glob("chunk-*.xla")
+    assert compiled._machine() in path.name
+    path.write_bytes(b"not an executable" * 10)
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
+    monkeypatch.setattr(compiled, "_PROGRAMS", {})   # as in a new process
+    monkeypatch.setattr(compiled, "_WARNED", [])
+    before = dict(compiled.STATS)
+    with caplog.at_level("WARNING", logger="transient.compiled"):
+        again = simulate(_scenario())
+    delta = {k: compiled.STATS[k] - before[k] for k in before}
+    assert delta["hit"] == 1 and delta["miss"] == 0 and delta["fallback"] == 1, delta
+    assert any("cannot load" in rec.getMessage() for rec in caplog.records)
+    _assert_bitwise(plain, _arrays(again))
+    monkeypatch.setattr(compiled, "_PROGRAMS", {})
+    before = dict(compiled.STATS)
+    _assert_bitwise(plain, _arrays(simulate(_scenario())))  # rewritten: loads again
+    assert compiled.STATS["fallback"] == before["fallback"]
+
+
+def test_an_executable_that_fails_to_run_is_removed_and_compiled_again(runs, monkeypatch, caplog):
+    """A loaded executable whose call fails (as one serialised by a process that held
+    executables from disk did: a kernel missing) is removed, the exported program is
+    compiled in this process instead, and the results are the same bits."""
+    import jax.experimental.serialize_executable as se
+
+    from transient import compiled, simulate
+
+    plain, _, cache, _ = runs
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
+    monkeypatch.setattr(compiled, "_PROGRAMS", {})
+    (path,) = cache.glob("chunk-*.xla")
+
+    def broken(*args, **kw):
+        def call(*a):
+            raise RuntimeError("NOT_FOUND: Function wrapped_convert not found (type id: 1)")
+        return call
+
+    monkeypatch.setattr(se, "deserialize_and_load", broken)
+    monkeypatch.setattr(compiled, "_WARNED", [])
+    before = dict(compiled.STATS)
+    with caplog.at_level("WARNING", logger="transient.compiled"):
+        again = simulate(_scenario())
+    delta = {k: compiled.STATS[k] - before[k] for k in before}
+    assert delta["fallback"] == 1 and delta["miss"] == 0, delta
+    assert any("cannot run" in rec.getMessage() for rec in caplog.records)
+    _assert_bitwise(plain, _arrays(again))
+    # removed and written again from this process's fresh compile: it loads and runs
+    monkeypatch.undo()
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
+    monkeypatch.setattr(compiled, "_PROGRAMS", {})
+    before = dict(compiled.STATS)
+    _assert_bitwise(plain, _arrays(simulate(_scenario())))
+    assert path.exists() and compiled.STATS["fallback"] == before["fallback"]
 
 
 def test_cache_off_uses_the_plain_path(monkeypatch):

@@ -23,10 +23,17 @@ static fields of `Model` and the layer laws, the structure of the state, whateve
 is), the non-array leaves, the arrays' shapes and dtypes, the bucketed step and
 snapshot counts, the package version and a digest of its sources, the jax, jaxlib,
 diffrax and equinox versions (from the installed packages' metadata: a hit imports
-neither library), the x64 flag, ``EQX_ON_ERROR`` and the backend. On a hit the program
-is deserialised and called (``Exported.call``): nothing of diffrax is imported or
-traced, and the compilation of the (identical) StableHLO module hits JAX's persistent
-cache.
+neither library), the x64 flag, ``EQX_ON_ERROR`` and the backend. Beside it, this
+machine's compiled executable (``chunk-<key>-<machine>.xla``: `jax.experimental.
+serialize_executable`, the machine a digest of jaxlib, the backend and the processor's
+model and flags). On a hit that executable is loaded and called: nothing of diffrax is
+imported or traced, nothing lowered or compiled (measured on the Carter start-up: the
+chunk ready in 0.4 s, against 1.0 s for lowering ``Exported.call`` and loading XLA's
+executable from JAX's persistent cache; the whole warm run 1.4 s against 2.0 s). Without
+the executable (another machine, a first run) the exported program is compiled and its
+executable written. Those compiles never come from JAX's persistent cache (an
+executable loaded from it serialises without its kernels: `_FRESH`), and a loaded
+executable that fails at its call is removed and compiled again.
 
 The program is generic over the pytree structure of the state (no field list here):
 the input treedef is part of the key, the output treedef is stored with the program.
@@ -56,6 +63,7 @@ _LOG = logging.getLogger(__name__)
 STATS = {"hit": 0, "miss": 0, "memory": 0, "fallback": 0}
 _PROGRAMS: dict = {}   # key -> (jitted call of the exported program, out treedef)
 _WARNED: list = []
+_FROM_FILE: dict = {}  # id(executable) -> its `.xla` file, for the executables loaded from one
 FORMAT = 2             # bump when the file layout changes
 
 
@@ -223,9 +231,86 @@ def _fallback(why: str, exc: BaseException, then: str = "using the plain jit pat
         _LOG.warning("exported-program cache: %s (%s: %s); %s", why, type(exc).__name__, exc, then)
 
 
+_MACHINE: list = []
+# The chunk's own compile options: XLA's defaults, so the same code, but a key of JAX's
+# persistent cache that is never written: an executable loaded from that cache
+# serialises without its kernels (measured: in the next process, "NOT_FOUND: Function
+# wrapped_convert not found" at its first call), so the executable files are written
+# from fresh compiles only (`_compiled`).
+_FRESH = {"xla_cpu_enable_fast_math": False}
+
+
+def _machine() -> str:
+    """A digest of what a compiled CPU executable depends on beyond the program: the
+    jaxlib version, the backend's platform version and the processor (its model and
+    instruction-set flags), so that an executable is only loaded where it was built."""
+    if not _MACHINE:
+        import platform
+
+        cpu = f"{platform.machine()} {platform.processor()}"
+        try:
+            with open("/proc/cpuinfo") as f:
+                lines = [ln for ln in f if ln.startswith(("model name", "flags", "Features"))]
+            cpu += "".join(sorted(set(lines)))
+        except OSError:
+            pass
+        dev = jax.devices()[0]
+        text = f"{_versions()} {dev.platform} {dev.client.platform_version} {cpu}"
+        _MACHINE.append(hashlib.sha256(text.encode()).hexdigest()[:12])
+    return _MACHINE[0]
+
+
+def _compiled(folder, key, exp, out_tree, arrays):
+    """The exported program compiled for this machine, as a callable: from its
+    serialised executable on disk (`chunk-<key>-<machine>.xla`: no lowering and no
+    look-up in JAX's cache, measured 0.4 s against 1.0 s for a warm Carter run's
+    chunk), else lowered and compiled (JAX's persistent cache serves XLA's compile when
+    it holds it) and written there. exp None: the executable must be on disk
+    (raises otherwise)."""
+    from jax.experimental.serialize_executable import deserialize_and_load, serialize
+
+    path = os.path.join(folder, f"chunk-{key}-{_machine()}.xla")
+    if os.path.exists(path):
+        try:
+            with open(path, "rb") as f:
+                blob = pickle.load(f)
+            if blob.get("format") != FORMAT:
+                raise ValueError(f"{path}: format {blob.get('format')!r}, expected {FORMAT}")
+            exe = deserialize_and_load(blob["executable"], blob["in_tree"], blob["out_tree"])
+            _FROM_FILE[id(exe)] = path
+            return exe
+        except Exception as exc:  # corrupt, truncated: compile it again
+            if exp is None:
+                raise
+            _fallback(f"cannot load {path}", exc, "compiling it again")
+    if exp is None:
+        raise FileNotFoundError(path)
+    dev = jax.devices()[0]
+    low = jax.jit(exp.call).lower(*[jax.device_put(a, dev) for a in arrays])
+    # compiled here, never taken from JAX's persistent cache (_FRESH): no entry is
+    # written under that key (JAX checks the minimum compile time at each write)
+    was = jax.config.jax_persistent_cache_min_compile_time_secs
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1e9)
+    try:
+        comp = low.compile(compiler_options=_FRESH)
+    finally:
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", was)
+    try:
+        data, in_tree, out_tree_x = serialize(comp)
+        blob = dict(format=FORMAT, executable=data, in_tree=in_tree, out_tree=out_tree_x)
+        tmp = f"{path}.{os.getpid()}.tmp"
+        with open(tmp, "wb") as f:
+            pickle.dump(blob, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)  # atomic, as the exported program's file
+    except Exception as exc:
+        _fallback(f"cannot write {path}", exc, "running the executable unsaved")
+    return comp
+
+
 def _program(folder, treedef, leaves, pos, arrays, n_steps, n_snap):
-    """The jitted call of the exported program and its out treedef, from memory,
-    disk, or a fresh export (written to disk)."""
+    """The compiled call of the chunk program and its out treedef, from memory, from
+    this machine's executable on disk, or from the exported program (on disk, or a
+    fresh export written there) compiled now."""
     key = _key(treedef, leaves, n_steps, n_snap)
     if key in _PROGRAMS:
         STATS["memory"] += 1
@@ -233,6 +318,18 @@ def _program(folder, treedef, leaves, pos, arrays, n_steps, n_snap):
     path = os.path.join(folder, f"chunk-{key}.jaxexport")
     exp = None
     if os.path.exists(path):
+        try:
+            with open(path, "rb") as f:
+                blob = pickle.load(f)
+            if blob.get("format") != FORMAT:
+                raise ValueError(f"{path}: format {blob.get('format')!r}")
+            out_tree = pickle.loads(blob["out_tree"])
+            prog = (_compiled(folder, key, None, out_tree, arrays), out_tree)
+            STATS["hit"] += 1
+            _PROGRAMS[key] = prog
+            return prog
+        except Exception:  # no executable for this machine yet, or unreadable: below
+            pass
         try:
             exp, out_tree = _load(path)
             STATS["hit"] += 1
@@ -246,7 +343,7 @@ def _program(folder, treedef, leaves, pos, arrays, n_steps, n_snap):
             _save(path, exp, out_tree)
         except Exception as exc:
             _fallback(f"cannot write {path}", exc, "running the program unsaved")
-    prog = (jax.jit(exp.call), out_tree)
+    prog = (_compiled(folder, key, exp, out_tree, arrays), out_tree)
     _PROGRAMS[key] = prog
     return prog
 
@@ -313,7 +410,23 @@ def run_chunk_cached(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
         # second time for the second chunk (measured: 8.5 s more on a cold start-up run,
         # and two executables to load from JAX's cache on a warm one)
         dev = jax.devices()[0]
-        out = call(*[jax.device_put(a, dev) for a in arrays])
+        ins = [jax.device_put(a, dev) for a in arrays]
+        try:
+            out = call(*ins)
+        except Exception as exc:
+            bad = _FROM_FILE.pop(id(call), None)
+            if bad is None:
+                raise
+            # an executable file that does not run here (see _FRESH): removed, and the
+            # exported program compiled again, in this process (and written again)
+            _fallback(f"cannot run {bad}", exc, "compiling the exported program again")
+            try:
+                os.remove(bad)
+            except OSError:
+                pass
+            _PROGRAMS.pop(_key(treedef, leaves, nb_steps, nb_snap), None)
+            call, out_tree = _program(folder, treedef, leaves, pos, arrays, nb_steps, nb_snap)
+            out = call(*ins)
         y_end, series, fields = jax.tree_util.tree_unflatten(out_tree, list(out))
         series = jax.tree_util.tree_map(lambda a: np.asarray(a)[:n_steps], series)
         fields = jax.tree_util.tree_map(lambda a: np.asarray(a)[:n_snap], fields)
