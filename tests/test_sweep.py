@@ -316,6 +316,18 @@ def test_missing_scenario_exit_2(tmp_path):
     assert r.returncode == 2 and "scenario" in r.stderr and "nowhere.toml" in r.stderr
 
 
+def test_bad_out_exit_2_names_it(speed_sweep, tmp_path):
+    """--out under a file, or a folder: one line naming --out and the cause, exit 2,
+    before any point runs (before, the temporary file's name and HDF5's errno text)."""
+    path, _, _ = speed_sweep
+    (tmp_path / "afile").write_text("")
+    r = _cli("sweep", str(path), "--out", str(tmp_path / "afile" / "x.nc"))
+    assert r.returncode == 2 and "afile is a file, not a folder" in r.stderr, r.stderr
+    assert ".tmp" not in r.stderr and r.stderr.count("\n") == 1
+    r = _cli("sweep", str(path), "--out", str(tmp_path))
+    assert r.returncode == 2 and "is a folder" in r.stderr and "sweep file" in r.stderr
+
+
 def test_plot_dispatches_sweep_files(speed_sweep, tmp_path):
     _, out, _ = speed_sweep
     r = _cli("plot", str(out), "--out", str(tmp_path / "pics"))

@@ -221,17 +221,23 @@ def _cmd_check(args) -> int:
     return 0 if rep.passed else 1
 
 
-def prepare_output_file(path) -> None:
+def prepare_output_file(path, what: str = "run file", example: str = "run.h5") -> None:
     """Make the folder of an output file (created when missing, as `plot`, `figures` and
     `study` create their --out folders) and check that a file can be created there;
-    raise ValueError naming the path and why (exit 2) before any work is done."""
+    raise ValueError naming the path and why (exit 2) before any work is done. what,
+    example: the kind of file, for the messages."""
     import os
     from pathlib import Path
 
     p = Path(path)
     if p.is_dir():
-        raise ValueError(f"--out {path}: is a folder; --out names the run file to write "
-                         f"(e.g. {p / 'run.h5'})")
+        raise ValueError(f"--out {path}: is a folder; --out names the {what} to write "
+                         f"(e.g. {p / example})")
+    for up in p.parents:  # a file where a folder of the path should be
+        if up.exists() and not up.is_dir():
+            raise ValueError(f"--out {path}: {up} is a file, not a folder")
+        if up.exists():
+            break
     try:
         p.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -36,9 +36,11 @@ def register(subparsers) -> None:
 
 
 def _cmd_sweep(args) -> int:
+    from .cli import prepare_output_file
     from .sweep import STATUS, load_sweep, run_sweep
 
     spec = load_sweep(args.sweep)
+    prepare_output_file(args.out, "sweep file", "sweep.nc")
     res = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                     processes=args.processes, resume=args.resume, overwrite=args.overwrite,
                     progress=not args.quiet)
