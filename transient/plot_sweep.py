@@ -35,6 +35,27 @@ def _label(key: str, units: str) -> str:
     return f"{key} [{units}]"
 
 
+# the operating axes by name and symbol (the file's keys are for programs)
+_AXIS_NAMES = {"speed_m_per_s": "speed V", "normal_load_N_per_m": "normal load w",
+               "creepage": "creepage (V - omega R)/V", "tangential_force_ratio": "Q/(mu w)",
+               "tangential_force_N_per_m": "tangential force Q"}
+
+
+def _axis_name(key: str) -> str:
+    """An axis key as a reader names it: 'speed V', or the dotted scenario key."""
+    return _AXIS_NAMES.get(key, key)
+
+
+def _axis_label(key: str, absolute: bool = False) -> str:
+    """The axis label with its unit, e.g. 'speed |V| [m/s]', 'layer.thickness_m [m]'."""
+    from .sweep import _axis_meta
+
+    name = _axis_name(key)
+    if absolute:
+        name = name.replace(" V", " |V|")
+    return _label(name, _axis_meta(key)[0])
+
+
 def plot_sweep_file(path, out) -> list[Path]:
     """Write the PNGs of a sweep file into folder ``out`` (created); returns their paths."""
     import matplotlib
@@ -42,7 +63,7 @@ def plot_sweep_file(path, out) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .sweep import SWEEP_VARIABLES, read_sweep
+    from .sweep import SWEEP_VARIABLES, _axis_meta, read_sweep
 
     res = read_sweep(path)
     out = Path(out)
@@ -69,9 +90,9 @@ def plot_sweep_file(path, out) -> list[Path]:
                 ax.set_xscale("log")
                 if name == "mu_R" and np.all(np.nan_to_num(y) > 0):
                     ax.set_yscale("log")
-            ax.set_xlabel(_label(key if not logx else f"|{key}|", "m/s" if logx else ""))
+            ax.set_xlabel(_axis_label(key, absolute=logx))
             ax.set_ylabel(_label(name, meta[name][0]))
-            ax.set_title(f"{meta[name][1]} against {key}")
+            ax.set_title(f"{meta[name][1]} against {_axis_name(key)}")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=8)
             fig.tight_layout()
@@ -93,9 +114,9 @@ def plot_sweep_file(path, out) -> list[Path]:
             ax.set_yscale("log")
         if k2 == "speed_m_per_s" and np.all(x2 > 0):
             ax.set_xscale("log")
-        ax.set_xlabel(k2)
-        ax.set_ylabel(k1)
-        rest = ", ".join(f"{k} = {v[0]:g}" for k, v in res.axes[2:])
+        ax.set_xlabel(_axis_label(k2))
+        ax.set_ylabel(_axis_label(k1))
+        rest = ", ".join(f"{_axis_name(k)} = {v[0]:g}" for k, v in res.axes[2:])
         ax.set_title(f"{meta[name][1]}" + (f" ({rest})" if rest else ""))
         fig.tight_layout()
         p = out / f"sweep_{name}_map_{k1}_{k2}.png"
@@ -111,7 +132,7 @@ def plot_sweep_file(path, out) -> list[Path]:
             idx[other] = i
             idx[j] = slice(None)
             ax.plot(res.axes[j][1], var["T_over_muW"][tuple(idx)], "o-",
-                    label=f"{keys[other]} = {v:g}")
+                    label=f"{_axis_name(keys[other])} = {v:g} {_axis_meta(keys[other])[0]}")
         ax.set_xlabel("creepage (V - omega R)/V [1]")
         ax.set_ylabel("Q/(mu w) [1]")
         ax.set_title("traction against creepage")
