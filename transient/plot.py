@@ -753,7 +753,10 @@ def plot_run(path, out_dir, *, gif: bool = False, steady: bool = True,
 
 def handler(args) -> int:
     """`viscoroll plot`: print the written paths; ValueError -> exit 2 (transient.cli)."""
+    from .output import open_for_reading
     from .plot_sweep import maybe_plot_sweep  # a `viscoroll sweep` file has its own plots
+
+    open_for_reading(args.run, "run or sweep file").close()  # one line if it cannot be read
     if maybe_plot_sweep(args.run, args.out):
         return 0
     for p in plot_run(args.run, args.out, gif=args.gif, steady=not args.no_steady,
