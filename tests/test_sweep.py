@@ -322,7 +322,7 @@ def test_bad_out_exit_2_names_it(speed_sweep, tmp_path):
     path, _, _ = speed_sweep
     (tmp_path / "afile").write_text("")
     r = _cli("sweep", str(path), "--out", str(tmp_path / "afile" / "x.nc"))
-    assert r.returncode == 2 and "afile is a file, not a folder" in r.stderr, r.stderr
+    assert r.returncode == 2 and "Not a directory" in r.stderr and "afile is a file" in r.stderr
     assert ".tmp" not in r.stderr and r.stderr.count("\n") == 1
     r = _cli("sweep", str(path), "--out", str(tmp_path))
     assert r.returncode == 2 and "is a folder" in r.stderr and "sweep file" in r.stderr

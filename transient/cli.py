@@ -235,7 +235,8 @@ def prepare_output_file(path, what: str = "run file", example: str = "run.h5") -
                          f"(e.g. {p / example})")
     for up in p.parents:  # a file where a folder of the path should be
         if up.exists() and not up.is_dir():
-            raise ValueError(f"--out {path}: {up} is a file, not a folder")
+            raise ValueError(f"--out {path}: cannot create the folder {p.parent}: Not a "
+                             f"directory ({up} is a file)")
         if up.exists():
             break
     try:
