@@ -3,6 +3,8 @@ end states, a batch of one against `simulate`, and a Dask run against in-process
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -176,3 +178,22 @@ def test_the_reference_solve_sizes_the_batch_grid():
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="half_width"):
             build_model(prot, half_width=bad)
+
+
+def test_a_general_layer_sweeps_in_transient_mode(tmp_path):
+    """A Prony layer (the bundled rubber roll: an equilibrium modulus and four branches
+    per direction) in a transient sweep: its points finish and come out near the steady
+    solution. Before, every such point crashed the sweep in the end state (it read the
+    Maxwell groups, None for a general law): a new-user finding."""
+    from transient.sweep import STATUS, run_sweep
+
+    base = (Path(__file__).resolve().parents[1] / "scenarios" / "rubber-roll.toml").read_text()
+    base = base.replace("cells_per_contact = 64", "cells_per_contact = 12")
+    path = _files(tmp_path, base, 'mode = "transient"\n[transient]\nwidths = 3\n'
+                  "[axes]\nspeed_m_per_s = [0.1]\n")
+    res = run_sweep(path, tmp_path / "r.nc", processes=1)
+    assert np.all(res.status == STATUS["ok"]), res.message
+    v = res.variables
+    # 12 cells per contact, 3 widths rolled: measured 1.3 % and 1.4 % off steady
+    assert abs(v["D"][0] / v["D_steady"][0] - 1) < 0.03
+    assert v["mu_R"][0] > 0 and abs(v["mu_R"][0] / v["mu_R_steady"][0] - 1) < 0.05

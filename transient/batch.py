@@ -365,7 +365,7 @@ def _end_state(scn, info, op, r: dict, P_end, despike, measure, within) -> dict:
         d, x = dist[keep], x[keep]
         if d.size > 2:
             x = despike(d, x)
-        dev, _ = measure(q, x, steady[q], steady, mu, op.groups.W)
+        dev, _ = measure(q, x, steady[q], steady, mu, op.W)   # (op.groups: Maxwell only)
         s = within(d, dev, 1e-2)
         vals[f"widths_to_1pct_{q}"] = math.nan if s is None else round(max(s, 0.0), 6)
     return vals
