@@ -396,3 +396,33 @@ def test_scenario_key_axes_of_a_prony_layer(tmp_path):
     assert list(res.status) == [STATUS["ok"]] * 2, res.message
     # warmer rubber relaxes faster: at 1 m/s (above the loss peak here) mu_R changes
     assert res.variables["mu_R"][0] != res.variables["mu_R"][1]
+
+
+def test_map_cells_are_centred_on_their_points_on_a_log_axis():
+    """A map's cell edges lie midway between the points on the axis' own scale:
+    geometric means on a log speed axis, so that each speed's row has the same height
+    there (with linear midpoints the lowest of 0.01, 0.1, 1 m/s was a sliver)."""
+    from transient.plot_sweep import _edges
+
+    np.testing.assert_allclose(_edges([0.01, 0.1, 1.0], True),
+                               [10 ** -2.5, 10 ** -1.5, 10 ** -0.5, 10 ** 0.5], rtol=1e-12)
+    np.testing.assert_allclose(_edges([-0.002, 0.0, 0.002], False), [-0.003, -0.001, 0.001, 0.003])
+    e = _edges([0.5], True)
+    assert e[0] < 0.5 < e[1]
+
+
+def test_plot_warns_about_unfinished_points(speed_sweep, tmp_path, capsys):
+    """A sweep file with pending points (killed, or in progress) is drawn with a warning
+    that counts them (before: blank maps and no word)."""
+    from transient.plot_sweep import plot_sweep_file
+    from transient.sweep import _write, read_sweep
+
+    _, out, _ = speed_sweep
+    res = read_sweep(out)
+    res.status[2:] = 0
+    part = tmp_path / "part.nc"
+    _write(part, res)
+    capsys.readouterr()
+    assert plot_sweep_file(part, tmp_path / "plots")
+    err = capsys.readouterr().err
+    assert "2 of 6 points finished ok" in err and "4 pending" in err, err

@@ -9,6 +9,7 @@ other axes at their first value. Failed points are blank (NaN).
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +57,19 @@ def _axis_label(key: str, absolute: bool = False) -> str:
     return _label(name, _axis_meta(key)[0])
 
 
+def _edges(x, log: bool) -> np.ndarray:
+    """Cell edges (n + 1,) around sorted points x (n,): midpoints, on a log scale where
+    log (all x > 0), the end cells as wide as their neighbours (half a unit for one point)."""
+    x = np.asarray(x, float)
+    u = np.log(x) if log else x
+    if u.size == 1:
+        e = np.array([u[0] - 0.5, u[0] + 0.5]) if not log else np.array([u[0] - 0.25, u[0] + 0.25])
+    else:
+        mid = 0.5 * (u[1:] + u[:-1])
+        e = np.concatenate([[u[0] - (mid[0] - u[0])], mid, [u[-1] + (u[-1] - mid[-1])]])
+    return np.exp(e) if log else e
+
+
 def plot_sweep_file(path, out) -> list[Path]:
     """Write the PNGs of a sweep file into folder ``out`` (created); returns their paths."""
     import matplotlib
@@ -66,6 +80,12 @@ def plot_sweep_file(path, out) -> list[Path]:
     from .sweep import SWEEP_VARIABLES, _axis_meta, read_sweep
 
     res = read_sweep(path)
+    n_done = int(np.sum(res.status == 1))
+    if n_done < res.status.size:  # a sweep in progress, killed, or with failed points
+        print(f"viscoroll plot: warning: {path}: {n_done} of {res.status.size} points "
+              f"finished ok ({int(np.sum(res.status == 2))} failed, "
+              f"{int(np.sum(res.status == 0))} pending); the others are left blank",
+              file=sys.stderr)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     meta = SWEEP_VARIABLES[res.mode]
@@ -103,16 +123,20 @@ def plot_sweep_file(path, out) -> list[Path]:
         return written
     (k1, x1), (k2, x2) = res.axes[0], res.axes[1]
     sel = (slice(None), slice(None)) + (0,) * (len(keys) - 2)
+    log1 = k1 == "speed_m_per_s" and np.all(x1 > 0)
+    log2 = k2 == "speed_m_per_s" and np.all(x2 > 0)
     for name in _MAPS:
         if name not in var:
             continue
         z = var[name][sel]
         fig, ax = plt.subplots(figsize=(6.5, 4.8))
-        mesh = ax.pcolormesh(x2, x1, z, shading="nearest")
+        # cell edges midway between the points, on the axis' own scale (geometric means
+        # on a log axis: linear midpoints squeezed the lowest speed's row to a sliver)
+        mesh = ax.pcolormesh(_edges(x2, log2), _edges(x1, log1), z, shading="flat")
         fig.colorbar(mesh, ax=ax, label=_label(name, meta[name][0]))
-        if k1 == "speed_m_per_s" and np.all(x1 > 0):
+        if log1:
             ax.set_yscale("log")
-        if k2 == "speed_m_per_s" and np.all(x2 > 0):
+        if log2:
             ax.set_xscale("log")
         ax.set_xlabel(_axis_label(k2))
         ax.set_ylabel(_axis_label(k1))
