@@ -173,3 +173,16 @@ def test_resume_refusals(tmp_path, capsys, case):
                 "other_scenario": "written for a different scenario text"}[case]
     assert err.startswith(f"viscoroll run: error: {out}: ") and expected in err, err
     assert (out.read_bytes() if out.exists() else None) == before
+
+
+def test_out_that_is_the_scenario_itself_is_refused(tmp_path, capsys):
+    """`viscoroll run s.toml --out s.toml --overwrite` would replace the scenario with
+    the run file (a new-user finding): exit 2, one line, the scenario kept."""
+    from pathlib import Path
+
+    scn = tmp_path / "s.toml"
+    scn.write_text((Path(__file__).resolve().parents[1] / "scenarios" / "start-up.toml").read_text())
+    text = scn.read_text()
+    assert main(["run", str(scn), "--out", str(scn), "--overwrite", "--quiet"]) == 2
+    assert "is the scenario file itself" in capsys.readouterr().err
+    assert scn.read_text() == text

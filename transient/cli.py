@@ -148,6 +148,9 @@ def _cmd_run(args) -> int:
     if args.out is None and not args.dry_run:
         raise ValueError("--out: required (the output HDF5 file) unless --dry-run")
     if not args.dry_run:
+        if os.path.exists(args.out) and os.path.samefile(args.out, args.scenario):
+            raise ValueError(f"--out {args.out}: is the scenario file itself; name another "
+                             "file for the run (e.g. run.h5)")
         prepare_output_file(args.out)
     scn = load_scenario(args.scenario)
     scaled_warnings = check_scaled(scn)
@@ -178,6 +181,9 @@ def _cmd_run(args) -> int:
         exc = ValueError("; ".join(problems))
         exc.problems = problems
         raise exc
+    from . import compiled
+
+    before = dict(compiled.STATS)
     try:
         res = run_to_file(scn, args.out, resume=args.resume, overwrite=args.overwrite,
                           progress=not args.quiet, built=(model, disc),
@@ -198,7 +204,7 @@ def _cmd_run(args) -> int:
     print(f"wrote {args.out}: {res.disc.n_steps} steps of {res.disc.dt_s:.4g} s, "
           f"{res.disc.n_grid} cells of {res.disc.dx_m * 1e6:.4g} um "
           f"(window {res.disc.n_win}), {res.wall_s:.1f} s wall "
-          f"({res.compile_s:.1f} s first chunk incl. compilation); "
+          f"({res.compile_s:.1f} s first chunk, {_program_origin(before, compiled.STATS)}); "
           f"{time.perf_counter() - _T_START:.1f} s in all (start-up and the check included)")
     if res.check is not None:
         print("steady state vs `steady` (end of the last constant stretch):")
@@ -206,6 +212,17 @@ def _cmd_run(args) -> int:
     elif res.resumed_at_step is None and res.check_note:
         print(f"no steady comparison: {res.check_note}")
     return 0
+
+
+def _program_origin(before: dict, after: dict) -> str:
+    """Where the run's chunk program came from (`transient.compiled.STATS` before and
+    after the run): compiled now, or found in the cache."""
+    d = {k: after[k] - before.get(k, 0) for k in after}
+    if d.get("miss") or d.get("fallback"):
+        return "its program compiled now (a first run of this size class)"
+    if d.get("hit"):
+        return "its program from the cache"
+    return "its program compiled" if not any(d.values()) else "its program from memory"
 
 
 def _cmd_check(args) -> int:
