@@ -268,3 +268,18 @@ def test_a_chunk_holds_a_bounded_amount_of_field_snapshots():
         if 32 * n_grid <= CHUNK_FIELD_BYTES:  # else one snapshot per chunk, never fewer
             assert chunk == 500 or (chunk // snap_every) * 32 * n_grid <= CHUNK_FIELD_BYTES
         assert chunk == max(1, min(500, CHUNK_FIELD_BYTES // (32 * n_grid)))
+
+
+def test_progress_eta_leaves_out_the_first_chunks_compilation(monkeypatch, capsys):
+    """The ETA comes from the rate after the first chunk (which holds a first run's
+    compilation): 10 s of compiling and 1 s per 100 steps after it gives 8 s left at
+    step 200 of 1000, not 44 s (a new-user finding: 230 s shown for a 7.8 s rest)."""
+    import transient.runner as rn
+
+    clock = iter([0.0, 10.1, 11.1])          # start; after chunk 1; after chunk 2
+    monkeypatch.setattr(rn._time, "perf_counter", lambda: next(clock))
+    bar = rn._Progress(1000, True)
+    bar.update(100, 0.1)
+    bar.update(200, 0.2)
+    err = capsys.readouterr().err
+    assert err.rstrip().endswith("eta 8.0 s"), err

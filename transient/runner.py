@@ -205,16 +205,23 @@ class _Progress:
     def __init__(self, total: int, enabled: bool):
         self.total, self.enabled, self.t0 = total, enabled, _time.perf_counter()
         self.last = -1.0
+        self.first = None  # (time, steps) at the first update: after the first chunk
 
     def update(self, done: int, t: float):
         now = _time.perf_counter()
+        if self.first is None:
+            self.first = (now, done)
         if not self.enabled or (now - self.last < 0.25 and done < self.total):
             return
         self.last = now
         frac = done / max(self.total, 1)
         bar = "#" * int(30 * frac)
-        el = _time.perf_counter() - self.t0
-        eta = el / frac - el if frac > 0 else 0.0
+        el = now - self.t0
+        # the rate since the first chunk, which holds the compilation (a first run of a
+        # size class: counted as step time, the estimate was 20x long on a long run)
+        t1, d1 = self.first
+        eta = ((self.total - done) * (now - t1) / (done - d1) if done > d1
+               else el / frac - el if frac > 0 else 0.0)
         sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  step {done}/{self.total}  "
                          f"t = {t:.4g} s  elapsed {el:.1f} s  eta {eta:.1f} s ")
         sys.stderr.flush()
