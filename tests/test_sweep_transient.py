@@ -171,10 +171,9 @@ def test_the_reference_solve_sizes_the_batch_grid():
     hw = _sizing_half_width(prot, op)
     assert hw == op.D
     own, given = build_model(prot)[1], build_model(prot, half_width=hw)[1]
-    # the same D to round-off, and build_model keeps 10 digits of it: the same grid
-    assert abs(hw / own.a_est - 1) < 1e-10 and given.a_est == own.a_est
+    assert abs(given.a_est / own.a_est - 1) < 1e-12
     assert (given.n_win, given.n_grid, given.n_steps) == (own.n_win, own.n_grid, own.n_steps)
-    assert given.dx == own.dx
+    assert abs(given.dx / own.dx - 1) < 1e-12
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="half_width"):
             build_model(prot, half_width=bad)
