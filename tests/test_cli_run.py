@@ -186,3 +186,23 @@ def test_out_that_is_the_scenario_itself_is_refused(tmp_path, capsys):
     assert main(["run", str(scn), "--out", str(scn), "--overwrite", "--quiet"]) == 2
     assert "is the scenario file itself" in capsys.readouterr().err
     assert scn.read_text() == text
+
+
+def test_an_existing_out_is_refused_at_once(tmp_path):
+    """An existing --out without --overwrite or --resume: exit 2 before JAX is even
+    imported (a new user waited 3 s for this refusal)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "r.h5"
+    out.write_bytes(b"")
+    code = ("import sys; from transient.cli import main; s = main(sys.argv[1:]); "
+            "print('jax' in sys.modules); sys.exit(s)")
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    res = subprocess.run([sys.executable, "-c", code, "run", str(root / "scenarios" / "start-up.toml"),
+                          "--out", str(out)], capture_output=True, text=True, env=env, timeout=120)
+    assert res.returncode == 2 and "run file exists" in res.stderr, res.stderr
+    assert res.stdout.strip() == "False"

@@ -138,6 +138,12 @@ def _cmd_run(args) -> int:
     step before it stays in the file, marked incomplete), 130 on Ctrl-C."""
     import os
 
+    if (not args.dry_run and args.out is not None and not args.overwrite and not args.resume
+            and os.path.exists(args.out)):
+        # at once, before JAX's import (3 s of waiting for this refusal before); the
+        # writer checks again under its lock
+        raise ValueError(f"{args.out}: run file exists; pass --overwrite to replace it or "
+                         "--resume to continue it")
     from . import configure_jax
 
     configure_jax()  # before JAX and equinox are imported: x64, EQX_ON_ERROR, cache
