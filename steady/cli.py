@@ -377,7 +377,9 @@ def _run_scenario(args) -> int:
     results["rolling_resistance_N_per_m"] = results["mu_R"] * w    # with T when sheared
     meanings = dict(NORMAL_KEYS)
     meanings.update(SHEAR_KEYS)
-    meanings.update(law="layer law: none, maxwell (paper) or prony (general)",
+    meanings.update(elastic="bodies' elasticity (eq. 2.1) or rigid (eq. 2.5)",
+                    n="Gauss nodes per panel",
+                    law="layer law: none, maxwell (paper) or prony (general)",
                     speed_m_per_s="rolling speed V [m/s]", load_N_per_m="normal load w [N/m]",
                     contact_trailing_m="-a [m]", contact_leading_m="b [m]",
                     rolling_resistance_N_per_m="mu_R w [N/m]", **_LAW_MEANINGS)

@@ -187,3 +187,15 @@ def test_prony_scenario_prints_its_laws_not_none(capsys):
         assert d[key] == dict(e_inf=law.e_inf, e=list(law.e), tau_s=list(law.tau),
                               visc_s=law.visc)
     assert "layer_shear" not in _run(capsys, _fake_scenario(Q=0.0))
+
+
+@pytest.mark.parametrize("name", ["start-up.toml", "rubber-roll.toml"])
+def test_every_row_of_the_scenario_table_says_what_it_is(capsys, name):
+    """The text table of `viscoroll steady SCENARIO`: each row has a description (a new
+    user found `elastic` and `n` without one)."""
+    from transient.cli import main
+
+    assert main(["steady", str(ROOT / "scenarios" / name)]) == 0
+    rows = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()]
+    bare = [ln for ln in rows if len(ln.split(None, 2)) < 3]
+    assert rows and not bare, bare
