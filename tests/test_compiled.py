@@ -116,22 +116,32 @@ def test_second_process_hits_the_cache_without_diffrax(runs, tmp_path):
         assert len(list(cache.glob("chunk-*.xla"))) == 1
 
 
-def test_corrupt_cache_file_falls_back_and_is_rewritten(runs, monkeypatch, caplog):
+def _rerun(cache, monkeypatch, caplog):
+    """`simulate` of the fixture's scenario from the cache folder as a new process would
+    (no program in memory, no warning given yet): (arrays, STATS delta, warnings)."""
     from transient import compiled, simulate
+
+    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
+    monkeypatch.setattr(compiled, "_PROGRAMS", {})
+    monkeypatch.setattr(compiled, "_WARNED", [])
+    before = dict(compiled.STATS)
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="transient.compiled"):
+        res = simulate(_scenario())
+    delta = {k: compiled.STATS[k] - before[k] for k in before}
+    return _arrays(res), delta, " ".join(rec.getMessage() for rec in caplog.records)
+
+
+def test_corrupt_cache_file_falls_back_and_is_rewritten(runs, monkeypatch, caplog):
+    from transient import compiled
 
     plain, _, cache, _ = runs
     (path,) = cache.glob("chunk-*.jaxexport")
     path.write_bytes(b"not a pickled program" * 10)
-    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
-    monkeypatch.setattr(compiled, "_PROGRAMS", {})   # as in a new process
-    monkeypatch.setattr(compiled, "_WARNED", [])
-    before = dict(compiled.STATS)
-    with caplog.at_level("WARNING", logger="transient.compiled"):
-        again = simulate(_scenario())
-    delta = {k: compiled.STATS[k] - before[k] for k in before}
+    again, delta, warned = _rerun(cache, monkeypatch, caplog)
     assert delta["fallback"] == 1 and delta["miss"] == 1 and delta["hit"] == 0, delta
-    assert any("cannot read" in rec.getMessage() for rec in caplog.records)
-    _assert_bitwise(plain, _arrays(again))
+    assert "cannot read" in warned
+    _assert_bitwise(plain, again)
     compiled._load(str(path))  # re-exported and written whole: readable again
 
 
@@ -139,39 +149,28 @@ def test_corrupt_executable_falls_back_and_is_rewritten(runs, monkeypatch, caplo
     """This machine's serialised executable (`chunk-<key>-<machine>.xla`) unreadable:
     the exported program is compiled again (a warning), the executable rewritten, the
     results the same bits."""
-    from transient import compiled, simulate
+    from transient import compiled
 
     plain, _, cache, _ = runs
     (path,) = cache.glob("chunk-*.xla")
     assert compiled._machine() in path.name
     path.write_bytes(b"not an executable" * 10)
-    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
-    monkeypatch.setattr(compiled, "_PROGRAMS", {})   # as in a new process
-    monkeypatch.setattr(compiled, "_WARNED", [])
-    before = dict(compiled.STATS)
-    with caplog.at_level("WARNING", logger="transient.compiled"):
-        again = simulate(_scenario())
-    delta = {k: compiled.STATS[k] - before[k] for k in before}
+    again, delta, warned = _rerun(cache, monkeypatch, caplog)
     assert delta["hit"] == 1 and delta["miss"] == 0 and delta["fallback"] == 1, delta
-    assert any("cannot load" in rec.getMessage() for rec in caplog.records)
-    _assert_bitwise(plain, _arrays(again))
-    monkeypatch.setattr(compiled, "_PROGRAMS", {})
-    before = dict(compiled.STATS)
-    _assert_bitwise(plain, _arrays(simulate(_scenario())))  # rewritten: loads again
-    assert compiled.STATS["fallback"] == before["fallback"]
+    assert delta["compiled"] == 1 and "cannot load" in warned
+    _assert_bitwise(plain, again)
+    again, delta, _ = _rerun(cache, monkeypatch, caplog)  # rewritten: loads again
+    _assert_bitwise(plain, again)
+    assert delta["fallback"] == 0 and delta["compiled"] == 0, delta
 
 
 def test_an_executable_that_fails_to_run_is_removed_and_compiled_again(runs, monkeypatch, caplog):
-    """A loaded executable whose call fails (as one serialised by a process that held
-    executables from disk did: a kernel missing) is removed, the exported program is
-    compiled in this process instead, and the results are the same bits."""
+    """A loaded executable whose call fails (as one serialised from an executable that
+    JAX had loaded from its own cache did: a kernel missing) is removed, the exported
+    program is compiled in this process instead, and the results are the same bits."""
     import jax.experimental.serialize_executable as se
 
-    from transient import compiled, simulate
-
     plain, _, cache, _ = runs
-    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
-    monkeypatch.setattr(compiled, "_PROGRAMS", {})
     (path,) = cache.glob("chunk-*.xla")
 
     def broken(*args, **kw):
@@ -179,22 +178,16 @@ def test_an_executable_that_fails_to_run_is_removed_and_compiled_again(runs, mon
             raise RuntimeError("NOT_FOUND: Function wrapped_convert not found (type id: 1)")
         return call
 
-    monkeypatch.setattr(se, "deserialize_and_load", broken)
-    monkeypatch.setattr(compiled, "_WARNED", [])
-    before = dict(compiled.STATS)
-    with caplog.at_level("WARNING", logger="transient.compiled"):
-        again = simulate(_scenario())
-    delta = {k: compiled.STATS[k] - before[k] for k in before}
-    assert delta["fallback"] == 1 and delta["miss"] == 0, delta
-    assert any("cannot run" in rec.getMessage() for rec in caplog.records)
-    _assert_bitwise(plain, _arrays(again))
+    with monkeypatch.context() as mp:
+        mp.setattr(se, "deserialize_and_load", broken)
+        again, delta, warned = _rerun(cache, mp, caplog)
+    assert delta["fallback"] == 1 and delta["miss"] == 0 and delta["compiled"] == 1, delta
+    assert "cannot run" in warned
+    _assert_bitwise(plain, again)
     # removed and written again from this process's fresh compile: it loads and runs
-    monkeypatch.undo()
-    monkeypatch.setenv("VISCOROLL_EXPORT_CACHE", str(cache))
-    monkeypatch.setattr(compiled, "_PROGRAMS", {})
-    before = dict(compiled.STATS)
-    _assert_bitwise(plain, _arrays(simulate(_scenario())))
-    assert path.exists() and compiled.STATS["fallback"] == before["fallback"]
+    again, delta, _ = _rerun(cache, monkeypatch, caplog)
+    _assert_bitwise(plain, again)
+    assert path.exists() and delta["fallback"] == 0 and delta["compiled"] == 0, delta
 
 
 def test_cache_off_uses_the_plain_path(monkeypatch):

@@ -222,13 +222,11 @@ def _cmd_run(args) -> int:
 
 def _program_origin(before: dict, after: dict) -> str:
     """Where the run's chunk program came from (`transient.compiled.STATS` before and
-    after the run): compiled now, or found in the cache."""
+    after the run): compiled here, or loaded from the cache."""
     d = {k: after[k] - before.get(k, 0) for k in after}
-    if d.get("miss") or d.get("fallback"):
-        return "its program compiled now (a first run of this size class)"
-    if d.get("hit"):
-        return "its program from the cache"
-    return "its program compiled" if not any(d.values()) else "its program from memory"
+    if d.get("compiled") or d.get("fallback") or not (d.get("hit") or d.get("memory")):
+        return "its program compiled now"
+    return "its program from the cache"
 
 
 def _cmd_check(args) -> int:

@@ -43,7 +43,8 @@ Any failure to export, write, read or deserialise falls back to the plain
 cache (another value names its folder); so does a switched-off compilation cache
 (``VISCOROLL_JAX_CACHE=off``) unless ``VISCOROLL_EXPORT_CACHE`` names a folder.
 `STATS` counts, per process: "hit" (from disk), "miss" (exported and written),
-"memory" (the program of an earlier chunk of this process), "fallback".
+"memory" (the program of an earlier chunk of this process), "compiled" (XLA compiled
+the program here: no executable of this machine on disk), "fallback".
 """
 
 from __future__ import annotations
@@ -60,8 +61,8 @@ import numpy as np
 __all__ = ["run_chunk_cached", "program_cached", "cache_folder", "bucket", "window_bucket", "STATS"]
 
 _LOG = logging.getLogger(__name__)
-STATS = {"hit": 0, "miss": 0, "memory": 0, "fallback": 0}
-_PROGRAMS: dict = {}   # key -> (jitted call of the exported program, out treedef)
+STATS = {"hit": 0, "miss": 0, "memory": 0, "fallback": 0, "compiled": 0}
+_PROGRAMS: dict = {}   # key -> (compiled call of the chunk program, out treedef)
 _WARNED: list = []
 _FROM_FILE: dict = {}  # id(executable) -> its `.xla` file, for the executables loaded from one
 FORMAT = 2             # bump when the file layout changes
@@ -202,26 +203,42 @@ def _export(treedef, leaves, pos, arrays, n_steps, n_snap):
     return exp, out_tree[-1]
 
 
-def _load(path):
+def _read(path):
+    """(blob, out treedef) of a program file of ours (the format checked)."""
     with open(path, "rb") as f:
         blob = pickle.load(f)
     if blob.get("format") != FORMAT:
         raise ValueError(f"{path}: format {blob.get('format')!r}, expected {FORMAT}")
-    exp = jax.export.deserialize(bytearray(blob["exported"]))
-    out_tree = pickle.loads(blob["out_tree"])
-    if out_tree.num_leaves != len(exp.out_avals):
-        raise ValueError(f"{path}: {len(exp.out_avals)} outputs, "
-                         f"the treedef has {out_tree.num_leaves}")
-    return exp, out_tree
+    return blob, pickle.loads(blob["out_tree"])
 
 
-def _save(path, exp, out_tree):
-    blob = dict(format=FORMAT, exported=bytes(exp.serialize()), out_tree=pickle.dumps(out_tree))
+def _write(path, blob):
+    """Pickle blob to path atomically: a reader sees the old file or the whole new one."""
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = f"{path}.{os.getpid()}.tmp"
     with open(tmp, "wb") as f:
         pickle.dump(blob, f, protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(tmp, path)  # atomic: a reader sees the old file or the whole new one
+    os.replace(tmp, path)
+
+
+def _exported(blob, out_tree, path):
+    """The exported program of a `.jaxexport` blob, checked against its out treedef."""
+    exp = jax.export.deserialize(bytearray(blob["exported"]))
+    if out_tree.num_leaves != len(exp.out_avals):
+        raise ValueError(f"{path}: {len(exp.out_avals)} outputs, "
+                         f"the treedef has {out_tree.num_leaves}")
+    return exp
+
+
+def _load(path):
+    """(exported program, out treedef) of a `.jaxexport` file."""
+    blob, out_tree = _read(path)
+    return _exported(blob, out_tree, path), out_tree
+
+
+def _save(path, exp, out_tree):
+    _write(path, dict(format=FORMAT, exported=bytes(exp.serialize()),
+                      out_tree=pickle.dumps(out_tree)))
 
 
 def _fallback(why: str, exc: BaseException, then: str = "using the plain jit path"):
@@ -260,48 +277,47 @@ def _machine() -> str:
     return _MACHINE[0]
 
 
-def _compiled(folder, key, exp, out_tree, arrays):
-    """The exported program compiled for this machine, as a callable: from its
-    serialised executable on disk (`chunk-<key>-<machine>.xla`: no lowering and no
-    look-up in JAX's cache, measured 0.4 s against 1.0 s for a warm Carter run's
-    chunk), else lowered and compiled (JAX's persistent cache serves XLA's compile when
-    it holds it) and written there. exp None: the executable must be on disk
-    (raises otherwise)."""
-    from jax.experimental.serialize_executable import deserialize_and_load, serialize
+def _executable_path(folder, key) -> str:
+    return os.path.join(folder, f"chunk-{key}-{_machine()}.xla")
 
-    path = os.path.join(folder, f"chunk-{key}-{_machine()}.xla")
-    if os.path.exists(path):
-        try:
-            with open(path, "rb") as f:
-                blob = pickle.load(f)
-            if blob.get("format") != FORMAT:
-                raise ValueError(f"{path}: format {blob.get('format')!r}, expected {FORMAT}")
-            exe = deserialize_and_load(blob["executable"], blob["in_tree"], blob["out_tree"])
-            _FROM_FILE[id(exe)] = path
-            return exe
-        except Exception as exc:  # corrupt, truncated: compile it again
-            if exp is None:
-                raise
-            _fallback(f"cannot load {path}", exc, "compiling it again")
-    if exp is None:
-        raise FileNotFoundError(path)
+
+def _load_executable(path):
+    """This machine's serialised executable at path as a callable (no lowering, no
+    look-up in JAX's cache: measured 0.4 s against 1.0 s for a warm Carter run's chunk),
+    or None when there is none or it cannot be read (a warning: it is compiled again)."""
+    if not os.path.exists(path):
+        return None
+    from jax.experimental.serialize_executable import deserialize_and_load
+
+    try:
+        blob, out_tree = _read(path)
+        exe = deserialize_and_load(blob["executable"], blob["in_tree"], out_tree)
+    except Exception as exc:  # corrupt, truncated
+        _fallback(f"cannot load {path}", exc, "compiling it again")
+        return None
+    _FROM_FILE[id(exe)] = path
+    return exe
+
+
+def _compile(exp, arrays, path):
+    """The exported program compiled here for these arrays, its executable written to
+    path. Never taken from JAX's persistent cache (`_FRESH`): no entry is written under
+    that key (JAX checks the minimum compile time at each write)."""
+    from jax.experimental.serialize_executable import serialize
+
     dev = jax.devices()[0]
     low = jax.jit(exp.call).lower(*[jax.device_put(a, dev) for a in arrays])
-    # compiled here, never taken from JAX's persistent cache (_FRESH): no entry is
-    # written under that key (JAX checks the minimum compile time at each write)
     was = jax.config.jax_persistent_cache_min_compile_time_secs
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1e9)
     try:
         comp = low.compile(compiler_options=_FRESH)
     finally:
         jax.config.update("jax_persistent_cache_min_compile_time_secs", was)
+    STATS["compiled"] += 1
     try:
-        data, in_tree, out_tree_x = serialize(comp)
-        blob = dict(format=FORMAT, executable=data, in_tree=in_tree, out_tree=out_tree_x)
-        tmp = f"{path}.{os.getpid()}.tmp"
-        with open(tmp, "wb") as f:
-            pickle.dump(blob, f, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)  # atomic, as the exported program's file
+        data, in_tree, out_tree = serialize(comp)
+        _write(path, dict(format=FORMAT, executable=data, in_tree=in_tree,
+                          out_tree=pickle.dumps(out_tree)))
     except Exception as exc:
         _fallback(f"cannot write {path}", exc, "running the executable unsaved")
     return comp
@@ -316,34 +332,28 @@ def _program(folder, treedef, leaves, pos, arrays, n_steps, n_snap):
         STATS["memory"] += 1
         return _PROGRAMS[key]
     path = os.path.join(folder, f"chunk-{key}.jaxexport")
-    exp = None
+    xpath = _executable_path(folder, key)
+    exp = exe = None
     if os.path.exists(path):
         try:
-            with open(path, "rb") as f:
-                blob = pickle.load(f)
-            if blob.get("format") != FORMAT:
-                raise ValueError(f"{path}: format {blob.get('format')!r}")
-            out_tree = pickle.loads(blob["out_tree"])
-            prog = (_compiled(folder, key, None, out_tree, arrays), out_tree)
-            STATS["hit"] += 1
-            _PROGRAMS[key] = prog
-            return prog
-        except Exception:  # no executable for this machine yet, or unreadable: below
-            pass
-        try:
-            exp, out_tree = _load(path)
+            blob, out_tree = _read(path)
+            exe = _load_executable(xpath)
+            if exe is None:
+                exp = _exported(blob, out_tree, path)
             STATS["hit"] += 1
         except Exception as exc:  # corrupt, truncated, from another version: re-export
             _fallback(f"cannot read {path}", exc, "exporting it again")
-            exp = None
-    if exp is None:
-        exp, out_tree = _export(treedef, leaves, pos, arrays, n_steps, n_snap)
-        STATS["miss"] += 1
-        try:
-            _save(path, exp, out_tree)
-        except Exception as exc:
-            _fallback(f"cannot write {path}", exc, "running the program unsaved")
-    prog = (_compiled(folder, key, exp, out_tree, arrays), out_tree)
+            exp = exe = None
+    if exe is None:
+        if exp is None:
+            exp, out_tree = _export(treedef, leaves, pos, arrays, n_steps, n_snap)
+            STATS["miss"] += 1
+            try:
+                _save(path, exp, out_tree)
+            except Exception as exc:
+                _fallback(f"cannot write {path}", exc, "running the program unsaved")
+        exe = _compile(exp, arrays, xpath)
+    prog = (exe, out_tree)
     _PROGRAMS[key] = prog
     return prog
 
@@ -381,15 +391,15 @@ def _prepared(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
 def program_cached(model, y0, n_steps: int, field_every: int) -> bool | None:
     """Whether the chunk program of this model's size class (`run_chunk_cached`'s
     arguments: state y0, n_steps steps a chunk, a snapshot every field_every) is in the
-    exported-program cache already (a run then compiles nothing new); None when the
-    cache is off. Cheap: no tracing, a key and a file look-up."""
+    cache already with this machine's executable (a run then compiles nothing); None
+    when the cache is off. Cheap: no tracing, a key and a file look-up."""
     folder = cache_folder()
     if folder is None:
         return None
     treedef, leaves, _, _, nb_steps, nb_snap = _prepared(model, y0, 0.0, 1.0, 1.0, n_steps,
                                                          field_every)
     key = _key(treedef, leaves, nb_steps, nb_snap)
-    return key in _PROGRAMS or os.path.exists(os.path.join(folder, f"chunk-{key}.jaxexport"))
+    return key in _PROGRAMS or os.path.exists(_executable_path(folder, key))
 
 
 def run_chunk_cached(model, y0, t0, dt, t_stop, n_steps: int, field_every: int):
