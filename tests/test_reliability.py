@@ -370,3 +370,23 @@ def test_non_finite_result_stops_the_run_and_is_not_written(tmp_path, monkeypatc
     for v in run.series.values():
         assert np.all(np.isfinite(v))
 
+
+def test_the_grid_does_not_depend_on_the_blas_thread_count():
+    """The grid is sized from steady solves whose last bits follow OpenBLAS's thread
+    count; build_model keeps 10 digits of the estimates, so that a run and its resumption
+    in another process (one BLAS thread in `viscoroll run`, more in a notebook or a test
+    process) lie on the same grid, to the bit (the slow SIGKILL tests compare them
+    bitwise; before, the approach differed by 4e-14)."""
+    code = ("import sys; sys.path.insert(0, 'tests'); from test_reliability import KILL_TEXT; "
+            "from transient import parse_scenario; from transient.model import build_model; "
+            "g = build_model(parse_scenario(KILL_TEXT))[1]; "
+            "print(repr((g.a_est, g.a_max, g.dx, g.x0, g.n_grid, g.n_win, g.dt_s, g.n_steps)))")
+    out = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads,
+                   PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, res.stderr[-2000:]
+        out.append(res.stdout.strip())
+    assert out[0] == out[1], out

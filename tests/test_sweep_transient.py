@@ -171,9 +171,11 @@ def test_the_reference_solve_sizes_the_batch_grid():
     hw = _sizing_half_width(prot, op)
     assert hw == op.D
     own, given = build_model(prot)[1], build_model(prot, half_width=hw)[1]
-    assert abs(given.a_est / own.a_est - 1) < 1e-12
+    # the same D to round-off, and build_model keeps 10 digits of it (relative 5e-10 at
+    # most): the same grid
+    assert abs(hw / own.a_est - 1) < 1e-9 and given.a_est == own.a_est
     assert (given.n_win, given.n_grid, given.n_steps) == (own.n_win, own.n_grid, own.n_steps)
-    assert abs(given.dx / own.dx - 1) < 1e-12
+    assert given.dx == own.dx
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="half_width"):
             build_model(prot, half_width=bad)

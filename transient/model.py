@@ -290,6 +290,11 @@ def build_model(scenario: Scenario, *, elastic: bool = True,
                              "must be a finite number > 0")
     t_slow = _slow_time_s(t, Vt)
     a_max = max(a_est, _creep_half_width(problem, W_peak, t_slow, elastic)) if t_slow > 0 else a_est
+    # the sizing estimates to 10 significant digits: the steady solves' last bits follow
+    # the BLAS's thread count (LU's order of operations), and the grid, hence every float
+    # of the run, followed them (measured: a run in a process with two OpenBLAS threads
+    # and its resumption in one with one thread differed by 4e-14 in the approach)
+    a_est, a_max = (float(f"{a:.10g}") for a in (a_est, a_max))
     dx, n_win_raw, x0, n_grid = grid_layout(numerics, a_est, a_max,
                                             np.asarray(scenario.position_range_m, float) / R)
     t_end = float(t[-1] - t[0])

@@ -70,6 +70,17 @@ def _masked_mean(x, mask):
     return jnp.where(m > 0, jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(m, 1), 0.0)
 
 
+# a residual this many machine epsilons of its terms' size is round-off (`_roundoff`)
+_ROUNDOFF_EPS = 64.0
+
+
+def _roundoff(Ax, b, mask):
+    """The round-off level of a residual A x + b on mask: `_ROUNDOFF_EPS` epsilons of
+    the largest term (a dense product's sum and the mean's removal lose a few digits)."""
+    size = jnp.max(jnp.where(mask, jnp.abs(Ax) + jnp.abs(b), 0.0))
+    return _ROUNDOFF_EPS * jnp.finfo(Ax.dtype).eps * size
+
+
 def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     """Polonsky-Keer CG for the normal problem above.
 
@@ -86,27 +97,34 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     deepest = jnp.zeros(n).at[jnp.argmin(h)].set(1.0 / dx)
     P0 = jnp.where(s0 > 0, P0 * (Wpos / jnp.where(s0 > 0, s0, 1.0)), deepest * Wpos)
 
-    def gap_of(P, S):
-        g = matvec(P) + h
-        gbar = _masked_mean(g, S)
-        return g - gbar, gbar
-
     def body(state):
         P, t, G_old, delta, it, _ = state
         S = P > 0
-        g, _ = gap_of(P, S)
+        AP = matvec(P)
+        g = AP + h
+        g = g - _masked_mean(g, S)
         Gn = jnp.sum(jnp.where(S, g * g, 0.0))
+        # the gap on the contact set is level to round-off: the solution, up to an
+        # overlap. A conjugate step from a round-off residual is a step along noise
+        # (t.A t ~ 1e-55, alpha ~ 1e16 measured): it wrecked the pressure of a rigid
+        # rolling contact (A = c I, solved to round-off in one step) about once in 2000
+        # steps, and the next step's zero length then read as convergence
+        floor = Gn <= jnp.sum(S, dtype=g.dtype) * _roundoff(AP, h, S) ** 2
         t = jnp.where(S, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
         rt = matvec(t)
         rt = rt - _masked_mean(rt, S)
         den = jnp.sum(jnp.where(S, rt * t, 0.0))
-        alpha = jnp.where(den > 0, jnp.sum(jnp.where(S, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
+        # a non-positive curvature off the floor is a breakdown, not a solution: no step,
+        # not converged, the conjugation restarted
+        broke = (den <= 0) & ~floor
+        alpha = jnp.where((den > 0) & ~floor,
+                          jnp.sum(jnp.where(S, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
         Pn = jnp.maximum(jnp.where(S, P - alpha * t, 0.0), 0.0)
         # a conjugate step that clips every cell to zero (seen with a stiff, nearly
         # diagonal A) would "converge" on P = 0: take the Jacobi-scaled steepest step
         # instead (it keeps the sum over the contact set, so it cannot collapse) and
         # restart the conjugation
-        collapsed = ~jnp.any(Pn > 0)
+        collapsed = ~jnp.any(Pn > 0) & ~floor
         Pn = jnp.where(collapsed, jnp.maximum(jnp.where(S, P - g / diag, 0.0), 0.0), Pn)
         overlap = (Pn == 0.0) & (g < 0.0)
         any_ol = jnp.any(overlap)
@@ -115,7 +133,8 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         s = dx * jnp.sum(Pn)
         Pn = Pn * (Wpos / jnp.where(s > 0, s, 1.0))
         err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
-        return Pn, t, Gn, jnp.where(any_ol | collapsed, 0.0, 1.0), it + 1, err
+        err = jnp.where(broke, jnp.inf, err)
+        return Pn, t, Gn, jnp.where(any_ol | collapsed | broke, 0.0, 1.0), it + 1, err
 
     def cond(state):
         *_, it, err = state
@@ -127,7 +146,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     P = jnp.where(Wpos > 0, P, 0.0)
     S = P > 0
     AP = matvec(P)
-    gamma = _masked_mean(AP + h, S)   # the gap's mean on the contact (as gap_of)
+    gamma = _masked_mean(AP + h, S)   # the gap's mean on the contact (as the iteration's g)
     return NormalResult(P, gamma, it, err, err <= tol, AP)
 
 
@@ -163,18 +182,22 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         q = restore_force(q, jnp.where(jnp.any(interior), interior, bound > 0))
 
     def grad(q, free, c_prev):
-        g = matvec(q) - r
+        Aq = matvec(q)
+        g = Aq - r
         if force:
             cc = jnp.where(jnp.any(free), _masked_mean(g, free), c_prev)
         else:
             cc = c
-        return g - cc, cc
+        return g - cc, cc, Aq
 
     def body(state):
         q, t, G_old, delta, it, _, cc = state
         free = (q > lo) & (q < hi)
-        g, cc = grad(q, free, cc)
+        g, cc, Aq = grad(q, free, cc)
         Gn = jnp.sum(jnp.where(free, g * g, 0.0))
+        # a gradient at round-off on the free set: no conjugate step along noise, and a
+        # non-positive curvature off it is a breakdown (as `solve_normal_lcp`)
+        floor = Gn <= jnp.sum(free, dtype=g.dtype) * _roundoff(Aq, r + cc, free) ** 2
         t = jnp.where(free, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
         if force:
             t = jnp.where(free, t - _masked_mean(t, free), 0.0)
@@ -182,7 +205,9 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         if force:
             rt = rt - _masked_mean(rt, free)
         den = jnp.sum(jnp.where(free, rt * t, 0.0))
-        alpha = jnp.where(den > 0, jnp.sum(jnp.where(free, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
+        broke = (den <= 0) & ~floor & jnp.any(free)
+        alpha = jnp.where((den > 0) & ~floor,
+                          jnp.sum(jnp.where(free, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
         qn = jnp.where(free, q - alpha * t, q)
         qn = jnp.clip(qn, lo, hi)
         # bound cells whose descent direction (-g) points into the box are released
@@ -194,7 +219,8 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         if force:
             qn = restore_force(qn, (qn > lo) & (qn < hi))
         err = dx * jnp.sum(jnp.abs(qn - q)) / scale
-        return qn, t, Gn, jnp.where(any_rel, 0.0, 1.0), it + 1, err, cc
+        err = jnp.where(broke, jnp.inf, err)
+        return qn, t, Gn, jnp.where(any_rel | broke, 0.0, 1.0), it + 1, err, cc
 
     def cond(state):
         it, err = state[4], state[5]
@@ -204,5 +230,5 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
     init = (q, jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0), jnp.array(jnp.inf), c_init)
     q, _, _, _, it, err, cc = jax.lax.while_loop(cond, body, init)
     free = (q > lo) & (q < hi)
-    _, cc = grad(q, free, cc)
+    _, cc, _ = grad(q, free, cc)
     return TangentialResult(q, cc, it, err, err <= tol)

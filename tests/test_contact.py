@@ -1,0 +1,162 @@
+"""The per-step contact solvers (`transient.core.contact`) against exact and independent
+solutions of their quadratic programs (docs/model.md section 5b).
+
+With A = c I (rigid bodies on a layer: the layer's step compliance alone) both problems
+have closed forms up to one scalar found by bisection: the normal problem
+P = max(gamma - h, 0)/c with dx sum P = W, the tangential one q = clip((k + r)/c, -b, b)
+with dx sum q = T. Thousands of warm-started cases, as the time stepper poses them (the
+last step's solution moved a little), find the rare round-off breakdown of the
+conjugate gradients: once the first step has solved the problem to round-off, a
+conjugate step along the remaining noise (curvature ~1e-55, step length ~1e16) wrecked
+the solution about once in 2000 solves, and the next zero-length step read as
+convergence (seen as a uniform pressure over the contact in a rigid rolling run).
+With the dense log kernel the results are compared with an active-set solve (normal)
+and with scipy's bounded quasi-Newton minimiser (tangential)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+import jax
+import jax.numpy as jnp
+
+from transient.core.contact import solve_normal_lcp, solve_tangential_box
+from transient.core.kernels import default_reference_length, log_kernel_matrix
+
+N_CELLS, DX, C = 24, 0.0031, 0.103
+X = (np.arange(N_CELLS) - N_CELLS / 2 + 0.5) * DX
+
+
+def bisect(f, lo, hi, target):
+    """The roots s (m,) of the increasing f(s) = target (m,) in [lo, hi] (200 halvings;
+    f maps (m, 1) to (m,))."""
+    lo, hi = np.broadcast_to(lo, target.shape).copy(), np.broadcast_to(hi, target.shape).copy()
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        below = f(mid[:, None]) < target
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+@pytest.fixture(scope="module")
+def diagonal_normal_cases():
+    """Parabolic profiles with a random offset and dent, loads, exact P and warm starts
+    (the exact P with relative noise of 1e-3, 1e-6 and 1e-9)."""
+    rng = np.random.default_rng(0)
+    m = 6000
+    s = rng.uniform(-0.5, 0.5, (m, 1)) * DX
+    dent = rng.uniform(0, 2e-4, (m, 1)) * np.exp(-((X - rng.uniform(-0.02, 0.02, (m, 1))) / 0.01) ** 2)
+    H = 0.5 * (X - s) ** 2 + dent
+    W = 6.4e-5 * rng.uniform(0.5, 2, m)
+    gamma = bisect(lambda g: DX * np.sum(np.maximum(g - H, 0), axis=1) / C, H.min(1), H.min(1) + 1.0, W)
+    P_ex = np.maximum(gamma[:, None] - H, 0) / C
+    noise = np.array([1e-3, 1e-6, 1e-9])[np.arange(m) % 3, None]
+    P0 = P_ex * (1 + noise * rng.standard_normal((m, N_CELLS)))
+    return H, W, P_ex, P0
+
+
+def test_normal_solver_is_exact_on_a_diagonal_operator(diagonal_normal_cases):
+    H, W, P_ex, P0 = diagonal_normal_cases
+    solve = jax.jit(jax.vmap(lambda h, w, p0: solve_normal_lcp(lambda p: C * p, C, h, w, DX, p0)))
+    res = solve(H, W, P0)
+    err = np.max(np.abs(np.asarray(res.P) - P_ex), axis=1) / P_ex.max(axis=1)
+    bad = np.flatnonzero(err > 1e-12)
+    assert bad.size == 0, f"{bad.size} of {len(W)} solves wrong (worst {err.max():.3g}), cases {bad[:5]}"
+    assert np.all(np.asarray(res.converged))
+    gamma_ex = np.max(np.where(P_ex > 0, C * P_ex + H, -np.inf), axis=1)
+    assert np.max(np.abs(np.asarray(res.gamma) - gamma_ex) / gamma_ex) < 1e-12
+
+
+def test_tangential_solver_is_exact_on_a_diagonal_operator():
+    rng = np.random.default_rng(1)
+    b = 0.3 * 0.003 * np.maximum(1 - (X / 0.025) ** 2, 0)
+    m = 6000
+    R = 1e-4 * X / 0.025 + rng.uniform(-1, 1, (m, 1)) * 1e-5
+    T = rng.uniform(-0.9, 0.9, m) * DX * b.sum()
+    kk = bisect(lambda c: DX * np.sum(np.clip((c + R) / C, -b, b), axis=1), -10.0, 10.0, T)
+    Q_ex = np.clip((kk[:, None] + R) / C, -b, b)
+    noise = np.array([1e-3, 1e-6, 1e-9])[np.arange(m) % 3, None]
+    Q0 = Q_ex * (1 + noise * rng.standard_normal((m, N_CELLS)))
+    bj = jnp.asarray(b)
+    force = jax.jit(jax.vmap(lambda r, t, q0: solve_tangential_box(lambda q: C * q, C, r, bj, DX, q0, T=t)))
+    res = force(R, T, Q0)
+    err = np.max(np.abs(np.asarray(res.q) - Q_ex), axis=1) / b.max()
+    bad = np.flatnonzero(err > 1e-12)
+    assert bad.size == 0, f"force control: {bad.size} of {len(T)} solves wrong (worst {err.max():.3g})"
+    assert np.all(np.asarray(res.converged))
+    # creepage control: the slip c given, q = clip((c + r)/C, -b, b) directly
+    creep = jax.jit(jax.vmap(lambda r, c, q0: solve_tangential_box(lambda q: C * q, C, r, bj, DX, q0, c=c)))
+    cs = rng.uniform(-2e-4, 2e-4, len(T))
+    ex = np.clip((cs[:, None] + R) / C, -b, b)
+    res = creep(R, cs, ex * (1 + 1e-6 * rng.standard_normal(ex.shape)))
+    assert np.max(np.abs(np.asarray(res.q) - ex)) / b.max() < 1e-12
+
+
+@pytest.fixture(scope="module")
+def dense_operator():
+    """The half-plane's log kernel on 48 cells plus a layer compliance (SPD)."""
+    n, dx = 48, 0.05
+    G = log_kernel_matrix(n, dx, default_reference_length(n * dx))
+    A = G + 0.02 * np.eye(n)
+    assert np.linalg.eigvalsh(0.5 * (A + A.T)).min() > 0
+    x = (np.arange(n) - n / 2 + 0.5) * dx
+    return A, x, dx
+
+
+def active_set_normal(A, h, W, dx):
+    """The normal problem by a primal active-set method (numpy): solve the equalities on
+    the set, drop cells with P < 0, add cells that penetrate, until it holds."""
+    n = len(h)
+    S = h <= np.sort(h)[n // 4]
+    for _ in range(200):
+        idx = np.flatnonzero(S)
+        k = idx.size
+        M = np.zeros((k + 1, k + 1))
+        M[:k, :k], M[:k, k], M[k, :k] = A[np.ix_(idx, idx)], -1.0, dx
+        sol = np.linalg.solve(M, np.concatenate([-h[idx], [W]]))
+        P = np.zeros(n)
+        P[idx] = sol[:k]
+        gap = A @ P + h - sol[k]
+        if P.min() < 0:
+            S = S & (P > 0)          # drop the cells pulled into tension first
+        elif gap.min() < -1e-13 * np.abs(h).max():
+            S = S | (gap < 0)        # then admit the cells that penetrate
+        else:
+            return P, sol[k]
+    raise RuntimeError("active set did not settle")
+
+
+def test_normal_solver_matches_an_active_set_solve(dense_operator):
+    A, x, dx = dense_operator
+    Aj = jnp.asarray(A)
+    solve = jax.jit(lambda h, W: solve_normal_lcp(lambda p: Aj @ p, A[0, 0], h, W, dx, jnp.zeros(len(h)),
+                                                  tol=1e-13, max_iter=2000))
+    rng = np.random.default_rng(2)
+    for k in range(8):
+        h = 0.5 * (x - rng.uniform(-0.2, 0.2)) ** 2 + 0.02 * np.sin(rng.uniform(2, 6) * x) ** 2
+        W = rng.uniform(0.02, 0.2)
+        P_ref, g_ref = active_set_normal(A, h, W, dx)
+        res = solve(h, W)
+        assert bool(res.converged)
+        assert np.max(np.abs(np.asarray(res.P) - P_ref)) < 1e-9 * P_ref.max(), k
+        assert abs(float(res.gamma) - g_ref) < 1e-9 * abs(g_ref), k
+
+
+def test_tangential_solver_matches_a_bounded_minimiser(dense_operator):
+    A, x, dx = dense_operator
+    Aj = jnp.asarray(A)
+    b = 0.3 * np.maximum(1 - (x / 0.8) ** 2, 0)
+    solve = jax.jit(lambda r, c: solve_tangential_box(lambda q: Aj @ q, A[0, 0], r, jnp.asarray(b), dx,
+                                                      jnp.zeros(len(x)), c=c, tol=1e-13, max_iter=5000))
+    rng = np.random.default_rng(3)
+    for k in range(6):
+        r = 0.05 * x + 0.01 * rng.standard_normal(len(x))
+        c = rng.uniform(-0.02, 0.02)
+        ref = scipy.optimize.minimize(lambda q: 0.5 * q @ A @ q - (c + r) @ q, np.zeros(len(x)),
+                                      jac=lambda q: A @ q - (c + r), method="L-BFGS-B",
+                                      bounds=list(zip(-b, b)), options=dict(ftol=1e-16, gtol=1e-13, maxiter=20000))
+        res = solve(r, c)
+        assert bool(res.converged)
+        assert np.max(np.abs(np.asarray(res.q) - ref.x)) < 1e-6 * b.max(), k
