@@ -213,6 +213,40 @@ def test_resume_rebuilds_a_file_whose_checkpoint_links_are_broken(tmp_path, monk
     assert run.attrs["grid"] == "uniform" and run.groups == GROUPS
 
 
+@pytest.mark.parametrize("overwrite", [False, True])
+def test_a_checkpoint_whose_link_update_fails_rebuilds_the_file(tmp_path, monkeypatch, overwrite):
+    """The same broken index met later, by the first checkpoint after a resume that
+    did not touch the links (seen once in test_sigkill_at_many_moments): the checkpoint
+    is already complete, so the writer rebuilds its file from its rows and that
+    checkpoint and goes on writing; also while an overwrite's new file waits beside
+    the old one."""
+    p = tmp_path / "run.h5"
+    if overwrite:
+        write(p, 1).close(complete=True)
+        w = RunWriter(p, scenario_text=TOML, version="0.1.0", groups=GROUPS,
+                      x_m=np.linspace(-1, 1, N_GRID), attrs=dict(grid="uniform"), overwrite=True)
+        w = write(p, 2, writer=w)
+    else:
+        w = write(p, 2)
+    real_del, calls = h5py.Group.__delitem__, []
+
+    def broken(self, name):
+        if name == "checkpoint" and not calls:
+            calls.append(name)
+            raise KeyError("Couldn't delete link (record is not in B-tree)")
+        return real_del(self, name)
+
+    monkeypatch.setattr(h5py.Group, "__delitem__", broken)
+    write(p, 1, start=2, writer=w)
+    assert calls, "the injected failure was not met"
+    assert w.has_checkpoint and (w.series_rows, w.field_rows) == (3 * ROWS, 3)
+    write(p, 2, start=3, writer=w).close(complete=True)
+    run = read_run(p)
+    assert_run_equals(run, 5)
+    assert run.checkpoint_step == 4 and run.attrs["grid"] == "uniform" and run.groups == GROUPS
+    assert sorted(os.listdir(tmp_path)) == ["run.h5"], os.listdir(tmp_path)
+
+
 def test_resume_without_checkpoint_refused(tmp_path):
     p = tmp_path / "run.h5"
     write(p, 2, checkpoint=False).close(complete=False)

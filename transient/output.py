@@ -495,11 +495,26 @@ class RunWriter:
         self.flush()
         g.attrs["valid"] = np.bool_(True)
         f.flush()
-        if _CKPT in f:
-            del f[_CKPT]
-        f.move(_CKPT_NEW, _CKPT)
-        f.flush()
+        try:
+            if _CKPT in f:
+                del f[_CKPT]
+            f.move(_CKPT_NEW, _CKPT)
+            f.flush()
+        except (KeyError, OSError, RuntimeError):
+            # a kill inside an earlier checkpoint's link update can leave the root's
+            # link index inconsistent in a way the resume's own edit did not meet
+            # ("Couldn't delete link (record is not in B-tree)"): the new checkpoint is
+            # complete and valid, so rebuild the file from its rows and this checkpoint
+            self._rebuild_here(step, t, arrays)
         self._commit()
+
+    def _rebuild_here(self, step: int, t: float, state: dict) -> None:
+        """Replace the open file by a fresh copy of its rows and the given checkpoint
+        (`_rebuild`) and go on writing into the copy."""
+        ns, nf, pending, path = self.series_rows, self.field_rows, self._pending, self.path
+        self._f.close()
+        w = type(self)._rebuild(pending or path, ns, nf, state, step, t, self._lock)[0]
+        self._init_open(w._f, path, self._lock, pending=pending)
 
     def _commit(self) -> None:
         """Rename the temporary file of an overwrite over the old file (once)."""
