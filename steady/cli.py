@@ -172,7 +172,8 @@ SHEAR_KEYS = (
 
 
 def _add_shear_arguments(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("shear (paper sections 3-4; given --mu)")
+    g = p.add_argument_group("shear (paper sections 3-4; given --mu, or with a scenario file: "
+                             "--T-ratio and --delta replace its tangential control)")
     g.add_argument("--mu", type=float, default=None, metavar="MU",
                    help="friction coefficient, in [0, inf); turns the shear problem on")
     g.add_argument("--C1", type=float, default=0.0, metavar="C1",
@@ -312,7 +313,6 @@ def _run_scenario(args) -> int:
                          "(run it through the viscoroll command)")
     given = [o for o, v in (("--K", args.K), ("--C", args.C), ("--W", args.W), ("--D", args.D),
                             ("--mu", args.mu), ("--K1", args.K1), ("--theta", args.theta),
-                            ("--T-ratio", args.T_ratio), ("--delta", args.delta),
                             ("--C1", args.C1 or None), ("--beta", args.beta or None),
                             ("--shear", None if args.shear == "general" else args.shear))
              if v is not None]
@@ -321,9 +321,14 @@ def _run_scenario(args) -> int:
                          "the groups)")
     scn = _LOADER(args.scenario)
     pr = scn.problem
-    V, w, Q, slip = None, None, None, None
-    if args.speed is None or args.load is None:
+    # the scenario's last constant stretch gives what the options do not: speed, load
+    # and the tangential control (a new user's --speed/--load dropped its force)
+    try:
         V, w, Q, slip = operating_point(scn)
+    except ValueError:
+        if args.speed is None or args.load is None:
+            raise
+        V, w, Q, slip = None, None, None, None
     if args.speed is not None:
         V = check_number("--speed-m-per-s", args.speed, "m/s")
         if V == 0.0:
@@ -331,6 +336,11 @@ def _run_scenario(args) -> int:
                              "a negative speed rolls in -x, solved as the mirror image)")
     if args.load is not None:
         w = check_number("--load-N-per-m", args.load, "N/m", low=0.0, low_open=True)
+    if args.T_ratio is not None:     # Q/(mu w) in place of the scenario's control
+        ratio = check_number("--T-ratio", args.T_ratio, "", low=-1.0, high=1.0)
+        Q, slip = ratio * pr.friction_coefficient * w, None
+    elif args.delta is not None:     # creepage (V - omega R)/V: slip velocity delta V
+        Q, slip = None, check_number("--delta", args.delta, "") * V
     # rolling in -x is the mirror image: solve at |V| (the tangential force mirrors too)
     sign = math.copysign(1.0, V)
     V = abs(V)
@@ -374,7 +384,10 @@ def _run_scenario(args) -> int:
                        shear="general", T=float(s.T), T_over_muW=float(s.T_over_muW),
                        delta=float(s.delta), M=float(s.M), mu_R=float(s.mu_R),
                        zones=[{"start": a, "end": b, "kind": k} for a, b, k in s.zones])
-    results["rolling_resistance_N_per_m"] = results["mu_R"] * w    # with T when sheared
+    # m/R = mu_R w: the driving moment over R, which holds -Q under traction (eq. 4.1);
+    # the pressure's own moment, the rolling resistance proper, is (mu_R + T/W) w
+    results["rolling_resistance_N_per_m"] = results["mu_R"] * w
+    results["pressure_moment_N_per_m"] = (results["mu_R"] + results.get("T", 0.0) / W) * w
     meanings = dict(NORMAL_KEYS)
     meanings.update(SHEAR_KEYS)
     meanings.update(elastic="bodies' elasticity (eq. 2.1) or rigid (eq. 2.5)",
@@ -382,7 +395,11 @@ def _run_scenario(args) -> int:
                     law="layer law: none, maxwell (paper) or prony (general)",
                     speed_m_per_s="rolling speed V [m/s]", load_N_per_m="normal load w [N/m]",
                     contact_trailing_m="-a [m]", contact_leading_m="b [m]",
-                    rolling_resistance_N_per_m="mu_R w [N/m]", **_LAW_MEANINGS)
+                    rolling_resistance_N_per_m="mu_R w = m/R [N/m], the driving moment over R: "
+                                               "includes -Q under traction (eq. 4.1)",
+                    pressure_moment_N_per_m="(mu_R + T/W) w [N/m]: the pressure's moment over R, "
+                                            "the rolling resistance without the traction's -Q",
+                    **_LAW_MEANINGS)
     if not args.json and "zones" in results:
         results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"
                                      for z in results["zones"])

@@ -199,3 +199,39 @@ def test_every_row_of_the_scenario_table_says_what_it_is(capsys, name):
     rows = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()]
     bare = [ln for ln in rows if len(ln.split(None, 2)) < 3]
     assert rows and not bare, bare
+
+
+def test_speed_and_load_options_keep_the_scenarios_tangential_force(capsys):
+    """A new user's --speed-m-per-s/--load-N-per-m dropped the scenario's force and
+    solved free rolling: the force stays, and equals the same scenario solved with
+    that speed and load in its own table."""
+    scn = _fake_scenario(Q=200.0)
+    d = _run(capsys, scn, ["--speed-m-per-s", "0.5", "--load-N-per-m", "1.5e4"])
+    moved = _fake_scenario(Q=200.0)
+    moved.velocity_m_per_s = np.array([0.0, 0.0, 0.5, 0.5])
+    moved.normal_load_N_per_m = np.array([0.0, 1.5e4, 1.5e4, 1.5e4])
+    ref = _run(capsys, moved)
+    assert d["T_over_muW"] == pytest.approx(200.0 / (0.5 * 1.5e4), rel=1e-12)
+    for k in ("delta", "mu_R", "T", "D", "rolling_resistance_N_per_m"):
+        assert d[k] == ref[k], k
+
+
+def test_T_ratio_and_delta_replace_the_scenarios_control(capsys):
+    scn = _fake_scenario(Q=200.0)
+    free = _run(capsys, _fake_scenario())
+    d = _run(capsys, scn, ["--T-ratio", "0.4"])
+    assert d["T_over_muW"] == pytest.approx(0.4, rel=1e-12)
+    # the creepage of that force, given as --delta, gives the force back
+    e = _run(capsys, scn, ["--delta", repr(d["delta"])])
+    assert e["T_over_muW"] == pytest.approx(0.4, rel=1e-6)
+    # --T-ratio 0 is free rolling: no shear keys, the free-rolling mu_R
+    z = _run(capsys, scn, ["--T-ratio", "0"])
+    assert "delta" not in z and z["mu_R"] == free["mu_R"]
+    # the rolling resistance proper: the pressure's moment, the same with and without Q
+    # (beta = 0: the shear leaves the pressure alone), to the shear solver's own
+    # quadrature of the moment (9e-10 measured)
+    assert d["pressure_moment_N_per_m"] == pytest.approx(free["rolling_resistance_N_per_m"], rel=1e-8)
+    assert d["rolling_resistance_N_per_m"] == pytest.approx(
+        d["pressure_moment_N_per_m"] - 0.4 * 0.5 * 2e4, rel=1e-9)
+    with pytest.raises(ValueError, match=r"--T-ratio.*1\.5"):
+        _run(capsys, scn, ["--T-ratio", "1.5"])
