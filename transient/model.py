@@ -241,7 +241,10 @@ def time_step(numerics, dx: float, radius_m: float, V_peak: float,
     peak speed V_peak [m/s] > 0, shortened so that n_steps whole steps end at t_end [s]."""
     dt = (float(numerics.dt_s) if numerics.dt_s is not None
           else numerics.cells_per_step * dx * radius_m / V_peak)
-    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    # a step count within 1e-8 (relative) of a whole number is that number: the sizing
+    # estimates are kept to 10 digits (build_model), which moves a travel of exactly N
+    # cells of the unrounded dx (the tests' rolling cases) by up to 5e-10 of N
+    n_steps = max(1, int(math.ceil(t_end / dt * (1.0 - 1e-8))))
     return t_end / n_steps, n_steps
 
 

@@ -98,9 +98,8 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     P0 = jnp.where(s0 > 0, P0 * (Wpos / jnp.where(s0 > 0, s0, 1.0)), deepest * Wpos)
 
     def body(state):
-        P, t, G_old, delta, it, _ = state
+        P, AP, t, G_old, delta, it, _ = state
         S = P > 0
-        AP = matvec(P)
         g = AP + h
         g = g - _masked_mean(g, S)
         Gn = jnp.sum(jnp.where(S, g * g, 0.0))
@@ -111,15 +110,16 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         # steps, and the next step's zero length then read as convergence
         floor = Gn <= jnp.sum(S, dtype=g.dtype) * _roundoff(AP, h, S) ** 2
         t = jnp.where(S, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
-        rt = matvec(t)
-        rt = rt - _masked_mean(rt, S)
+        At = matvec(t)
+        rt = At - _masked_mean(At, S)
         den = jnp.sum(jnp.where(S, rt * t, 0.0))
         # a non-positive curvature off the floor is a breakdown, not a solution: no step,
         # not converged, the conjugation restarted
         broke = (den <= 0) & ~floor
         alpha = jnp.where((den > 0) & ~floor,
                           jnp.sum(jnp.where(S, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
-        Pn = jnp.maximum(jnp.where(S, P - alpha * t, 0.0), 0.0)
+        Pc = jnp.where(S, P - alpha * t, 0.0)
+        Pn = jnp.maximum(Pc, 0.0)
         # a conjugate step that clips every cell to zero (seen with a stiff, nearly
         # diagonal A) would "converge" on P = 0: take the Jacobi-scaled steepest step
         # instead (it keeps the sum over the contact set, so it cannot collapse) and
@@ -131,18 +131,26 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         step = jnp.where(alpha > 0, alpha, 1.0 / diag)
         Pn = jnp.where(overlap, Pn - step * g, Pn)
         s = dx * jnp.sum(Pn)
-        Pn = Pn * (Wpos / jnp.where(s > 0, s, 1.0))
+        scale = Wpos / jnp.where(s > 0, s, 1.0)
+        Pn = Pn * scale
+        # A Pn: where the step was a plain conjugate step (nothing clipped, collapsed or
+        # admitted: Pn = scale (P - alpha t)), by linearity from the products in hand,
+        # A Pn = scale (A P - alpha A t); else one product more. The converging steps
+        # are plain: one product per iteration instead of two
+        plain = ~(collapsed | any_ol | jnp.any(Pc < 0.0))
+        APn = jax.lax.cond(plain, lambda: scale * (AP - alpha * At), lambda: matvec(Pn))
         err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
         err = jnp.where(broke, jnp.inf, err)
-        return Pn, t, Gn, jnp.where(any_ol | collapsed | broke, 0.0, 1.0), it + 1, err
+        return Pn, APn, t, Gn, jnp.where(any_ol | collapsed | broke, 0.0, 1.0), it + 1, err
 
     def cond(state):
         *_, it, err = state
         return (err > tol) & (it < max_iter)
 
-    init = (P0, jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0), jnp.array(jnp.inf))
-    init = jax.lax.cond(Wpos > 0, lambda s: s, lambda s: s[:5] + (jnp.array(0.0),), init)
-    P, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
+    init = (P0, matvec(P0), jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0),
+            jnp.array(jnp.inf))
+    init = jax.lax.cond(Wpos > 0, lambda s: s, lambda s: s[:6] + (jnp.array(0.0),), init)
+    P, _, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
     P = jnp.where(Wpos > 0, P, 0.0)
     S = P > 0
     AP = matvec(P)
@@ -181,19 +189,18 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         interior = (q > lo) & (q < hi)
         q = restore_force(q, jnp.where(jnp.any(interior), interior, bound > 0))
 
-    def grad(q, free, c_prev):
-        Aq = matvec(q)
+    def grad(Aq, free, c_prev):
         g = Aq - r
         if force:
             cc = jnp.where(jnp.any(free), _masked_mean(g, free), c_prev)
         else:
             cc = c
-        return g - cc, cc, Aq
+        return g - cc, cc
 
     def body(state):
-        q, t, G_old, delta, it, _, cc = state
+        q, Aq, t, G_old, delta, it, _, cc = state
         free = (q > lo) & (q < hi)
-        g, cc, Aq = grad(q, free, cc)
+        g, cc = grad(Aq, free, cc)
         Gn = jnp.sum(jnp.where(free, g * g, 0.0))
         # a gradient at round-off on the free set: no conjugate step along noise, and a
         # non-positive curvature off it is a breakdown (as `solve_normal_lcp`)
@@ -201,34 +208,44 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         t = jnp.where(free, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
         if force:
             t = jnp.where(free, t - _masked_mean(t, free), 0.0)
-        rt = matvec(t)
-        if force:
-            rt = rt - _masked_mean(rt, free)
+        At = matvec(t)
+        rt = At - _masked_mean(At, free) if force else At
         den = jnp.sum(jnp.where(free, rt * t, 0.0))
         broke = (den <= 0) & ~floor & jnp.any(free)
         alpha = jnp.where((den > 0) & ~floor,
                           jnp.sum(jnp.where(free, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
-        qn = jnp.where(free, q - alpha * t, q)
-        qn = jnp.clip(qn, lo, hi)
+        qc = jnp.where(free, q - alpha * t, q)
+        qn = jnp.clip(qc, lo, hi)
         # bound cells whose descent direction (-g) points into the box are released
         release = ((q >= hi) & (g > 0) | (q <= lo) & (g < 0)) & (bound > 0)
         any_rel = jnp.any(release)
         # PK's step for re-admitted cells; a Jacobi step when CG had nothing to do
         step = jnp.where(alpha > 0, alpha, 1.0 / diag)
         qn = jnp.where(release, jnp.clip(q - step * g, lo, hi), qn)
+        plain = ~any_rel & jnp.all(qn == qc)
         if force:
-            qn = restore_force(qn, (qn > lo) & (qn < hi))
+            qr = restore_force(qn, (qn > lo) & (qn < hi))
+            # the conjugate step keeps the force (t has no mean on the free cells): the
+            # restoring shift is round-off there
+            plain = plain & (jnp.max(jnp.abs(qr - qn)) <= _ROUNDOFF_EPS * jnp.finfo(q.dtype).eps
+                             * jnp.maximum(jnp.max(jnp.abs(qn)), 1e-300))
+            qn = qr
+        # A qn: after a plain conjugate step (nothing clipped or released, the force's
+        # shift at round-off) A q - alpha A t, from the products in hand (as
+        # `solve_normal_lcp`: one product per iteration); else one product more
+        Aqn = jax.lax.cond(plain, lambda: Aq - alpha * At, lambda: matvec(qn))
         err = dx * jnp.sum(jnp.abs(qn - q)) / scale
         err = jnp.where(broke, jnp.inf, err)
-        return qn, t, Gn, jnp.where(any_rel | broke, 0.0, 1.0), it + 1, err, cc
+        return qn, Aqn, t, Gn, jnp.where(any_rel | broke, 0.0, 1.0), it + 1, err, cc
 
     def cond(state):
-        it, err = state[4], state[5]
+        it, err = state[5], state[6]
         return (err > tol) & (it < max_iter)
 
     c_init = jnp.asarray(c0 if force else c, dtype=r.dtype)
-    init = (q, jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0), jnp.array(jnp.inf), c_init)
-    q, _, _, _, it, err, cc = jax.lax.while_loop(cond, body, init)
+    init = (q, matvec(q), jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0),
+            jnp.array(jnp.inf), c_init)
+    q, _, _, _, _, it, err, cc = jax.lax.while_loop(cond, body, init)
     free = (q > lo) & (q < hi)
-    _, cc, _ = grad(q, free, cc)
+    _, cc = grad(matvec(q), free, cc)
     return TangentialResult(q, cc, it, err, err <= tol)
