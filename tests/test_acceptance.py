@@ -350,6 +350,12 @@ def test_at_parses_times_and_events_and_names_bad_values():
         parse_at("bogus", su)
     with pytest.raises(ValueError, match=r"--at 9: time 9 s outside the run, 0 to 0.145 s"):
         parse_at("9", su)
+    # every bad item named, not the first alone (a new user's finding)
+    with pytest.raises(ValueError) as exc:
+        parse_at("bogus, 0.01, 9, dwell-end, -1", su)
+    assert len(exc.value.problems) == 3
+    assert ["'bogus'" in exc.value.problems[0], "9 s" in exc.value.problems[1],
+            "-1 s" in exc.value.problems[2]] == [True] * 3
 
 
 @pytest.fixture

@@ -309,6 +309,26 @@ def test_bad_sweep_exit_2_names_the_key(tmp_path, body, key):
     assert not (tmp_path / "x.nc").exists()
 
 
+def test_bad_sweep_names_every_problem(tmp_path):
+    """Every bad value of every axis, scenario keys included, in one go (a new user's
+    file with several mistakes was told of the first only)."""
+    from transient.scenario import ScenarioError
+    from transient.sweep import parse_sweep
+
+    path = _files(tmp_path, LAYER.format(mu=0.3),
+                  '[axes]\nspeed_m_per_s = [0.1, 0.0, 0.2, -inf]\n'
+                  'normal_load_N_per_m = [-5.0, 100.0, -3.0]\n'
+                  '"layer.thickness_m" = [1e-4, -1.0, -2.0]\n"layer.bogus" = [1.0]\n')
+    with pytest.raises(ScenarioError) as exc:
+        parse_sweep(path.read_text(), base_dir=path.parent)
+    text = "\n".join(exc.value.problems)
+    for part in ("speed_m_per_s[1]", "speed_m_per_s[3]", "normal_load_N_per_m[0]",
+                 "normal_load_N_per_m[2]", "layer.thickness_m = -1", "layer.thickness_m = -2",
+                 "layer.bogus"):
+        assert part in text, (part, text)
+    assert len(exc.value.problems) == 7, text
+
+
 def test_missing_scenario_exit_2(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('scenario = "nowhere.toml"\n[axes]\nspeed_m_per_s = [1.0]\n')

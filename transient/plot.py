@@ -247,9 +247,12 @@ def _default_times(scenario, n: int) -> list[float]:
 
 
 def parse_at(text: str, scenario) -> list[float]:
-    """``--at`` values: comma-separated times [s] and event names (`EVENTS`)."""
+    """``--at`` values: comma-separated times [s] and event names (`EVENTS`). A bad
+    list raises a `transient.scenario.ScenarioError` naming every bad item."""
+    from .scenario import ScenarioError
+
     ev = motion_events(scenario)
-    out = []
+    out, problems = [], []
     for item in (x.strip() for x in text.split(",")):
         if not item:
             continue
@@ -260,12 +263,16 @@ def parse_at(text: str, scenario) -> list[float]:
             t = float(item)
         except ValueError:
             have = [e for e in EVENTS if e in ev]
-            raise ValueError(f"--at {item!r}: not a time [s] or an event of this run; "
-                             f"events: {', '.join(have)}") from None
+            problems.append(f"--at {item!r}: not a time [s] or an event of this run; "
+                            f"events: {', '.join(have)}")
+            continue
         if not (0.0 <= t <= float(scenario.t_end) * (1 + 1e-9)):
-            raise ValueError(f"--at {item}: time {t:g} s outside the run, 0 to "
-                             f"{float(scenario.t_end):g} s")
+            problems.append(f"--at {item}: time {t:g} s outside the run, 0 to "
+                            f"{float(scenario.t_end):g} s")
+            continue
         out.append(t)
+    if problems:
+        raise ScenarioError(problems)
     if not out:
         raise ValueError(f"--at {text!r}: give times [s] or events ({', '.join(EVENTS)})")
     return out

@@ -327,13 +327,15 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
             problems.append(f"{where}: unknown axis key; allowed: {', '.join(OPERATING_KEYS)} "
                             "or a scalar scenario key by its dotted name (section.key)")
             continue
-        try:
-            if key in OPERATING_KEYS:
-                arr = [_operating_value(key, v, f"{where}[{i}]") for i, v in enumerate(vals)]
-            else:
-                arr = [check_number(f"{where}[{i}]", v, "") for i, v in enumerate(vals)]
-        except ValueError as exc:
-            problems.append(str(exc))
+        arr, bad = [], []
+        for i, v in enumerate(vals):  # every bad value named, not the first alone
+            try:
+                arr.append(_operating_value(key, v, f"{where}[{i}]") if key in OPERATING_KEYS
+                           else check_number(f"{where}[{i}]", v, ""))
+            except ValueError as exc:
+                bad.append(str(exc))
+        if bad:
+            problems += bad
             continue
         if len(set(arr)) != len(arr):
             problems.append(f"{where}: repeated values; an axis' values must be distinct")
@@ -367,8 +369,9 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
             ppt = int(check_number("points_per_task", ppt, "points", low=1, high=10**6))
         except ValueError as exc:
             problems.append(str(exc))
-    if scenario is not None and not problems:
-        # scenario keys: validate each axis value once (not the product)
+    if scenario is not None:
+        # scenario keys: validate each axis value once (not the product), every value
+        # (a new user's file with two bad keys was told of the first only)
         for key, arr in axes:
             if key in OPERATING_KEYS:
                 continue
@@ -377,7 +380,6 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
                     with_dotted(scenario, {**dotted, key: float(v)}, context="axes.")
                 except ScenarioError as exc:
                     problems += exc.problems
-                    break
         if dotted:
             try:
                 with_dotted(scenario, dotted, context="operating_point.")
