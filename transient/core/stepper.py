@@ -405,7 +405,7 @@ def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm):
     return nres, An, h
 
 
-def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, Gq0, q_warm, c_warm):
+def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, Gq0, q_warm, c_warm, P_warm):
     """Sub-step 3: the stick/slip problem with the pressure P1 known. Slip increment
     S = c dt - A_t q^{n+1} + r with A_t = G + c_t I (c_t: the shear layer's step
     compliance) and r = G q^n + (u3^n - z_t) - beta B (P^{n+1} - P^n), u3^n/R = et^n
@@ -419,6 +419,13 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, Gq0, q_warm,
     dB = beta_operator(P1 - w.P0, model.dx)
     r = Gq0 + (w.et0 - zoff) - model.beta * dB
     bound = model.mu * P1
+    # the warm start's sliding cells on the new bound: the previous step's slip zone,
+    # moved with the contact, slides on (|q| = mu P there). Shifted, they sit a little
+    # inside or outside the new bound, and inside they joined the free set: 101 free
+    # cells for 72 at Carter's first iteration, a wrong first direction and ~40
+    # iterations a step
+    sliding = (jnp.abs(q_warm) >= (1.0 - 1e-9) * model.mu * P_warm) & (P_warm > 0) & (bound > 0)
+    q_warm = jnp.where(sliding, jnp.sign(q_warm) * bound, q_warm)
     if model.force_control:
         T1 = interp(model.Tc_tab, t1)
         tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm,
@@ -561,7 +568,7 @@ def step(model: Model, t0, t1, y: State) -> State:
     def solve_pair(q_est, P_warm, q_warm, c_warm):
         """Normal problem with the shear estimate q_est, then the stick/slip problem."""
         nres, An, h = normal_solve(model, w, dt, y, q_est, P_warm)
-        tres, At, r, dB, bound = tangential_solve(model, w, t0, t1, y, nres.P, Gq0, q_warm, c_warm)
+        tres, At, r, dB, bound = tangential_solve(model, w, t0, t1, y, nres.P, Gq0, q_warm, c_warm, P_warm)
         return nres, tres, r, dB, bound, h
 
     out = solve_pair(shift(w.q0), shift(w.P0), shift(w.q0), c_prev * dt)
