@@ -155,8 +155,18 @@ def _masked_mean(x, mask):
     return float(np.sum(x[mask]) / m) if m > 0 else 0.0
 
 
+_ROUNDOFF_EPS = 64.0
+
+
+def _roundoff(Ax, b, mask):
+    """As `transient.core.contact._roundoff`: the round-off level of A x + b on mask."""
+    size = float(np.max(np.where(mask, np.abs(Ax) + np.abs(b), 0.0))) if mask.any() else 0.0
+    return _ROUNDOFF_EPS * np.finfo(np.float64).eps * size
+
+
 def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
-    """Polonsky-Keer CG, as `transient.core.contact.solve_normal_lcp`.
+    """Polonsky-Keer CG, as `transient.core.contact.solve_normal_lcp` (the round-off
+    floor, the breakdown and the one-product step included).
     Returns (P (n,), gamma, iterations, error, A P (n,))."""
     n = h.shape[0]
     Wpos = max(W, 0.0)
@@ -169,31 +179,40 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
     else:
         P = np.zeros(n)
         P[np.argmin(h)] = Wpos / dx
+    AP = matvec(P)
     t = np.zeros(n)
     G_old, delta, it, err = 1.0, 0.0, 0, np.inf
     while err > tol and it < max_iter:
         S = P > 0
-        g = matvec(P) + h
+        g = AP + h
         g = g - _masked_mean(g, S)
         Gn = float(np.sum(g[S] ** 2))
+        floor = Gn <= np.count_nonzero(S) * _roundoff(AP, h, S) ** 2
         t = np.where(S, g + delta * (Gn / (G_old if G_old > 0 else 1.0)) * t, 0.0)
-        rt = matvec(t)
-        rt = rt - _masked_mean(rt, S)
+        At = matvec(t)
+        rt = At - _masked_mean(At, S)
         den = float(np.sum(rt[S] * t[S]))
-        alpha = float(np.sum(g[S] * t[S])) / den if den > 0 else 0.0
-        Pn = np.where(S, P - alpha * t, 0.0)
-        np.maximum(Pn, 0.0, out=Pn)
-        collapsed = not bool(np.any(Pn > 0))  # all clipped: the Jacobi-scaled steepest step
+        broke = den <= 0 and not floor
+        alpha = float(np.sum(g[S] * t[S])) / den if (den > 0 and not floor) else 0.0
+        Pc = np.where(S, P - alpha * t, 0.0)
+        Pn = np.maximum(Pc, 0.0)
+        collapsed = not bool(np.any(Pn > 0)) and not floor  # the Jacobi-scaled steepest step
         if collapsed:
             Pn = np.maximum(np.where(S, P - g / diag, 0.0), 0.0)
         overlap = (Pn == 0.0) & (g < 0.0)
-        any_ol = bool(overlap.any()) or collapsed
+        any_ol = bool(overlap.any())
         stp = alpha if alpha > 0 else 1.0 / diag
         Pn[overlap] -= stp * g[overlap]
         s = dx * Pn.sum()
-        Pn *= Wpos / (s if s > 0 else 1.0)
+        scale = Wpos / (s if s > 0 else 1.0)
+        Pn *= scale
+        plain = not (collapsed or any_ol or bool(np.any(Pc < 0.0)))
+        APn = scale * (AP - alpha * At) if plain else matvec(Pn)
         err = dx * np.sum(np.abs(Pn - P)) / Wpos
-        P, G_old, delta, it = Pn, Gn, (0.0 if any_ol else 1.0), it + 1
+        if broke:
+            err = np.inf
+        P, AP, G_old, it = Pn, APn, Gn, it + 1
+        delta = 0.0 if (any_ol or collapsed or broke) else 1.0
     S = P > 0
     AP = matvec(P)
     gamma = _masked_mean(AP + h, S)
@@ -202,12 +221,14 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
 
 def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter):
     """Projected CG for the Coulomb box, as `transient.core.contact.solve_tangential_box`
-    (c given: creepage control; T given (c None): force control).
+    (c given: creepage control; T given (c None): force control; the round-off floor,
+    the breakdown and the one-product step included).
     Returns (q (n,), c, iterations, error)."""
     force = T is not None
     n = r.shape[0]
     lo, hi = -bound, bound
     scale = max(dx * bound.sum(), 1e-300)
+    eps = np.finfo(np.float64).eps
 
     def restore_force(q, free):
         e = (T / dx - q.sum()) / max(np.count_nonzero(free), 1)
@@ -218,37 +239,48 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter
         interior = (q > lo) & (q < hi)
         q = restore_force(q, interior if interior.any() else bound > 0)
 
-    def grad(q, free, c_prev):
-        g = matvec(q) - r
+    def grad(Aq, free, c_prev):
+        g = Aq - r
         cc = (_masked_mean(g, free) if free.any() else c_prev) if force else c
         return g - cc, cc
 
+    Aq = matvec(q)
     t = np.zeros(n)
     G_old, delta, it, err = 1.0, 0.0, 0, np.inf
     cc = c0 if force else c
     while err > tol and it < max_iter:
         free = (q > lo) & (q < hi)
-        g, cc = grad(q, free, cc)
+        g, cc = grad(Aq, free, cc)
         Gn = float(np.sum(g[free] ** 2))
+        floor = Gn <= np.count_nonzero(free) * _roundoff(Aq, r + cc, free) ** 2
         t = np.where(free, g + delta * (Gn / (G_old if G_old > 0 else 1.0)) * t, 0.0)
         if force:
             t = np.where(free, t - _masked_mean(t, free), 0.0)
-        rt = matvec(t)
-        if force:
-            rt = rt - _masked_mean(rt, free)
+        At = matvec(t)
+        rt = At - _masked_mean(At, free) if force else At
         den = float(np.sum(rt[free] * t[free]))
-        alpha = float(np.sum(g[free] * t[free])) / den if den > 0 else 0.0
-        qn = np.clip(np.where(free, q - alpha * t, q), lo, hi)
+        broke = den <= 0 and not floor and bool(free.any())
+        alpha = float(np.sum(g[free] * t[free])) / den if (den > 0 and not floor) else 0.0
+        qc = np.where(free, q - alpha * t, q)
+        qn = np.clip(qc, lo, hi)
         release = (((q >= hi) & (g > 0)) | ((q <= lo) & (g < 0))) & (bound > 0)
         any_rel = bool(release.any())
         stp = alpha if alpha > 0 else 1.0 / diag
         qn = np.where(release, np.clip(q - stp * g, lo, hi), qn)
+        plain = not any_rel and bool(np.all(qn == qc))
         if force:
-            qn = restore_force(qn, (qn > lo) & (qn < hi))
+            qr = restore_force(qn, (qn > lo) & (qn < hi))
+            plain = plain and (np.max(np.abs(qr - qn)) <= _ROUNDOFF_EPS * eps
+                               * max(float(np.max(np.abs(qn))), 1e-300))
+            qn = qr
+        Aqn = Aq - alpha * At if plain else matvec(qn)
         err = dx * np.sum(np.abs(qn - q)) / scale
-        q, G_old, delta, it = qn, Gn, (0.0 if any_rel else 1.0), it + 1
+        if broke:
+            err = np.inf
+        q, Aq, G_old, it = qn, Aqn, Gn, it + 1
+        delta = 0.0 if (any_rel or broke) else 1.0
     free = (q > lo) & (q < hi)
-    _, cc = grad(q, free, cc)
+    _, cc = grad(matvec(q), free, cc)
     return q, cc, it, err
 
 
@@ -310,10 +342,12 @@ def _table(t, tt, vv):
 
 
 def _shift(a, s):
-    """As `transient.core.stepper._shift`: a moved by s cells, linear between cells."""
+    """As `transient.core.stepper._shift`: a moved by s cells, linear between cells,
+    values below 1e-8 of the largest dropped."""
     k = int(np.floor(s))
     f = s - k
-    return (1 - f) * np.roll(a, k) + f * np.roll(a, k + 1)
+    out = (1 - f) * np.roll(a, k) + f * np.roll(a, k + 1)
+    return np.where(np.abs(out) > 1e-8 * np.max(np.abs(out)), out, 0.0)
 
 
 def step(m: SimpleNamespace, t0: float, t1: float, y: State):
@@ -353,11 +387,15 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     dB = beta_operator(P1 - P0, dx)
     r = G @ q0 + (et0 - zt_off) - m.beta * dB
     bound = m.mu * P1
+    # the previous step's sliding cells start on the new bound (as the JAX step)
+    q_warm, P_warm = shift(q0), shift(P0)
+    sliding = (np.abs(q_warm) >= (1.0 - 1e-9) * m.mu * P_warm) & (P_warm > 0) & (bound > 0)
+    q_warm = np.where(sliding, np.sign(q_warm) * bound, q_warm)
     t_t = time.perf_counter()
     if m.force_control:
         T_req = interp(m.Tc_tab, t1)
         T1 = min(max(T_req, -m.mu * W1), m.mu * W1)
-        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, shift(q0), None, T1,
+        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, q_warm, None, T1,
                                                      c_prev * dt, m.tol, m.max_iter)
         if abs(T_req) >= m.mu * W1 and W1 > 0 and m.mu > 0:  # full sliding, as the JAX step
             q1 = (1.0 if T_req >= 0 else -1.0) * bound
@@ -365,7 +403,7 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
             c_dt = g_full[P1 > 0].max() if T_req >= 0 else g_full[P1 > 0].min()
     else:
         c_dt = 0.5 * dt * (interp(m.Tc_tab, t0) + interp(m.Tc_tab, t1))
-        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, shift(q0), c_dt, None,
+        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, q_warm, c_dt, None,
                                                      0.0, m.tol, m.max_iter)
     t_t = time.perf_counter() - t_t
     Gq1 = G @ q1
