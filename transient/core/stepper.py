@@ -499,10 +499,11 @@ def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, n
     # int P d(eps) (trapezoid) less its stored energy and booked dissipation
     gap1 = GP1 + f1 + en1w - cpl * beta_operator(q1, dx) - gamma1
     gap0 = GP0 + f0 + w.en0 - cpl * beta_operator(q0, dx) - gamma0
-    grid = [jnp.sum(v) for v in (Dn, Dt, Un1 + Ut1, Pbf * (lay.en - y.en) - (Un1 - Un0) - Dn
-                                 + qbf * (lay.et - y.et) - (Ut1 - Ut0) - Dt)]
-    win = [jnp.sum(v) for v in (Pb * (f1 - f0), qb, qb * dB, q1 * S, (q1 - q0) * S,
-                                Pb * (gap1 - gap0))] + [P1 @ GP1, q1 @ Gq1]
+    # the sums as two stacked reductions (one kernel each instead of one per sum)
+    grid = jnp.sum(jnp.stack([Dn, Dt, Un1 + Ut1, Pbf * (lay.en - y.en) - (Un1 - Un0) - Dn
+                              + qbf * (lay.et - y.et) - (Ut1 - Ut0) - Dt]), axis=1)
+    win = jnp.sum(jnp.stack([Pb * (f1 - f0), qb, qb * dB, q1 * S, (q1 - q0) * S,
+                             Pb * (gap1 - gap0), P1 * GP1, q1 * Gq1]), axis=1)
     ext = 0.5 * (w.W0 + w.W1) * (gamma1 - gamma0) - dx * win[0] + c_dt * dx * win[1]
     if not model.coupled:  # decoupled: the dropped normal displacement's defect
         ext = ext - model.beta * dx * win[2]
@@ -528,25 +529,31 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
                       model.shear.instantaneous_compliance()]) / jnp.pi
     (cl, sl), (cr, sr), (_, ns) = jax.vmap(_interval, in_axes=(0, 0, None, None, 0))(
         jnp.stack([contact, stick]), jnp.stack([P1, margin]), xw, dx, ells)
-    T_act = dx * jnp.sum(q1)
-    moment = dx * jnp.sum((xw - xc1) * P1) - T_act          # paper eq. 4.1, scaled
+    # the window's sums in one stacked reduction (one kernel, not five): the force, the
+    # pressure's moment, the contact and stick cells, and the cells whose P or q is not
+    # finite (a count, itself always finite)
+    finite = jnp.isfinite(P1) & jnp.isfinite(q1)
+    sums = jnp.sum(jnp.stack([q1, (xw - xc1) * P1, contact.astype(P1.dtype),
+                              stick.astype(P1.dtype), jnp.where(finite, 0.0, 1.0)]), axis=1)
+    T_act = dx * sums[0]
+    moment = dx * sums[1] - T_act          # paper eq. 4.1, scaled
     failed = jnp.where(~nres.converged, 1, 0)
     failed = jnp.where((failed == 0) & ~tres.converged & (model.mu > 0), 2, failed)
     failed = jnp.where((failed == 0) & ((P1[0] > 0) | (P1[-1] > 0)), 3, failed)
-    bad = ~(jnp.all(jnp.isfinite(P1)) & jnp.all(jnp.isfinite(q1)) & jnp.isfinite(c_dt))
+    bad = (sums[4] > 0) | ~jnp.isfinite(c_dt)
     failed = jnp.where(bad, 4, failed)
     failed = jnp.where((failed == 0) & (w.i0 != w.i0c), 5, failed)
-    ncont = jnp.maximum(jnp.sum(contact, dtype=jnp.float64), 1.0)
+    ncont = jnp.maximum(sums[2], 1.0)
     W1, V1 = w.W1, w.V1
     # V and the slip velocity c R both at t1 (slip control: the table's value there, not
     # the step mean c_dt/dt, which made a locked cylinder's omega R = -a dt/2)
     c1 = c_dt / dt if model.force_control else _table(t1, model.t_tab, model.Tc_tab)
     return Diagnostics(
         W=W1, V=V1, c=c1, T=T_act, moment=moment, gamma=gamma1,
-        contact_left=jnp.where(jnp.any(contact), cl - xc1, 0.0),
-        contact_right=jnp.where(jnp.any(contact), cr - xc1, 0.0),
+        contact_left=jnp.where(sums[2] > 0, cl - xc1, 0.0),
+        contact_right=jnp.where(sums[2] > 0, cr - xc1, 0.0),
         stick_left=jnp.where(ns > 0, sl - xc1, 0.0), stick_right=jnp.where(ns > 0, sr - xc1, 0.0),
-        stick_fraction=jnp.sum(stick, dtype=jnp.float64) / ncont,
+        stick_fraction=sums[3] / ncont,
         iterations_normal=nres.iterations.astype(jnp.int32),
         iterations_tangential=tres.iterations.astype(jnp.int32),
         error_normal=nres.error, error_tangential=tres.error,
