@@ -290,21 +290,30 @@ def _check_n(n):
     return int(n)
 
 
+def _base_matrix(ops: _Operators, K: float, elastic: bool) -> np.ndarray:
+    """The part of the bordered system's matrix that does not depend on D: K volt
+    (+ the log kernel when elastic) in the (N, N) block, zeros in the border."""
+    N = ops.xi.size
+    B = np.zeros((N + 1, N + 1))
+    B[:N, :N] = K * ops.volt
+    if elastic:
+        B[:N, :N] += ops.logk
+    return B
+
+
 def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
-                   with_derivative: bool = False):
+                   with_derivative: bool = False, base: np.ndarray | None = None):
     """F (N,) and L for given D: the bordered Nystrom system (see module docstring).
 
     With ``with_derivative``, also dlnW/dlnD from one more solve with the same matrix:
     A(D) y = r(D) gives A y' = r' - A' y, with A' = (C/D^2) on the F diagonal and -1
     in the L column, r' = (xi, 0). (numpy.linalg.solve, LAPACK gesv: numpy only, no
     scipy import for `viscoroll steady`; at N ~ 300 a second factorisation costs
-    about a millisecond.)
+    about a millisecond.) base: `_base_matrix(ops, K, elastic)`, if built (Newton's
+    iterations share it: building it is a fifth of a solve's time).
     """
     N = ops.xi.size
-    A = np.empty((N + 1, N + 1))
-    A[:N, :N] = K * ops.volt
-    if elastic:
-        A[:N, :N] += ops.logk
+    A = _base_matrix(ops, K, elastic) if base is None else base.copy()
     A[:N, :N][np.diag_indices(N)] -= C / D
     A[:N, N] = -D
     A[N, :N] = ops.wq
@@ -383,9 +392,10 @@ def _find_D(ops, K, C, W, elastic, rtol):
     x = math.log(max(guesses))
     best = (math.inf, None)
     prev = math.inf
+    base = _base_matrix(ops, K, elastic)
     for _ in range(60):
         D = math.exp(x)
-        F, L, slope = _solve_fixed_D(ops, K, C, D, elastic, with_derivative=True)
+        F, L, slope = _solve_fixed_D(ops, K, C, D, elastic, with_derivative=True, base=base)
         w = _load(ops, F, D)
         if not (w > 0 and math.isfinite(slope)):
             raise RuntimeError(f"solve_normal: W(D) = {w} at D = {D} for K = {K}, C = {C}")
