@@ -327,6 +327,19 @@ def test_bad_sweep_names_every_problem(tmp_path):
                  "layer.bogus"):
         assert part in text, (part, text)
     assert len(exc.value.problems) == 7, text
+    # an unknown operating-point key: once, under its own table, and the axes' problems
+    # (repeats among bad values included) still all reported (a new user's finding)
+    path = _files(tmp_path / "b", LAYER.format(mu=0.3),
+                  '[operating_point]\nspeeed_m_per_s = 1.0\n"friction.coefficient" = -0.1\n'
+                  '[axes]\n"layer.thickness_m" = [5e-5, -1e-4, 0.0]\nspeed_m_per_s = [0.0, 0.1, 0.1]\n')
+    with pytest.raises(ScenarioError) as exc:
+        parse_sweep(path.read_text(), base_dir=path.parent)
+    p = exc.value.problems
+    assert [x.split(":")[0] for x in p if "speeed" in x] == ["operating_point.speeed_m_per_s"], p
+    for part in ("speed_m_per_s[0]", "speed_m_per_s: repeated", "operating_point.friction.coefficient",
+                 "layer.thickness_m = -0.0001", "layer.thickness_m = 0 m"):
+        assert sum(part in x for x in p) == 1, (part, p)
+    assert len(p) == 6, p
 
 
 def test_missing_scenario_exit_2(tmp_path):

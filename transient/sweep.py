@@ -307,6 +307,10 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
     operating, axes, dotted = {}, [], {}
     for key, v in op_in.items():
         where = f"operating_point.{key}"
+        if key not in OPERATING_KEYS and "." not in key:
+            problems.append(f"{where}: unknown key; allowed: {', '.join(OPERATING_KEYS)} "
+                            "or a scalar scenario key by its dotted name (section.key)")
+            continue
         try:
             if key in OPERATING_KEYS:
                 operating[key] = _operating_value(key, v, where)
@@ -334,11 +338,10 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
                            else check_number(f"{where}[{i}]", v, ""))
             except ValueError as exc:
                 bad.append(str(exc))
+        if len({repr(v) for v in vals}) != len(vals) or (not bad and len(set(arr)) != len(arr)):
+            bad.append(f"{where}: repeated values; an axis' values must be distinct")
         if bad:
             problems += bad
-            continue
-        if len(set(arr)) != len(arr):
-            problems.append(f"{where}: repeated values; an axis' values must be distinct")
             continue
         axes.append((key, np.array(arr, dtype=np.float64)))
     tang = [k for k in list(operating) + [k for k, _ in axes] if k in TANGENTIAL_KEYS]
@@ -370,6 +373,15 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
         except ValueError as exc:
             problems.append(str(exc))
     if scenario is not None:
+        # the operating point's scenario keys first: when they are bad, the axes' values
+        # are checked without them (each problem reported once, under its own table)
+        dotted_ok = True
+        if dotted:
+            try:
+                with_dotted(scenario, dotted, context="operating_point.")
+            except ScenarioError as exc:
+                problems += exc.problems
+                dotted_ok = False
         # scenario keys: validate each axis value once (not the product), every value
         # (a new user's file with two bad keys was told of the first only)
         for key, arr in axes:
@@ -377,14 +389,10 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
                 continue
             for v in arr:
                 try:
-                    with_dotted(scenario, {**dotted, key: float(v)}, context="axes.")
+                    with_dotted(scenario, {**(dotted if dotted_ok else {}), key: float(v)},
+                                context="axes.")
                 except ScenarioError as exc:
                     problems += exc.problems
-        if dotted:
-            try:
-                with_dotted(scenario, dotted, context="operating_point.")
-            except ScenarioError as exc:
-                problems += exc.problems
         for key in ("speed_m_per_s", "normal_load_N_per_m"):
             if key in operating or any(k == key for k, _ in axes):
                 continue
