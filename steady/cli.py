@@ -388,6 +388,8 @@ def _run_scenario(args) -> int:
     # the pressure's own moment, the rolling resistance proper, is (mu_R + T/W) w
     results["rolling_resistance_N_per_m"] = results["mu_R"] * w
     results["pressure_moment_N_per_m"] = (results["mu_R"] + results.get("T", 0.0) / W) * w
+    # Q [N/m] (the scenario's own unit; T is its scaled group), signed as the speed's frame
+    results["tangential_force_N_per_m"] = sign * results.get("T", 0.0) * w / W
     meanings = dict(NORMAL_KEYS)
     meanings.update(SHEAR_KEYS)
     meanings.update(elastic="bodies' elasticity (eq. 2.1) or rigid (eq. 2.5)",
@@ -399,6 +401,8 @@ def _run_scenario(args) -> int:
                                                "includes -Q under traction (eq. 4.1)",
                     pressure_moment_N_per_m="(mu_R + T/W) w [N/m]: the pressure's moment over R, "
                                             "the rolling resistance without the traction's -Q",
+                    tangential_force_N_per_m="Q [N/m], tangential force on the cylinder (+x), "
+                                             "T w/W",
                     **_LAW_MEANINGS)
     if not args.json and "zones" in results:
         results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"

@@ -275,16 +275,21 @@ def test_resume_ignores_comments_and_says_where_it_resumes(tmp_path, capsys):
     scn = tmp_path / "s.toml"
     scn.write_text(text)
     out = tmp_path / "r.h5"
+    capsys.readouterr()
     assert main(["run", str(scn), "--out", str(out), "--quiet"]) == 0
+    fresh = capsys.readouterr().out
+    table = fresh[fresh.index("steady state vs `steady`"):]
     with __import__("h5py").File(out, "r+") as f:   # as if interrupted after a checkpoint
         f.attrs["complete"] = False
         step = int(f["checkpoint"].attrs["step"])
     scn.write_text("# a comment added after the run\n" + text.replace("\n[", "\n# more\n[", 1))
-    capsys.readouterr()
     assert main(["run", str(scn), "--out", str(out), "--resume", "--quiet"]) == 0
-    err = capsys.readouterr().err
-    assert f"resuming {out} at step {step} of " in err
+    cap = capsys.readouterr()
+    assert f"resuming {out} at step {step} of " in cap.err
     assert read_run(out).complete
+    # the resumed run ends with the check of the whole file, as a fresh run does (a new
+    # user's resumed run printed none): the same history, the same table
+    assert cap.out[cap.out.index("steady state vs `steady`"):] == table
 
 
 def test_interrupt_message_on_its_own_line(tmp_path, capsys, monkeypatch):

@@ -221,6 +221,8 @@ def test_T_ratio_and_delta_replace_the_scenarios_control(capsys):
     free = _run(capsys, _fake_scenario())
     d = _run(capsys, scn, ["--T-ratio", "0.4"])
     assert d["T_over_muW"] == pytest.approx(0.4, rel=1e-12)
+    assert d["tangential_force_N_per_m"] == pytest.approx(0.4 * 0.5 * 2e4, rel=1e-12)
+    assert free["tangential_force_N_per_m"] == 0.0
     # the creepage of that force, given as --delta, gives the force back
     e = _run(capsys, scn, ["--delta", repr(d["delta"])])
     assert e["T_over_muW"] == pytest.approx(0.4, rel=1e-6)

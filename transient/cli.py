@@ -212,11 +212,21 @@ def _cmd_run(args) -> int:
           f"(window {res.disc.n_win}), {res.wall_s:.1f} s wall "
           f"({res.compile_s:.1f} s first chunk, {_program_origin(before, compiled.STATS)}); "
           f"{time.perf_counter() - _T_START:.1f} s in all (start-up and the check included)")
-    if res.check is not None:
+    check, note = res.check, res.check_note
+    if check is None and res.resumed_at_step is not None:
+        # a resumed run holds only its own part of the history in memory: the check
+        # reads the whole file, as `viscoroll check` does (a new user missed the table)
+        from .check import check_run
+
+        try:
+            check = check_run(args.out)
+        except ValueError as exc:
+            note = str(exc)
+    if check is not None:
         print("steady state vs `steady` (end of the last constant stretch):")
-        print(res.check.table())
-    elif res.resumed_at_step is None and res.check_note:
-        print(f"no steady comparison: {res.check_note}")
+        print(check.table())
+    elif note:
+        print(f"no steady comparison: {note}")
     return 0
 
 
@@ -314,7 +324,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"viscoroll {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C outside a run's steps (building, the closing check)
-        print(f"\nviscoroll {args.command}: interrupted", file=sys.stderr)
+        hint = (f"; the finished points are in {args.out}: continue with --resume"
+                if args.command == "sweep" and getattr(args, "out", None)
+                and os.path.exists(args.out) else "")
+        print(f"\nviscoroll {args.command}: interrupted{hint}", file=sys.stderr)
         return 130
 
 
