@@ -283,3 +283,14 @@ def test_progress_eta_leaves_out_the_first_chunks_compilation(monkeypatch, capsy
     bar.update(200, 0.2)
     err = capsys.readouterr().err
     assert err.rstrip().endswith("eta 8.0 s"), err
+
+
+def test_a_long_estimate_says_it_in_hours_or_days():
+    """A dry run's 3.51e+05 s read as nothing to a new user: it says about 4.1 days."""
+    from transient.runner import RunEstimate
+
+    est = lambda s: RunEstimate(n_steps=10, n_snapshots=2, n_chunks=1, wall_s=s, file_bytes=1e3,
+                                file_bytes_max=2e3, peak_memory_bytes=1e8, cached=True).describe()
+    assert "estimated wall time 3.51e+05 s (about 4.1 days)" in est(3.51e5)
+    assert "estimated wall time 5e+03 s (about 1.4 hours)" in est(5000.0)
+    assert "estimated wall time 30 s (its" in est(30.0)

@@ -629,9 +629,17 @@ class RunEstimate:
                 False: f"a first run of this size class: about {_COMPILE_S:.0f} s of it compiling",
                 None: f"compilation included, about {_COMPILE_S:.0f} s"}[self.cached]
         return (f"{self.n_steps} steps in {self.n_chunks} chunks, {self.n_snapshots} field "
-                f"snapshots; estimated wall time {self.wall_s:.3g} s ({comp}), file "
+                f"snapshots; estimated wall time {self.wall_s:.3g} s{_long(self.wall_s)} ({comp}), file "
                 f"{_bytes(self.file_bytes)} (at most {_bytes(self.file_bytes_max)} "
                 f"uncompressed), peak memory {_bytes(self.peak_memory_bytes)}")
+
+
+def _long(seconds: float) -> str:
+    """' (about 1.2 hours)' and the like for durations of an hour or more, else ''."""
+    for unit, size in (("days", 86400.0), ("hours", 3600.0)):
+        if seconds >= size:
+            return f" (about {seconds / size:.2g} {unit})"
+    return ""
 
 
 def _bytes(b: float) -> str:

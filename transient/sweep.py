@@ -358,7 +358,8 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
             problems.append(f"transient.{k}: unknown key; allowed: {', '.join(_TRANSIENT_OPTIONS)}")
     for k, (default, unit, high) in _TRANSIENT_OPTIONS.items():
         try:
-            v = check_number(f"transient.{k}", tr.get(k, default), unit, low=0.0, low_open=True, high=high)
+            low = dict(low=1.0) if k == "batch_size" else dict(low=0.0, low_open=True)
+            v = check_number(f"transient.{k}", tr.get(k, default), unit, high=high, **low)
             if k == "batch_size":
                 if v != int(v):
                     raise ValueError(f"transient.batch_size = {v:g}: must be an integer")
