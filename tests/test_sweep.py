@@ -367,6 +367,14 @@ def test_plot_dispatches_sweep_files(speed_sweep, tmp_path):
     assert r.returncode == 0, r.stderr
     pics = sorted(p.name for p in (tmp_path / "pics").glob("*.png"))
     assert "sweep_mu_R_vs_speed_m_per_s.png" in pics
+    # free rolling without friction: T/(mu w) holds nothing (0/0) and is not drawn (a
+    # new user's finding: all-zero traction plots of free-rolling sweeps)
+    v = read_sweep(out).variables["T_over_muW"]
+    assert not np.any(np.isfinite(v) & (v != 0.0)), v
+    # a run file's option on a sweep file: drawn, with a warning (it was ignored silently)
+    r = _cli("plot", str(out), "--out", str(tmp_path / "pics2"), "--gif")
+    assert r.returncode == 0 and "--gif applies to run files; ignored" in r.stderr, r.stderr
+    assert "sweep_T_over_muW_vs_speed_m_per_s.png" not in pics, pics
 
 
 # --- Dask ------------------------------------------------------------------------------

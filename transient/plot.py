@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import typing
 import warnings
 from dataclasses import dataclass
@@ -765,6 +766,12 @@ def handler(args) -> int:
 
     open_for_reading(args.run, "run or sweep file").close()  # one line if it cannot be read
     if maybe_plot_sweep(args.run, args.out):
+        # the run-file options do not apply to a sweep's curves and maps: say so
+        given = [o for o, v in (("--gif", args.gif), ("--no-steady", args.no_steady),
+                                ("--at", getattr(args, "at", None))) if v]
+        for o in given:
+            print(f"viscoroll plot: warning: {o} applies to run files; ignored for the sweep "
+                  f"file {args.run}", file=sys.stderr)
         return 0
     for p in plot_run(args.run, args.out, gif=args.gif, steady=not args.no_steady,
                       at=getattr(args, "at", None)):

@@ -70,6 +70,13 @@ def _edges(x, log: bool) -> np.ndarray:
     return np.exp(e) if log else e
 
 
+def _informative(v) -> bool:
+    """Whether a variable's finished values say anything: not all NaN, not all zero (a
+    free-rolling sweep's T/(mu w) and creepage are drawn no more)."""
+    f = np.asarray(v)[np.isfinite(v)]
+    return f.size > 0 and bool(np.any(f != 0.0))
+
+
 def plot_sweep_file(path, out) -> list[Path]:
     """Write the PNGs of a sweep file into folder ``out`` (created); returns their paths."""
     import matplotlib
@@ -98,7 +105,7 @@ def plot_sweep_file(path, out) -> list[Path]:
     if len(keys) == 1:
         key, x = res.axes[0]
         logx = key == "speed_m_per_s" and (np.all(x > 0) or np.all(x < 0))
-        names = [n for n in _CURVES if n in var and n != key]
+        names = [n for n in _CURVES if n in var and n != key and _informative(var[n])]
         for name in names:
             fig, ax = plt.subplots(figsize=(6.5, 4.2))
             y = var[name]
@@ -126,13 +133,18 @@ def plot_sweep_file(path, out) -> list[Path]:
     log1 = k1 == "speed_m_per_s" and np.all(x1 > 0)
     log2 = k2 == "speed_m_per_s" and np.all(x2 > 0)
     for name in _MAPS:
-        if name not in var:
+        if name not in var or not _informative(var[name][sel]):
             continue
         z = var[name][sel]
         fig, ax = plt.subplots(figsize=(6.5, 4.8))
+        # a positive quantity spanning more than a decade on a log colour scale (a new
+        # user's mu_R map over 5e-4..0.09 was one dark colour on a linear one)
+        zf = z[np.isfinite(z)]
+        norm = (matplotlib.colors.LogNorm(vmin=zf.min(), vmax=zf.max())
+                if zf.size and zf.min() > 0 and zf.max() > 10 * zf.min() else None)
         # cell edges midway between the points, on the axis' own scale (geometric means
         # on a log axis: linear midpoints squeezed the lowest speed's row to a sliver)
-        mesh = ax.pcolormesh(_edges(x2, log2), _edges(x1, log1), z, shading="flat")
+        mesh = ax.pcolormesh(_edges(x2, log2), _edges(x1, log1), z, shading="flat", norm=norm)
         fig.colorbar(mesh, ax=ax, label=_label(name, meta[name][0]))
         if log1:
             ax.set_yscale("log")
