@@ -119,14 +119,33 @@ def _run_steady(args) -> int:
 
     if args.scenario is not None:
         return _run_scenario(args)
-    for opt, val in (("--speed-m-per-s", args.speed), ("--load-N-per-m", args.load)):
-        if val is not None:
-            raise ValueError(f"{opt} = {val:g}: only with a scenario file")
+    from .params import check_number
+
+    # every problem of the groups at once, one line each (the README's promise; a new
+    # user's --K -1 --C -0.1 was told of K only)
+    problems = [f"{opt} = {val:g}: only with a scenario file"
+                for opt, val in (("--speed-m-per-s", args.speed), ("--load-N-per-m", args.load))
+                if val is not None]
     for opt, val in (("--K", args.K), ("--C", args.C)):
         if val is None:
-            raise ValueError(f"{opt}: required (or give a scenario file)")
+            problems.append(f"{opt}: required (or give a scenario file)")
+        else:
+            try:
+                check_number(opt.lstrip("-"), val, "", low=0.0)
+            except ValueError as exc:
+                problems.append(str(exc))
     if args.W is None and args.D is None:
-        raise ValueError("--W or --D: one is required (or give a scenario file)")
+        problems.append("--W or --D: one is required (or give a scenario file)")
+    for opt, val in (("--W", args.W), ("--D", args.D)):
+        if val is not None:
+            try:
+                check_number(opt.lstrip("-"), val, "", low=0.0, low_open=True)
+            except ValueError as exc:
+                problems.append(str(exc))
+    if problems:
+        exc = ValueError("; ".join(problems))
+        exc.problems = problems
+        raise exc
     n = DEFAULT_N if args.n is None else args.n
     if args.W is not None:
         sol = solve_normal(args.K, args.C, W=args.W, elastic=args.elastic, n=n)

@@ -67,6 +67,17 @@ def test_bad_input_exit_2_one_line(capsys, argv, name):
     assert err.count("\n") == 0 and name in err and "Traceback" not in err, err
 
 
+def test_every_bad_group_named_one_line_each(capsys):
+    """Several bad groups: each on its own line (a new user's --K -1 --C -0.1 was told
+    of K only, and --K -1 without --W of the missing load only)."""
+    assert main(["steady", "--K", "-1", "--C", "-0.1", "--W", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and ["K = -1" in err[0], "C = -0.1" in err[1], "W = 0" in err[2]] == [True] * 3
+    assert main(["steady", "--K", "-1", "--C", "0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "K = -1" in err[0] and "--W or --D" in err[1], err
+
+
 def test_argparse_errors_exit_2(capsys):
     # no W/D: a ValueError (the scenario mode makes them optional), exit 2 by main
     assert main(["steady", "--K", "1", "--C", "0.1"]) == 2
