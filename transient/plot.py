@@ -374,12 +374,15 @@ def _plot_snapshots(plt, run: Run, ov: SteadyOverlay | None, out: Path,
         state = f"V = {ov.velocity_m_per_s:.3g} m/s, w = {ov.normal_load_N_per_m / 1e3:.4g} kN/m"
         if ov.stretch_s is not None:
             state += f"; steady stretch {ts * ov.stretch_s[0]:.3g}-{ts * ov.stretch_s[1]:.3g} {tunit}"
-        axes[0].plot(1e3 * ov.x_m, 1e-6 * ov.pressure_Pa, "k--", lw=1.5,
+        # thin, open dashes: the last snapshot, which lies on the steady curve, shows
+        # between them (a new user found it hidden under lw 1.5 dashes)
+        dash = dict(lw=1.2, dashes=(2.0, 3.0))
+        axes[0].plot(1e3 * ov.x_m, 1e-6 * ov.pressure_Pa, "k--", **dash,
                      label=f"steady ({state})")
         if has_tau:
             if ov.shear_Pa is not None:
                 lab = "steady" + (f": {ov.note}" if ov.note else "")
-                axes[1].plot(1e3 * ov.shear_x_m, 1e-6 * ov.shear_Pa, "k--", lw=1.5, label=lab)
+                axes[1].plot(1e3 * ov.shear_x_m, 1e-6 * ov.shear_Pa, "k--", **dash, label=lab)
             else:
                 axes[1].plot([], [], "k--", label=f"steady: {ov.note}")
     else:
