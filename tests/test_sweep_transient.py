@@ -198,3 +198,17 @@ def test_a_general_layer_sweeps_in_transient_mode(tmp_path):
     # 12 cells per contact, 3 widths rolled: measured 1.3 % and 1.4 % off steady
     assert abs(v["D"][0] / v["D_steady"][0] - 1) < 0.03
     assert v["mu_R"][0] > 0 and abs(v["mu_R"][0] / v["mu_R_steady"][0] - 1) < 0.05
+
+
+def test_plot_of_a_transient_sweep_draws_the_distance_to_steady(pair, tmp_path):
+    """The transient mode's own outputs are drawn: the distances rolled to within 1 % of
+    steady against the axis (a new user found no plot of them)."""
+    from transient.plot_sweep import plot_sweep_file
+    from transient.sweep import _write
+
+    tr, _, _ = pair
+    f = tmp_path / "t.nc"
+    _write(f, tr)
+    names = [p.name for p in plot_sweep_file(f, tmp_path / "plots")]
+    assert "sweep_widths_to_1pct_vs_speed_m_per_s.png" in names, names
+    assert np.all(np.isfinite(tr.variables["widths_to_1pct_mu_R"]))

@@ -2,9 +2,12 @@
 
 One axis: each variable against it (log x for a speed axis with one sign, as the
 rolling-friction curve mu_R(V) is drawn; traction T/(mu w) against creepage for a creepage
-axis); with a transient sweep the steady values are drawn dashed over the end states.
-Two or more axes: a map (pcolormesh) of each of D, mu_R, T/(mu w) over the first two, the
-other axes at their first value. Failed points are blank (NaN).
+axis); with a transient sweep the steady values are drawn dashed over the end states,
+and the distances rolled to within 1 % of steady (widths_to_1pct_D, _L, _mu_R) on one
+plot. Two or more axes: a map (pcolormesh) of each of D, mu_R, T/(mu w) and, transient,
+widths_to_1pct_mu_R over the first two, the other axes at their first value (a positive
+quantity over more than a decade on a log colour scale). Variables that are zero or NaN
+everywhere are not drawn. Failed points are blank (NaN).
 """
 
 from __future__ import annotations
@@ -17,7 +20,10 @@ import numpy as np
 __all__ = ["is_sweep_file", "plot_sweep_file", "maybe_plot_sweep"]
 
 _CURVES = ("mu_R", "D", "L", "delta_max", "T_over_muW", "pmax_Pa", "creepage")
-_MAPS = ("mu_R", "D", "T_over_muW")
+_MAPS = ("mu_R", "D", "T_over_muW", "widths_to_1pct_mu_R")
+# transient mode: how far each point rolled (contact widths, from full load) before D, L
+# and mu_R stayed within 1 % of steady: one plot of the three against a single axis
+_APPROACH = ("widths_to_1pct_D", "widths_to_1pct_L", "widths_to_1pct_mu_R")
 
 
 def is_sweep_file(path) -> bool:
@@ -124,6 +130,25 @@ def plot_sweep_file(path, out) -> list[Path]:
             ax.legend(fontsize=8)
             fig.tight_layout()
             p = out / f"sweep_{name}_vs_{key}.png"
+            fig.savefig(p, dpi=110)
+            plt.close(fig)
+            written.append(p)
+        approach = [n for n in _APPROACH if n in var and _informative(var[n])]
+        if approach:  # the start-up's distance to steady (a headline question of sweeps)
+            fig, ax = plt.subplots(figsize=(6.5, 4.2))
+            xs = np.abs(x) if logx else x
+            for n, mark in zip(approach, "osd"):
+                ax.plot(xs, var[n], f"{mark}-", label=n.replace("widths_to_1pct_", ""))
+            if logx:
+                ax.set_xscale("log")
+            ax.set_xlabel(_axis_label(key, absolute=logx))
+            ax.set_ylabel("contact widths rolled [1]")
+            ax.set_title(f"distance rolled from full load to within 1 % of steady, "
+                         f"against {_axis_name(key)}", fontsize=10)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            p = out / f"sweep_widths_to_1pct_vs_{key}.png"
             fig.savefig(p, dpi=110)
             plt.close(fig)
             written.append(p)
