@@ -298,6 +298,7 @@ def _plot_rolling(data, fit, path, used_w) -> None:
     ax.loglog(V, fit.mu_R_model, "-", label="fit")
     ax.set_xlabel("speed V [m/s]")
     ax.set_ylabel("rolling friction mu_R = m/(w R)")
+    ax.set_title("layer fit to the rolling-friction curve", fontsize=10)
     ax.legend(fontsize=8)
     if used_w:
         ax2 = axes[0, 1]
@@ -305,6 +306,7 @@ def _plot_rolling(data, fit, path, used_w) -> None:
         ax2.semilogx(V, fit.width_model_m * 1e3, "-", label="fit")
         ax2.set_xlabel("speed V [m/s]")
         ax2.set_ylabel("contact width a + b [mm]")
+        ax2.set_title("and to the contact width", fontsize=10)
         ax2.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=_DPI)

@@ -409,7 +409,10 @@ def plot_convergence(result: ConvergenceResult, path) -> Path:
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for q in result.deviation:
-        d = np.maximum(result.deviation[q], 1e-12)
+        dev = np.asarray(result.deviation[q])
+        if not np.any(dev[np.isfinite(dev)] > 0):  # zero throughout (delta of free rolling):
+            continue                                # below a log axis, left out of the legend
+        d = np.maximum(dev, 1e-12)
         ax.semilogy(result.distance[q], d, label=f"{q} ({result.measure[q]})")
     for tol in THRESHOLDS.values():
         ax.axhline(tol, color="grey", lw=0.8, ls="--")
