@@ -102,7 +102,10 @@ def _scenarios(draw):
         elif action == "scale" and isinstance(table.get(key), (int, float, list)):
             f = draw(st.sampled_from([1e-6, 1e-3, 0.1, 10.0, 1e3, 1e6, -1.0]))
             v = table[key]
-            table[key] = ([x * f for x in v] if isinstance(v, list)
+            # (a list may hold a non-number an earlier "entry" put there: left as it is;
+            # scaling it raised inside the generator, a rare failure of this test itself)
+            num = lambda x: isinstance(x, (int, float)) and not isinstance(x, bool)
+            table[key] = ([x * f if num(x) else x for x in v] if isinstance(v, list)
                           else (type(v)(v * f) if isinstance(v, int) else v * f))
         elif action == "entry" and isinstance(table.get(key), list):
             v = list(table[key])
