@@ -93,8 +93,10 @@ def test_load_moment_and_energy_identity(name, vr):
     pts = [r.b - k * r.l.min() for k in range(1, 6) if r.b - k * r.l.min() > -r.a] if r.l.size else None
     Wq = quad(lambda x: r.pressure(np.array(x)), -r.a, r.b, points=pts, limit=400,
               epsabs=0, epsrel=1e-11)[0]
+    # x p changes sign in the contact: its integral to 1e-11 relative is beyond round-off
+    # where M is small (a warning); 1e-9 of M absolute is ample for the 1e-7 check
     Mq = quad(lambda x: x * r.pressure(np.array(x)), -r.a, r.b, points=pts, limit=400,
-              epsabs=0, epsrel=1e-11)[0]
+              epsabs=1e-9 * abs(r.M), epsrel=1e-11)[0]
     assert Wq == pytest.approx(1e-4, rel=1e-8)
     assert Mq == pytest.approx(r.M, rel=1e-7)
     # M V/R = dissipation in the contact + in the wake (docs/layers.md section 5)
