@@ -280,6 +280,9 @@ def test_progress_eta_leaves_out_the_first_chunks_compilation(monkeypatch, capsy
     monkeypatch.setattr(rn._time, "perf_counter", lambda: next(clock))
     bar = rn._Progress(1000, True)
     bar.update(100, 0.1)
+    # after the first chunk alone no rate is known yet: no number (it said 89.9 s here,
+    # 14 s for the quick start's 0.4 s rest)
+    assert capsys.readouterr().err.rstrip().endswith("eta -")
     bar.update(200, 0.2)
     err = capsys.readouterr().err
     assert err.rstrip().endswith("eta 8.0 s"), err

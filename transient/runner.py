@@ -219,11 +219,13 @@ class _Progress:
         el = now - self.t0
         # the rate since the first chunk, which holds the compilation (a first run of a
         # size class: counted as step time, the estimate was 20x long on a long run)
+        # (none before a second update: the first chunk's rate, compilation included,
+        # said 14 s for a 0.4 s rest of the quick start)
         t1, d1 = self.first
-        eta = ((self.total - done) * (now - t1) / (done - d1) if done > d1
-               else el / frac - el if frac > 0 else 0.0)
+        eta = ("-" if done < self.total and done <= d1 else
+               f"{(self.total - done) * (now - t1) / (done - d1) if done > d1 else 0.0:.1f} s")
         sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  step {done}/{self.total}  "
-                         f"t = {t:.4g} s  elapsed {el:.1f} s  eta {eta:.1f} s ")
+                         f"t = {t:.4g} s  elapsed {el:.1f} s  eta {eta} ")
         sys.stderr.flush()
 
     def close(self):
