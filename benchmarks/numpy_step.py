@@ -192,7 +192,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
         At = matvec(t)
         rt = At - _masked_mean(At, S)
         den = float(np.sum(rt[S] * t[S]))
-        broke = den <= 0 and not floor
+        broke = not (den > 0) and not floor
         alpha = float(np.sum(g[S] * t[S])) / den if (den > 0 and not floor) else 0.0
         Pc = np.where(S, P - alpha * t, 0.0)
         Pn = np.maximum(Pc, 0.0)
@@ -212,7 +212,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
         if broke:
             err = np.inf
         P, AP, G_old, it = Pn, APn, Gn, it + 1
-        delta = 0.0 if (any_ol or collapsed or broke) else 1.0
+        delta = 1.0 if (plain and not broke) else 0.0
     S = P > 0
     AP = matvec(P)
     gamma = _masked_mean(AP + h, S)
@@ -252,14 +252,14 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter
         free = (q > lo) & (q < hi)
         g, cc = grad(Aq, free, cc)
         Gn = float(np.sum(g[free] ** 2))
-        floor = Gn <= np.count_nonzero(free) * _roundoff(Aq, r + cc, free) ** 2
+        floor = Gn <= np.count_nonzero(free) * _roundoff(Aq, np.abs(r) + np.abs(cc), free) ** 2
         t = np.where(free, g + delta * (Gn / (G_old if G_old > 0 else 1.0)) * t, 0.0)
         if force:
             t = np.where(free, t - _masked_mean(t, free), 0.0)
         At = matvec(t)
         rt = At - _masked_mean(At, free) if force else At
         den = float(np.sum(rt[free] * t[free]))
-        broke = den <= 0 and not floor and bool(free.any())
+        broke = not (den > 0) and not floor and bool(free.any())
         alpha = float(np.sum(g[free] * t[free])) / den if (den > 0 and not floor) else 0.0
         qc = np.where(free, q - alpha * t, q)
         qn = np.clip(qc, lo, hi)
@@ -278,7 +278,7 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter
         if broke:
             err = np.inf
         q, Aq, G_old, it = qn, Aqn, Gn, it + 1
-        delta = 0.0 if (any_rel or broke) else 1.0
+        delta = 1.0 if (plain and not broke) else 0.0
     free = (q > lo) & (q < hi)
     _, cc = grad(matvec(q), free, cc)
     return q, cc, it, err

@@ -160,3 +160,61 @@ def test_tangential_solver_matches_a_bounded_minimiser(dense_operator):
         res = solve(r, c)
         assert bool(res.converged)
         assert np.max(np.abs(np.asarray(res.q) - ref.x)) < 1e-6 * b.max(), k
+
+
+def _kkt_box(A, q, c, b, r):
+    """The largest violation of the box problem's optimality conditions, relative to
+    max |r|: |gradient| on free cells, the gradient pointing out of the box on bound ones
+    (gradient g = A q - r - c)."""
+    g = A @ q - r - c
+    free = (q > -b) & (q < b)
+    v = np.where(free, np.abs(g), 0.0)
+    v = np.maximum(v, np.where((q >= b) & (b > 0), np.maximum(g, 0.0), 0.0))
+    v = np.maximum(v, np.where((q <= -b) & (b > 0), np.maximum(-g, 0.0), 0.0))
+    return v.max() / np.abs(r).max()
+
+
+def test_force_controlled_box_solves_stop_only_at_the_solution():
+    """Warm-started force-controlled solves on the bare log kernel (100 cells, Carter's
+    operator): each returns the cold solve's traction and meets the optimality
+    conditions. The conjugation used to carry on over a free set a clip had changed:
+    the next step was ~1e-13 long and read as convergence, in 49 of 400 of these solves
+    2.2 % of mu p off the solution (found by an independent review)."""
+    n, dx = 100, 0.002
+    A = log_kernel_matrix(n, dx, default_reference_length(n * dx))
+    Aj = jnp.asarray(A)
+    x = (np.arange(n) - n / 2 + 0.5) * dx
+    rng = np.random.default_rng(5)
+    m = 400
+    H = 0.5 * (x - rng.uniform(-0.1, 0.1, (m, 1)) * x.max()) ** 2
+    W = rng.uniform(0.2, 1.0, m) * 1e-4
+    normal = jax.jit(jax.vmap(lambda h, w, p0: solve_normal_lcp(lambda p: Aj @ p, A[0, 0], h, w, dx, p0)))
+    P = np.asarray(normal(H, W, jnp.zeros((m, n))).P)
+    b = 0.3 * P
+    R = 1e-3 * x / x.max() * A[0, 0] * b.max(axis=1, keepdims=True)
+    T = rng.uniform(-0.8, 0.8, m) * dx * b.sum(1)
+    box = jax.jit(jax.vmap(lambda r, bb, t, q0: solve_tangential_box(lambda q: Aj @ q, A[0, 0], r, bb, dx, q0, T=t)))
+    cold = box(R, b, T, jnp.zeros((m, n)))
+    Q = np.asarray(cold.q)
+    warm = box(R, b, T, Q * (1 + 1e-10 * rng.standard_normal(Q.shape)))
+    assert np.all(np.asarray(cold.converged)) and np.all(np.asarray(warm.converged))
+    off = np.max(np.abs(np.asarray(warm.q) - Q), axis=1) / b.max(axis=1)
+    assert off.max() < 1e-7, f"{int((off > 1e-7).sum())} of {m} warm solves off, worst {off.max():.3g}"
+    for res in (cold, warm):
+        q, c = np.asarray(res.q), np.asarray(res.c)
+        worst = max(_kkt_box(A, q[k], c[k], b[k], R[k]) for k in range(m))
+        assert worst < 1e-6, worst
+
+
+def test_a_breakdown_is_not_convergence():
+    """A zero operator (no curvature: t.A t = 0 off the round-off floor) is a breakdown:
+    the solvers report non-convergence. Before, alpha = 0 made a zero step that read as
+    converged, at the warm start."""
+    h = jnp.asarray(0.5 * X ** 2)
+    P0 = jnp.asarray(np.maximum(1e-3 - 0.5 * X ** 2 * 10, 0.0) + 1e-4)
+    res = solve_normal_lcp(lambda p: 0.0 * p, 1.0, h, 1e-5, DX, P0, max_iter=20)
+    assert not bool(res.converged) and int(res.iterations) == 20
+    b = jnp.asarray(0.3 * 0.003 * np.maximum(1 - (X / 0.025) ** 2, 0))
+    r = jnp.asarray(1e-4 * X / 0.025)
+    res = solve_tangential_box(lambda q: 0.0 * q, 1.0, r, b, DX, 0.1 * b, c=0.0, max_iter=20)
+    assert not bool(res.converged) and int(res.iterations) == 20

@@ -115,7 +115,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         den = jnp.sum(jnp.where(S, rt * t, 0.0))
         # a non-positive curvature off the floor is a breakdown, not a solution: no step,
         # not converged, the conjugation restarted
-        broke = (den <= 0) & ~floor
+        broke = ~(den > 0) & ~floor
         alpha = jnp.where((den > 0) & ~floor,
                           jnp.sum(jnp.where(S, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
         Pc = jnp.where(S, P - alpha * t, 0.0)
@@ -141,7 +141,11 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         APn = jax.lax.cond(plain, lambda: scale * (AP - alpha * At), lambda: matvec(Pn))
         err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
         err = jnp.where(broke, jnp.inf, err)
-        return Pn, APn, t, Gn, jnp.where(any_ol | collapsed | broke, 0.0, 1.0), it + 1, err
+        # the conjugation restarts after any step that was not plain (a clip, an
+        # admission, a collapse) or broke down: carried on over a changed set it gave a
+        # step of ~1e-13 that read as convergence far from the solution (an independent
+        # review: tests/test_contact.py, warm-started dense force-controlled solves)
+        return Pn, APn, t, Gn, jnp.where(plain & ~broke, 1.0, 0.0), it + 1, err
 
     def cond(state):
         *_, it, err = state
@@ -204,14 +208,14 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         Gn = jnp.sum(jnp.where(free, g * g, 0.0))
         # a gradient at round-off on the free set: no conjugate step along noise, and a
         # non-positive curvature off it is a breakdown (as `solve_normal_lcp`)
-        floor = Gn <= jnp.sum(free, dtype=g.dtype) * _roundoff(Aq, r + cc, free) ** 2
+        floor = Gn <= jnp.sum(free, dtype=g.dtype) * _roundoff(Aq, jnp.abs(r) + jnp.abs(cc), free) ** 2
         t = jnp.where(free, g + delta * (Gn / jnp.where(G_old > 0, G_old, 1.0)) * t, 0.0)
         if force:
             t = jnp.where(free, t - _masked_mean(t, free), 0.0)
         At = matvec(t)
         rt = At - _masked_mean(At, free) if force else At
         den = jnp.sum(jnp.where(free, rt * t, 0.0))
-        broke = (den <= 0) & ~floor & jnp.any(free)
+        broke = ~(den > 0) & ~floor & jnp.any(free)
         alpha = jnp.where((den > 0) & ~floor,
                           jnp.sum(jnp.where(free, g * t, 0.0)) / jnp.where(den > 0, den, 1.0), 0.0)
         qc = jnp.where(free, q - alpha * t, q)
@@ -236,7 +240,8 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         Aqn = jax.lax.cond(plain, lambda: Aq - alpha * At, lambda: matvec(qn))
         err = dx * jnp.sum(jnp.abs(qn - q)) / scale
         err = jnp.where(broke, jnp.inf, err)
-        return qn, Aqn, t, Gn, jnp.where(any_rel | broke, 0.0, 1.0), it + 1, err, cc
+        # restart after a clip or a release, as in `solve_normal_lcp`
+        return qn, Aqn, t, Gn, jnp.where(plain & ~broke, 1.0, 0.0), it + 1, err, cc
 
     def cond(state):
         it, err = state[5], state[6]
