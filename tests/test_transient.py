@@ -419,3 +419,20 @@ def test_coupled_mode_is_conservative_and_reduces_to_decoupled():
     shift = (s["contact_left_m"][-1] + s["contact_right_m"][-1]) - (
         d_unlike.series["contact_left_m"][-1] + d_unlike.series["contact_right_m"][-1])
     assert abs(shift) > 1e-3 * s["contact_right_m"][-1]
+
+
+def test_step_count_rounds_only_within_the_sizing_round_off():
+    """time_step: a travel within 1e-9 of a whole number of steps is that number (the
+    10-digit sizing estimates move a travel of exactly N cells by up to 5e-10 of N);
+    beyond it, one step more and a shorter dt, so that the step never grows by more than
+    the 1e-9 that transient.validity's one-cell check allows (an independent review)."""
+    import types
+
+    from transient.model import time_step
+
+    num = types.SimpleNamespace(dt_s=None, cells_per_step=1.0)
+    dt0 = 1.0 * 0.01 * 0.05 / 0.1            # one cell of dx = 0.01 (over R = 0.05 m) at 0.1 m/s
+    for rel, n_exp in ((5e-10, 100), (-5e-10, 100), (2e-9, 101), (0.0, 100)):
+        dt, n = time_step(num, 0.01, 0.05, 0.1, 100 * dt0 * (1 + rel))
+        assert n == n_exp, (rel, n)
+        assert dt / dt0 - 1 <= 1e-9 + 1e-15, (rel, dt / dt0 - 1)

@@ -238,13 +238,15 @@ def widen_window(n_win: int, x0: float, n_grid: int, dx: float, to: int) -> tupl
 def time_step(numerics, dx: float, radius_m: float, V_peak: float,
               t_end: float) -> tuple[float, int]:
     """(dt [s], n_steps): `numerics.dt_s`, else cells_per_step cells of dx (over R) at the
-    peak speed V_peak [m/s] > 0, shortened so that n_steps whole steps end at t_end [s]."""
+    peak speed V_peak [m/s] > 0, shortened (or lengthened by at most 1e-9 of itself) so
+    that n_steps whole steps end at t_end [s]."""
     dt = (float(numerics.dt_s) if numerics.dt_s is not None
           else numerics.cells_per_step * dx * radius_m / V_peak)
-    # a step count within 1e-8 (relative) of a whole number is that number: the sizing
+    # a step count within 1e-9 (relative) of a whole number is that number: the sizing
     # estimates are kept to 10 digits (build_model), which moves a travel of exactly N
-    # cells of the unrounded dx (the tests' rolling cases) by up to 5e-10 of N
-    n_steps = max(1, int(math.ceil(t_end / dt * (1.0 - 1e-8))))
+    # cells of the unrounded dx (the tests' rolling cases) by up to 5e-10 of N; the step
+    # then grows by at most 1e-9, the tolerance of `transient.validity`'s step check
+    n_steps = max(1, int(math.ceil(t_end / dt * (1.0 - 1e-9))))
     return t_end / n_steps, n_steps
 
 
