@@ -340,6 +340,18 @@ def test_bad_sweep_names_every_problem(tmp_path):
                  "layer.thickness_m = -0.0001", "layer.thickness_m = 0 m"):
         assert sum(part in x for x in p) == 1, (part, p)
     assert len(p) == 6, p
+    # a bad dotted operating value once (it was also sent on to the scenario's check,
+    # which named it again with another range), and an axis with repeats still has its
+    # values checked against the scenario (an independent review)
+    path = _files(tmp_path / "c", LAYER.format(mu=0.3),
+                  '[operating_point]\n"friction.coefficient" = "abc"\n'
+                  '[axes]\n"layer.thickness_m" = [1e-4, 1e-4, -1.0]\n')
+    with pytest.raises(ScenarioError) as exc:
+        parse_sweep(path.read_text(), base_dir=path.parent)
+    p = exc.value.problems
+    assert sum("friction.coefficient" in x for x in p) == 1, p
+    assert any("layer.thickness_m: repeated" in x for x in p), p
+    assert any("layer.thickness_m = -1" in x for x in p), p
 
 
 def test_missing_scenario_exit_2(tmp_path):

@@ -315,8 +315,8 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
             if key in OPERATING_KEYS:
                 operating[key] = _operating_value(key, v, where)
             else:
-                dotted[key] = v
                 operating[key] = check_number(where, v, "")
+                dotted[key] = v   # only a number goes on to the scenario's own check
         except ValueError as exc:
             problems.append(str(exc))
     for key, vals in ax_in.items():
@@ -338,11 +338,15 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
                            else check_number(f"{where}[{i}]", v, ""))
             except ValueError as exc:
                 bad.append(str(exc))
-        if len({repr(v) for v in vals}) != len(vals) or (not bad and len(set(arr)) != len(arr)):
-            bad.append(f"{where}: repeated values; an axis' values must be distinct")
         if bad:
+            if len({repr(v) for v in vals}) != len(vals):
+                bad.append(f"{where}: repeated values; an axis' values must be distinct")
             problems += bad
             continue
+        if len(set(arr)) != len(arr):
+            # reported, and the distinct values still go on to the scenario's check
+            problems.append(f"{where}: repeated values; an axis' values must be distinct")
+            arr = list(dict.fromkeys(arr))
         axes.append((key, np.array(arr, dtype=np.float64)))
     tang = [k for k in list(operating) + [k for k, _ in axes] if k in TANGENTIAL_KEYS]
     if len(tang) > 1:
