@@ -360,6 +360,12 @@ def _run_scenario(args) -> int:
         Q, slip = ratio * pr.friction_coefficient * w, None
     elif args.delta is not None:     # creepage (V - omega R)/V: slip velocity delta V
         Q, slip = None, check_number("--delta", args.delta, "") * V
+    elif Q is not None and abs(Q) > pr.friction_coefficient * w:
+        # the scenario's force at another load: named in its own units (it was refused
+        # in the scaled groups only)
+        raise ValueError(f"motion.tangential_force_N_per_m = {Q:g} N/m at the load {w:g} N/m: "
+                         f"beyond mu w = {pr.friction_coefficient * w:g} N/m (full sliding: no "
+                         "steady rolling solution); raise --load-N-per-m or give --T-ratio")
     # rolling in -x is the mirror image: solve at |V| (the tangential force mirrors too)
     sign = math.copysign(1.0, V)
     V = abs(V)
@@ -404,11 +410,17 @@ def _run_scenario(args) -> int:
                        delta=float(s.delta), M=float(s.M), mu_R=float(s.mu_R),
                        zones=[{"start": a, "end": b, "kind": k} for a, b, k in s.zones])
     # m/R = mu_R w: the driving moment over R, which holds -Q under traction (eq. 4.1);
-    # the pressure's own moment, the rolling resistance proper, is (mu_R + T/W) w
+    # the pressure's own moment, the rolling resistance proper, is (mu_R + T/W) w, both
+    # in the rolling sense (the mirror image's, the same for +-V)
+    T_roll = results.get("T", 0.0)
     results["rolling_resistance_N_per_m"] = results["mu_R"] * w
-    results["pressure_moment_N_per_m"] = (results["mu_R"] + results.get("T", 0.0) / W) * w
-    # Q [N/m] (the scenario's own unit; T is its scaled group), signed as the speed's frame
-    results["tangential_force_N_per_m"] = sign * results.get("T", 0.0) * w / W
+    results["pressure_moment_N_per_m"] = (results["mu_R"] + T_roll / W) * w
+    if sign < 0 and "T" in results:
+        # the force in the fixed frame (+x), as the scenario's Q and --T-ratio give it
+        # (an independent review: --T-ratio 0.3 at -0.5 m/s printed T_over_muW -0.3)
+        results["T"], results["T_over_muW"] = -results["T"], -results["T_over_muW"]
+    # Q [N/m] (the scenario's own unit; T is its scaled group), fixed frame
+    results["tangential_force_N_per_m"] = results.get("T", 0.0) * w / W
     meanings = dict(NORMAL_KEYS)
     meanings.update(SHEAR_KEYS)
     meanings.update(elastic="bodies' elasticity (eq. 2.1) or rigid (eq. 2.5)",

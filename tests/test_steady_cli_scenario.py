@@ -237,3 +237,20 @@ def test_T_ratio_and_delta_replace_the_scenarios_control(capsys):
         d["pressure_moment_N_per_m"] - 0.4 * 0.5 * 2e4, rel=1e-9)
     with pytest.raises(ValueError, match=r"--T-ratio.*1\.5"):
         _run(capsys, scn, ["--T-ratio", "1.5"])
+
+
+def test_negative_speed_reports_the_force_in_the_fixed_frame(capsys):
+    """At V < 0, --T-ratio R is Q = R mu w in +x, as the scenario's Q: T_over_muW and
+    tangential_force_N_per_m say R and Q back (they said -R: an independent review);
+    the mirror image (-V, -Q) has the same rolling-sense results."""
+    scn = _fake_scenario(Q=200.0)
+    neg = _run(capsys, scn, ["--speed-m-per-s", "-1", "--T-ratio", "0.3"])
+    assert neg["T_over_muW"] == pytest.approx(0.3, rel=1e-12)
+    assert neg["tangential_force_N_per_m"] == pytest.approx(0.3 * 0.5 * 2e4, rel=1e-12)
+    mirror = _run(capsys, scn, ["--speed-m-per-s", "1", "--T-ratio", "-0.3"])
+    assert mirror["T_over_muW"] == pytest.approx(-0.3, rel=1e-12)
+    for k in ("mu_R", "M", "D", "L", "delta", "pressure_moment_N_per_m", "rolling_resistance_N_per_m"):
+        assert neg[k] == pytest.approx(mirror[k], rel=1e-12, abs=1e-15), k
+    # the scenario's force beyond mu w at a lighter load: refused in N/m, naming the way out
+    with pytest.raises(ValueError, match=r"tangential_force_N_per_m = 200 N/m at the load 300 N/m.*--load-N-per-m"):
+        _run(capsys, scn, ["--load-N-per-m", "300"])
