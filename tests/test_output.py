@@ -247,6 +247,38 @@ def test_a_checkpoint_whose_link_update_fails_rebuilds_the_file(tmp_path, monkey
     assert sorted(os.listdir(tmp_path)) == ["run.h5"], os.listdir(tmp_path)
 
 
+def test_a_failed_rebuild_leaves_no_copy_and_the_file_resumable(tmp_path, monkeypatch):
+    """The rebuild itself failing (a full disk, say) leaves no half-written copy or lock
+    file, raises, and the run file resumes from its last checkpoint (an independent
+    review of the rebuild fallback)."""
+    p = tmp_path / "run.h5"
+    w = write(p, 2)
+    real_del, real_append = h5py.Group.__delitem__, RunWriter.append_series
+
+    def broken(self, name):
+        if name == "checkpoint":
+            raise KeyError("Couldn't delete link (record is not in B-tree)")
+        return real_del(self, name)
+
+    def full_disk(self, data):
+        if self.path.endswith(".rebuild"):
+            raise OSError(28, "No space left on device")
+        return real_append(self, data)
+
+    monkeypatch.setattr(h5py.Group, "__delitem__", broken)
+    monkeypatch.setattr(RunWriter, "append_series", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        write(p, 1, start=2, writer=w)
+    monkeypatch.setattr(h5py.Group, "__delitem__", real_del)
+    monkeypatch.setattr(RunWriter, "append_series", real_append)
+    w.close(complete=False)
+    assert sorted(os.listdir(tmp_path)) == ["run.h5"], os.listdir(tmp_path)
+    w, state, step, _ = RunWriter.resume(p, scenario_text=TOML)
+    assert step >= 1
+    write(p, 5 - (step + 1), start=step + 1, writer=w).close(complete=True)
+    assert_run_equals(read_run(p), 5)
+
+
 def test_resume_without_checkpoint_refused(tmp_path):
     p = tmp_path / "run.h5"
     write(p, 2, checkpoint=False).close(complete=False)

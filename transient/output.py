@@ -500,11 +500,13 @@ class RunWriter:
                 del f[_CKPT]
             f.move(_CKPT_NEW, _CKPT)
             f.flush()
-        except (KeyError, OSError, RuntimeError):
+        except (KeyError, RuntimeError):
             # a kill inside an earlier checkpoint's link update can leave the root's
             # link index inconsistent in a way the resume's own edit did not meet
-            # ("Couldn't delete link (record is not in B-tree)"): the new checkpoint is
-            # complete and valid, so rebuild the file from its rows and this checkpoint
+            # ("Couldn't delete link (record is not in B-tree)", a KeyError): the new
+            # checkpoint is complete and valid, so rebuild the file from its rows and
+            # this checkpoint (an I/O error, an OSError such as a full disk, is not
+            # caught: a rebuild would not cure it)
             self._rebuild_here(step, t, arrays)
         self._commit()
 
@@ -644,14 +646,25 @@ class RunWriter:
         tmp = path + ".rebuild"
         w = cls(tmp, scenario_text=str(root["scenario_toml"]), version=str(root["viscoroll_version"]),
                 groups=groups, x_m=x, attrs=extra, overwrite=True)
-        w._f.attrs["created_utc"] = root.get("created_utc", w._f.attrs["created_utc"])
-        if ns:
-            w.append_series(series)
-        if nf:
-            w.append_fields(ftime, fields)
-        w.write_checkpoint(step, t, state)
-        w._f.close()
-        _unlock(*w._lock)
+        try:
+            w._f.attrs["created_utc"] = root.get("created_utc", w._f.attrs["created_utc"])
+            if ns:
+                w.append_series(series)
+            if nf:
+                w.append_fields(ftime, fields)
+            w.write_checkpoint(step, t, state)
+            w._f.close()
+        except BaseException:
+            # the copy failed (a full disk, say): no half-written copy or lock left
+            # behind; the original file is untouched
+            if w._f.id.valid:
+                w._f.close()
+            for f_ in {tmp, w._pending} - {None}:
+                if os.path.lexists(f_):
+                    os.unlink(f_)
+            raise
+        finally:
+            _unlock(*w._lock)
         os.replace(tmp, path)
         f = h5py.File(path, "r+")
         w = cls.__new__(cls)
