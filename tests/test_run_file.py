@@ -297,3 +297,4 @@ def test_a_long_estimate_says_it_in_hours_or_days():
     assert "estimated wall time 3.51e+05 s (about 4.1 days)" in est(3.51e5)
     assert "estimated wall time 5e+03 s (about 1.4 hours)" in est(5000.0)
     assert "estimated wall time 30 s (its" in est(30.0)
+    assert "(about 120 days)" in est(120 * 86400.0)      # not 1.2e+02 days

@@ -640,7 +640,8 @@ def _long(seconds: float) -> str:
     """' (about 1.2 hours)' and the like for durations of an hour or more, else ''."""
     for unit, size in (("days", 86400.0), ("hours", 3600.0)):
         if seconds >= size:
-            return f" (about {seconds / size:.2g} {unit})"
+            n = seconds / size
+            return f" (about {n:.2g} {unit})" if n < 10 else f" (about {n:.0f} {unit})"
     return ""
 
 
