@@ -662,9 +662,12 @@ _STEP_S = (3.0e-5, 1.0e-8)  # [s] per step: a + b n_win^2
 _CHUNK_S = 2.0e-3          # [s] per chunk
 _SNAP_S = 5.0e-5           # [s] per snapshot, plus its bytes at _WRITE_BPS
 _WRITE_BPS = 200e6         # [B/s] compressing and writing field data
-_START_S = 1.0             # [s] the process: Python, numpy, JAX and the package imported
+_START_S = 0.7             # [s] the process: Python, numpy, JAX and the package imported
 _COMPILE_S = 7.0           # [s] a chunk program not in the cache: diffrax imported, traced, compiled
-_LOAD_S = 0.5              # [s] a chunk program from the cache (deserialised, XLA's executable loaded)
+_LOAD_S = 0.2              # [s] a chunk program from the cache (this machine's executable loaded)
+# (start and load measured again 2026-12-18, quiet: cached runs of carter.toml and the
+# start-up took 1.13-1.22 s and 1.55-1.59 s whole, estimated 1.89 s and 2.21 s before;
+# 1.29 s and 1.6 s now)
 _CHECK_S = 0.3             # [s] the closing steady comparison
 _SERIES_BYTES = 8 * (len(Diagnostics._fields) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
 
