@@ -309,32 +309,33 @@ def test_bad_sweep_exit_2_names_the_key(tmp_path, body, key):
     assert not (tmp_path / "x.nc").exists()
 
 
+def _sweep_problems(folder, body: str) -> list:
+    """The problems parse_sweep lists for a sweep file with the layer scenario and body."""
+    from transient.scenario import ScenarioError
+
+    path = _files(folder, LAYER.format(mu=0.3), body)
+    with pytest.raises(ScenarioError) as exc:
+        parse_sweep(path.read_text(), base_dir=path.parent)
+    return exc.value.problems
+
+
 def test_bad_sweep_names_every_problem(tmp_path):
     """Every bad value of every axis, scenario keys included, in one go (a new user's
     file with several mistakes was told of the first only)."""
-    from transient.scenario import ScenarioError
-    from transient.sweep import parse_sweep
-
-    path = _files(tmp_path, LAYER.format(mu=0.3),
-                  '[axes]\nspeed_m_per_s = [0.1, 0.0, 0.2, -inf]\n'
-                  'normal_load_N_per_m = [-5.0, 100.0, -3.0]\n'
-                  '"layer.thickness_m" = [1e-4, -1.0, -2.0]\n"layer.bogus" = [1.0]\n')
-    with pytest.raises(ScenarioError) as exc:
-        parse_sweep(path.read_text(), base_dir=path.parent)
-    text = "\n".join(exc.value.problems)
+    p = _sweep_problems(tmp_path / "a", '[axes]\nspeed_m_per_s = [0.1, 0.0, 0.2, -inf]\n'
+                        'normal_load_N_per_m = [-5.0, 100.0, -3.0]\n'
+                        '"layer.thickness_m" = [1e-4, -1.0, -2.0]\n"layer.bogus" = [1.0]\n')
+    text = "\n".join(p)
     for part in ("speed_m_per_s[1]", "speed_m_per_s[3]", "normal_load_N_per_m[0]",
                  "normal_load_N_per_m[2]", "layer.thickness_m = -1", "layer.thickness_m = -2",
                  "layer.bogus"):
         assert part in text, (part, text)
-    assert len(exc.value.problems) == 7, text
+    assert len(p) == 7, text
     # an unknown operating-point key: once, under its own table, and the axes' problems
     # (repeats among bad values included) still all reported (a new user's finding)
-    path = _files(tmp_path / "b", LAYER.format(mu=0.3),
-                  '[operating_point]\nspeeed_m_per_s = 1.0\n"friction.coefficient" = -0.1\n'
-                  '[axes]\n"layer.thickness_m" = [5e-5, -1e-4, 0.0]\nspeed_m_per_s = [0.0, 0.1, 0.1]\n')
-    with pytest.raises(ScenarioError) as exc:
-        parse_sweep(path.read_text(), base_dir=path.parent)
-    p = exc.value.problems
+    p = _sweep_problems(tmp_path / "b",
+                        '[operating_point]\nspeeed_m_per_s = 1.0\n"friction.coefficient" = -0.1\n'
+                        '[axes]\n"layer.thickness_m" = [5e-5, -1e-4, 0.0]\nspeed_m_per_s = [0.0, 0.1, 0.1]\n')
     assert [x.split(":")[0] for x in p if "speeed" in x] == ["operating_point.speeed_m_per_s"], p
     for part in ("speed_m_per_s[0]", "speed_m_per_s: repeated", "operating_point.friction.coefficient",
                  "layer.thickness_m = -0.0001", "layer.thickness_m = 0 m"):
@@ -343,12 +344,8 @@ def test_bad_sweep_names_every_problem(tmp_path):
     # a bad dotted operating value once (it was also sent on to the scenario's check,
     # which named it again with another range), and an axis with repeats still has its
     # values checked against the scenario (an independent review)
-    path = _files(tmp_path / "c", LAYER.format(mu=0.3),
-                  '[operating_point]\n"friction.coefficient" = "abc"\n'
-                  '[axes]\n"layer.thickness_m" = [1e-4, 1e-4, -1.0]\n')
-    with pytest.raises(ScenarioError) as exc:
-        parse_sweep(path.read_text(), base_dir=path.parent)
-    p = exc.value.problems
+    p = _sweep_problems(tmp_path / "c", '[operating_point]\n"friction.coefficient" = "abc"\n'
+                        '[axes]\n"layer.thickness_m" = [1e-4, 1e-4, -1.0]\n')
     assert sum("friction.coefficient" in x for x in p) == 1, p
     assert any("layer.thickness_m: repeated" in x for x in p), p
     assert any("layer.thickness_m = -1" in x for x in p), p

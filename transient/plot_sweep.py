@@ -76,6 +76,14 @@ def _edges(x, log: bool) -> np.ndarray:
     return np.exp(e) if log else e
 
 
+def _save(plt, fig, path: Path) -> Path:
+    """Lay out, write (PNG, 110 dpi) and close one figure; returns its path."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _informative(v) -> bool:
     """Whether a variable's finished values say anything: not all NaN, not all zero (a
     free-rolling sweep's T/(mu w) and creepage are drawn no more)."""
@@ -128,11 +136,7 @@ def plot_sweep_file(path, out) -> list[Path]:
             ax.set_title(f"{meta[name][1]} against {_axis_name(key)}")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=8)
-            fig.tight_layout()
-            p = out / f"sweep_{name}_vs_{key}.png"
-            fig.savefig(p, dpi=110)
-            plt.close(fig)
-            written.append(p)
+            written.append(_save(plt, fig, out / f"sweep_{name}_vs_{key}.png"))
         approach = [n for n in _APPROACH if n in var and _informative(var[n])]
         if approach:  # the start-up's distance to steady (a headline question of sweeps)
             fig, ax = plt.subplots(figsize=(6.5, 4.2))
@@ -147,11 +151,7 @@ def plot_sweep_file(path, out) -> list[Path]:
                          f"against {_axis_name(key)}", fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=8)
-            fig.tight_layout()
-            p = out / f"sweep_widths_to_1pct_vs_{key}.png"
-            fig.savefig(p, dpi=110)
-            plt.close(fig)
-            written.append(p)
+            written.append(_save(plt, fig, out / f"sweep_widths_to_1pct_vs_{key}.png"))
         return written
     (k1, x1), (k2, x2) = res.axes[0], res.axes[1]
     sel = (slice(None), slice(None)) + (0,) * (len(keys) - 2)
@@ -179,11 +179,7 @@ def plot_sweep_file(path, out) -> list[Path]:
         ax.set_ylabel(_axis_label(k1))
         rest = ", ".join(f"{_axis_name(k)} = {v[0]:g}" for k, v in res.axes[2:])
         ax.set_title(f"{meta[name][1]}" + (f" ({rest})" if rest else ""))
-        fig.tight_layout()
-        p = out / f"sweep_{name}_map_{k1}_{k2}.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        written.append(p)
+        written.append(_save(plt, fig, out / f"sweep_{name}_map_{k1}_{k2}.png"))
     if "creepage" in keys and "T_over_muW" in var:  # traction curves, one per other value
         j = keys.index("creepage")
         other = [i for i in range(len(keys)) if i != j][0]
@@ -199,11 +195,7 @@ def plot_sweep_file(path, out) -> list[Path]:
         ax.set_title("traction against creepage")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        p = out / "sweep_traction_vs_creepage.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        written.append(p)
+        written.append(_save(plt, fig, out / "sweep_traction_vs_creepage.png"))
     return written
 
 
