@@ -10,11 +10,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+import transient
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _python(code: str) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "JAX_ENABLE_X64")}
+def _python(code: str, drop: tuple = ()) -> dict:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("EQX_ON_ERROR", "JAX_ENABLE_X64", *drop)}
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
                          text=True, timeout=300)
@@ -89,6 +94,46 @@ def test_importing_the_package_changes_nothing_global():
                 " eqx=os.environ.get('EQX_ON_ERROR'))))")
     assert r["same_env"] and not r["x64"] and r["cache"] is None
     assert r["x64_after"] and r["eqx"] == "nan"  # configure_jax sets them, explicitly
+
+
+_XLA_CASE = (
+    "import os, json, transient\n"
+    "import jax, jax.numpy as jnp\n"
+    "from importlib.metadata import version\n"
+    "tested = tuple(int(x) for x in version('jaxlib').split('.')[:2]) in transient._XLA_TESTED\n"
+    "{before}\n"
+    "env0 = os.environ.get('XLA_FLAGS', '')\n"
+    "on = transient.configure_xla()\n"
+    "env1 = os.environ.get('XLA_FLAGS', '')\n"
+    "hlo = jax.jit(lambda x: x.sum()).lower(jnp.ones(1000)).compile().as_text()\n"
+    "print(json.dumps(dict(tested=tested, on=on, env0=env0, env1=env1,"
+    " tree='reduce-window' in hlo)))")
+
+
+def test_configure_xla_sets_the_cpu_options_before_the_backend_starts():
+    """`transient.configure_xla` adds XLA's CPU options before JAX's backend starts, and
+    they take effect: the compiled sum of 1000 values has no windowed partial sums (XLA's
+    tree-reduction rewriter off); a user's own setting of an option wins."""
+    drop = ("XLA_FLAGS", "VISCOROLL_XLA_FLAGS")
+    r = _python(_XLA_CASE.format(before=""), drop)
+    if not r["tested"]:
+        assert not r["on"] and r["env1"] == "" and r["tree"]
+        pytest.skip("XLA's CPU options are not tested with this jaxlib: XLA's defaults")
+    assert r["on"] and r["env1"].split() == list(transient.XLA_CPU_FLAGS)
+    assert not r["tree"]
+    own = "--xla_cpu_enable_concurrency_optimized_scheduler=true"
+    r = _python(_XLA_CASE.format(before=f"os.environ['XLA_FLAGS'] = {own!r}"), drop)
+    assert r["on"] and r["env1"].split() == [own, transient.XLA_CPU_FLAGS[1]] and not r["tree"]
+
+
+@pytest.mark.parametrize("before", ["jnp.ones(2).block_until_ready()",   # the backend started
+                                    "os.environ['VISCOROLL_XLA_FLAGS'] = 'off'"])
+def test_configure_xla_leaves_xla_as_it_is_when_too_late_or_off(before):
+    """After JAX's backend has started the options would not apply: nothing is set, and
+    the answer says so (the compiled-program cache keys on what is in effect); likewise
+    with VISCOROLL_XLA_FLAGS=off. XLA's tree-reduction rewriter then works as default."""
+    r = _python(_XLA_CASE.format(before=before), ("XLA_FLAGS", "VISCOROLL_XLA_FLAGS"))
+    assert not r["on"] and r["env1"] == r["env0"] == "" and r["tree"]
 
 
 def test_every_public_name_resolves():

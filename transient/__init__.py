@@ -40,7 +40,7 @@ _LAZY = {
     "check_run": "check", "check_result": "check", "CheckReport": "check",
 }
 
-__all__ = [*_LAZY, "__version__", "configure_jax"]
+__all__ = [*_LAZY, "__version__", "configure_jax", "configure_xla", "XLA_CPU_FLAGS"]
 
 
 def configure_jax(*, compilation_cache: bool = True) -> None:
@@ -52,6 +52,8 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
       no callback and the persistent cache can keep it (a NaN in a step stops the run
       with a `SimulationError`). Equinox reads it when it is first imported: call this
       before importing `transient.model` & co. to have it (the CLI does);
+    - XLA's CPU options `XLA_CPU_FLAGS` in ``XLA_FLAGS`` (`configure_xla`), before JAX
+      starts its backend;
     - JAX's persistent compilation cache in ``VISCOROLL_JAX_CACHE`` (default
       ``~/.cache/viscoroll/jax``; "off" disables it): compilation is most of what a
       short run waits for. ``compilation_cache=False`` leaves JAX's setting as it is.
@@ -59,6 +61,7 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
       copied or moved cache still hits.
     """
     os.environ.setdefault("EQX_ON_ERROR", "nan")
+    configure_xla()
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -84,6 +87,56 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
 
 
 _CONFIGURED: set = set()
+
+#: XLA options of the CPU backend that `configure_xla` adds to ``XLA_FLAGS``. The step is
+#: hundreds of small kernels (a few hundred cells each: docs/transient.md), so what
+#: costs is per kernel, not arithmetic. Measured on the start-up at 128 cells in contact
+#: (benchmarks/README.md): 0.18 -> 0.15 ms a step.
+#:
+#: - the concurrency-optimised scheduler off: it spreads independent kernels over
+#:   threads, and the hand-over costs more than a kernel of 288 cells (-8 %);
+#: - XLA's tree-reduction rewriter off: it splits every sum over more than 32 values
+#:   into a windowed partial sum and a second reduction (two kernels, one of them
+#:   unfused; about 120 a step). Sums are then sequential: in float64 over at most a
+#:   few thousand cells, a relative round-off of ~1e-13, far inside the solvers'
+#:   tolerance.
+XLA_CPU_FLAGS = ("--xla_cpu_enable_concurrency_optimized_scheduler=false",
+                 "--xla_disable_hlo_passes=tree_reduction_rewriter")
+# jaxlib releases the flags are tested with: XLA aborts the process on a flag it does not
+# know, so another release runs with XLA's defaults
+_XLA_TESTED = ((0, 10),)
+
+
+def configure_xla() -> bool:
+    """Add `XLA_CPU_FLAGS` to ``XLA_FLAGS`` (process-wide: XLA reads it once, when JAX
+    starts its backend). Returns whether ``XLA_FLAGS`` names each of these options (ours,
+    or the user's own setting of it: the user's wins). Nothing is added when
+    ``VISCOROLL_XLA_FLAGS`` is "off", when JAX's backend has started already (too late:
+    the flags would not apply, and the compiled-program cache's key must say what the
+    programs were compiled with), or for a jaxlib release the flags are not tested with
+    (`_XLA_TESTED`)."""
+    import sys
+
+    flags = os.environ.get("XLA_FLAGS", "")
+    names = [f.split("=")[0] for f in XLA_CPU_FLAGS]
+    if all(n in flags for n in names):
+        return True
+    if os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() in ("off", "0", "none", "false"):
+        return False
+    bridge = sys.modules.get("jax._src.xla_bridge")
+    if bridge is not None and getattr(bridge, "backends_are_initialized", lambda: True)():
+        return False
+    try:
+        from importlib.metadata import version
+
+        release = tuple(int(x) for x in version("jaxlib").split(".")[:2])
+    except Exception:  # not installed as a distribution, or an odd version string
+        return False
+    if release not in _XLA_TESTED:
+        return False
+    new = [f for f, n in zip(XLA_CPU_FLAGS, names) if n not in flags]
+    os.environ["XLA_FLAGS"] = " ".join([flags, *new]).strip()
+    return True
 
 
 def _package_version() -> str:

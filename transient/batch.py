@@ -225,9 +225,13 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     chunk_steps: lockstep steps per compiled call (default: the scenario's
     output.chunk_steps); pad_to: run at least this many lanes (the sweep's batch_size:
     its last batch then shares the others' program)."""
-    import jax
+    from . import configure_jax
 
-    jax.config.update("jax_enable_x64", True)  # float64 everywhere (explicit entry point)
+    # an explicit entry point (a sweep's worker process starts here): float64, XLA's CPU
+    # options before JAX starts its backend (Dask workers then compile what this
+    # process does: the same bits); the compilation cache is the caller's
+    configure_jax(compilation_cache=False)
+    import jax
 
     from .core.batched import run_batch_chunk
     from .core.stepper import Failure, initial_state

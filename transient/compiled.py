@@ -259,8 +259,9 @@ _FRESH = {"xla_cpu_enable_fast_math": False}
 
 def _machine() -> str:
     """A digest of what a compiled CPU executable depends on beyond the program: the
-    jaxlib version, the backend's platform version and the processor (its model and
-    instruction-set flags), so that an executable is only loaded where it was built."""
+    jaxlib version, the backend's platform version, the processor (its model and
+    instruction-set flags) and ``XLA_FLAGS``, so that an executable is only loaded where
+    it was built, as it was built."""
     if not _MACHINE:
         import platform
 
@@ -272,7 +273,10 @@ def _machine() -> str:
         except OSError:
             pass
         dev = jax.devices()[0]
-        text = f"{_versions()} {dev.platform} {dev.client.platform_version} {cpu}"
+        # XLA_FLAGS as the backend read them (`transient.configure_xla`): they change the
+        # compiled code (JAX's own cache keys hash them too)
+        text = (f"{_versions()} {dev.platform} {dev.client.platform_version} {cpu} "
+                f"{os.environ.get('XLA_FLAGS', '')}")
         _MACHINE.append(hashlib.sha256(text.encode()).hexdigest()[:12])
     return _MACHINE[0]
 
