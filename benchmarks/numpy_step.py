@@ -213,8 +213,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, tol, max_iter):
             err = np.inf
         P, AP, G_old, it = Pn, APn, Gn, it + 1
         delta = 1.0 if (plain and not broke) else 0.0
-    S = P > 0
-    AP = matvec(P)
+    S = P > 0   # A P as carried (as the JAX solver: no product more)
     gamma = _masked_mean(AP + h, S)
     return P, gamma, it, err, AP
 
@@ -280,8 +279,8 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, c, T, c0, tol, max_iter
         q, Aq, G_old, it = qn, Aqn, Gn, it + 1
         delta = 1.0 if (plain and not broke) else 0.0
     free = (q > lo) & (q < hi)
-    _, cc = grad(matvec(q), free, cc)
-    return q, cc, it, err
+    _, cc = grad(Aq, free, cc)   # A q as carried (as the JAX solver)
+    return q, cc, it, err, Aq
 
 
 def _edge(v, idx, direction):
@@ -395,19 +394,21 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     if m.force_control:
         T_req = interp(m.Tc_tab, t1)
         T1 = min(max(T_req, -m.mu * W1), m.mu * W1)
-        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, q_warm, None, T1,
-                                                     c_prev * dt, m.tol, m.max_iter)
+        q1, c_dt, it_t, err_t, Aq1 = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, q_warm, None,
+                                                          T1, c_prev * dt, m.tol, m.max_iter)
         if abs(T_req) >= m.mu * W1 and W1 > 0 and m.mu > 0:  # full sliding, as the JAX step
-            q1 = (1.0 if T_req >= 0 else -1.0) * bound
-            g_full = At(q1) - r
+            sg = 1.0 if T_req >= 0 else -1.0
+            q1 = sg * bound
+            Aq1 = sg * m.mu * (AP1 + (ct - cn) * P1)   # A_t q1 from A_n P1 (as the JAX step)
+            g_full = Aq1 - r
             c_dt = g_full[P1 > 0].max() if T_req >= 0 else g_full[P1 > 0].min()
     else:
         c_dt = 0.5 * dt * (interp(m.Tc_tab, t0) + interp(m.Tc_tab, t1))
-        q1, c_dt, it_t, err_t = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, q_warm, c_dt, None,
-                                                     0.0, m.tol, m.max_iter)
+        q1, c_dt, it_t, err_t, Aq1 = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, q_warm, c_dt,
+                                                          None, 0.0, m.tol, m.max_iter)
     t_t = time.perf_counter() - t_t
-    Gq1 = G @ q1
-    S = c_dt + r - (Gq1 + ct * q1)
+    Gq1 = Aq1 - ct * q1  # the solver's (G + c_t I) q1 (as the JAX step)
+    S = c_dt + r - Aq1
     GP1 = AP1 - cn * P1  # the solver's (G + c_n I) P1
 
     # advance_layer: every cell, p = 0 outside the window

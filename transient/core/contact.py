@@ -43,8 +43,9 @@ __all__ = ["NormalResult", "TangentialResult", "solve_normal_lcp", "solve_tangen
 class NormalResult(NamedTuple):
     """P (n,): scaled pressure; gamma: approach multiplier (scaled by R);
     iterations: int; error: last relative change dx sum|dP|/W; converged: bool;
-    AP (n,): the operator applied to the returned P (the caller's energy terms reuse
-    it: one product fewer)."""
+    AP (n,): the operator applied to the returned P, as the iteration carries it (the
+    caller's energy terms reuse it: one product fewer; within a few ulps of a fresh
+    product)."""
 
     P: jax.Array
     gamma: jax.Array
@@ -56,13 +57,16 @@ class NormalResult(NamedTuple):
 
 class TangentialResult(NamedTuple):
     """q (n,): scaled shear; c: rigid slip over the step (given, or the multiplier
-    under force control), scaled by R; iterations; error; converged."""
+    under force control), scaled by R; iterations; error; converged; Aq (n,): the
+    operator applied to the returned q (as `NormalResult.AP`: the caller's slip and
+    energy terms reuse it)."""
 
     q: jax.Array
     c: jax.Array
     iterations: jax.Array
     error: jax.Array
     converged: jax.Array
+    Aq: jax.Array = None
 
 
 def _masked_mean(x, mask):
@@ -154,10 +158,12 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
     init = (P0, matvec(P0), jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0),
             jnp.array(jnp.inf))
     init = jax.lax.cond(Wpos > 0, lambda s: s, lambda s: s[:6] + (jnp.array(0.0),), init)
-    P, _, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
+    P, AP, _, _, _, it, err = jax.lax.while_loop(cond, body, init)
     P = jnp.where(Wpos > 0, P, 0.0)
+    # A P as the iteration carries it (a product, or after a plain step the update from
+    # the products in hand: a few ulps from a fresh product), not one product more
+    AP = jnp.where(Wpos > 0, AP, 0.0)
     S = P > 0
-    AP = matvec(P)
     gamma = _masked_mean(AP + h, S)   # the gap's mean on the contact (as the iteration's g)
     return NormalResult(P, gamma, it, err, err <= tol, AP)
 
@@ -250,7 +256,7 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
     c_init = jnp.asarray(c0 if force else c, dtype=r.dtype)
     init = (q, matvec(q), jnp.zeros(n), jnp.array(1.0), jnp.array(0.0), jnp.array(0),
             jnp.array(jnp.inf), c_init)
-    q, _, _, _, _, it, err, cc = jax.lax.while_loop(cond, body, init)
+    q, Aq, _, _, _, it, err, cc = jax.lax.while_loop(cond, body, init)
     free = (q > lo) & (q < hi)
-    _, cc = grad(matvec(q), free, cc)
-    return TangentialResult(q, cc, it, err, err <= tol)
+    _, cc = grad(Aq, free, cc)   # A q as carried (`solve_normal_lcp`'s AP likewise)
+    return TangentialResult(q, cc, it, err, err <= tol, Aq)

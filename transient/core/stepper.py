@@ -405,8 +405,9 @@ def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm):
     return nres, An, h
 
 
-def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, Gq0, q_warm, c_warm, P_warm):
-    """Sub-step 3: the stick/slip problem with the pressure P1 known. Slip increment
+def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_warm, c_warm, P_warm):
+    """Sub-step 3: the stick/slip problem with the pressure P1 known (AP1: the normal
+    operator's product (G + c_n I) P1, `NormalResult.AP`). Slip increment
     S = c dt - A_t q^{n+1} + r with A_t = G + c_t I (c_t: the shear layer's step
     compliance) and r = G q^n + (u3^n - z_t) - beta B (P^{n+1} - P^n), u3^n/R = et^n
     and z_t the shear history offset. Returns (TangentialResult, A_t, r, dB, bound)."""
@@ -436,12 +437,15 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, Gq0, q_warm,
         full = (jnp.abs(T1) >= model.mu * w.W1) & (w.W1 > 0) & (model.mu > 0)
         sg = jnp.where(T1 >= 0, 1.0, -1.0)
         q_full = sg * bound
-        g_full = At(q_full) - r
+        # A_t q_full = sg mu (G P1 + c_t P1), G P1 from the normal solve's product (AP1:
+        # (G + c_n I) P1), not one product more
+        Aq_full = sg * model.mu * (AP1 + (ct - model.normal.compliance(dt)) * P1)
+        g_full = Aq_full - r
         in_c = P1 > 0
         c_full = jnp.where(sg > 0, jnp.max(jnp.where(in_c, g_full, -jnp.inf)),
                            jnp.min(jnp.where(in_c, g_full, jnp.inf)))
         tres = tres._replace(q=jnp.where(full, q_full, tres.q), c=jnp.where(full, c_full, tres.c),
-                             converged=tres.converged | full)
+                             converged=tres.converged | full, Aq=jnp.where(full, Aq_full, tres.Aq))
     else:
         c_given = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
         tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm, c=c_given,
@@ -575,7 +579,8 @@ def step(model: Model, t0, t1, y: State) -> State:
     def solve_pair(q_est, P_warm, q_warm, c_warm):
         """Normal problem with the shear estimate q_est, then the stick/slip problem."""
         nres, An, h = normal_solve(model, w, dt, y, q_est, P_warm)
-        tres, At, r, dB, bound = tangential_solve(model, w, t0, t1, y, nres.P, Gq0, q_warm, c_warm, P_warm)
+        tres, At, r, dB, bound = tangential_solve(model, w, t0, t1, y, nres.P, nres.AP, Gq0, q_warm,
+                                                  c_warm, P_warm)
         return nres, tres, r, dB, bound, h
 
     out = solve_pair(shift(w.q0), shift(w.P0), shift(w.q0), c_prev * dt)
@@ -590,8 +595,8 @@ def step(model: Model, t0, t1, y: State) -> State:
     nres, tres, r, dB, bound, h = out
     P1, q1, c_dt = nres.P, tres.q, tres.c
     ct = model.shear.compliance(dt)
-    Gq1 = model.G @ q1
-    S = c_dt + r - (Gq1 + ct * q1)
+    Gq1 = tres.Aq - ct * q1  # the solver's (G + c_t I) q1, not one product more
+    S = c_dt + r - tres.Aq
     GP1 = nres.AP - model.normal.compliance(dt) * P1  # the solver's (G + c_n I) P1
 
     lay = advance_layer(model, w, dt, y, P1, q1)
