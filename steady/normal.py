@@ -24,11 +24,12 @@ geometrically graded towards both edges, Gauss-Legendre nodes on each panel, F t
 panel-wise interpolant; the log kernel and the Volterra term are integrated exactly
 for that interpolant (product integration through Legendre moments). The matrices
 depend on the mesh only, so they are built once and cached; one solve for given D is
-one dense LU. For given W, D is found by Newton's method on ln W(ln D). The
-grading resolves the edge layers of width ~ C/(D (1+K)) and the C = 0 edge
-singularities (Hertz: sqrt; K > 0: exponents a, 1 - a with cot(pi a) = K/pi) up
-to K = K_CLOSED_FORM; for C = 0 beyond it (a near-jump at the leading edge) the
-exact closed form is returned (`_no_spring`, docs/steady.md sections 1 and 3).
+one dense LU (scipy.linalg), which Newton's derivative solve reuses. For given W,
+D is found by Newton's method on ln W(ln D). The grading resolves the edge layers
+of width ~ C/(D (1+K)) and the C = 0 edge singularities (Hertz: sqrt; K > 0:
+exponents a, 1 - a with cot(pi a) = K/pi) up to K = K_CLOSED_FORM; for C = 0
+beyond it (a near-jump at the leading edge) the exact closed form is returned
+(`_no_spring`, docs/steady.md sections 1 and 3).
 
 Special cases in the same code path: Hertz is K = C = 0; ``elastic=False`` drops
 the log (Cauchy) term, which gives the rigid-body solution of paper eq. 2.5 (and for
@@ -307,11 +308,14 @@ def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
 
     With ``with_derivative``, also dlnW/dlnD from one more solve with the same matrix:
     A(D) y = r(D) gives A y' = r' - A' y, with A' = (C/D^2) on the F diagonal and -1
-    in the L column, r' = (xi, 0). (numpy.linalg.solve, LAPACK gesv: numpy only, no
-    scipy import for `viscoroll steady`; at N ~ 300 a second factorisation costs
-    about a millisecond.) base: `_base_matrix(ops, K, elastic)`, if built (Newton's
+    in the L column, r' = (xi, 0). One LU factorisation serves both solves (LAPACK
+    getrf/getrs through scipy.linalg: numpy's solve factorises each time, and holds
+    the GIL, so that a batch's references could not share the cores;
+    `transient.batch`). base: `_base_matrix(ops, K, elastic)`, if built (Newton's
     iterations share it: building it is a fifth of a solve's time).
     """
+    from scipy.linalg import lu_factor, lu_solve   # 0.1 s of imports: on first use
+
     N = ops.xi.size
     A = _base_matrix(ops, K, elastic) if base is None else base.copy()
     A[:N, :N][np.diag_indices(N)] -= C / D
@@ -319,12 +323,15 @@ def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
     A[N, :N] = ops.wq
     A[N, N] = 0.0
     rhs = np.append(D * ops.xi, 0.0)
-    sol = np.linalg.solve(A, rhs)
+    lu = lu_factor(A, overwrite_a=True, check_finite=False)
+    if np.any(np.diag(lu[0]) == 0.0):  # as numpy.linalg.solve did (scipy only warns)
+        raise np.linalg.LinAlgError(f"solve_normal: singular system at D = {D} (K = {K}, C = {C})")
+    sol = lu_solve(lu, rhs, check_finite=False)
     F, L = sol[:N], float(sol[N])
     if not with_derivative:
         return F, L
     dr = np.append(ops.xi - (C / D**2) * F + L, 0.0)
-    dF = np.linalg.solve(A, dr)[:N]
+    dF = lu_solve(lu, dr, check_finite=False)[:N]
     W = _load(ops, F, D)
     dW = W / D - D * float(ops.wq @ (ops.xi * dF))
     return F, L, D * dW / W

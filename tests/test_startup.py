@@ -44,14 +44,15 @@ def _cli_modules(argv: list[str]) -> dict:
 
 
 def test_steady_does_not_import_jax():
-    """The bench_process case (Carter, shear at 800 cells) and a Maxwell layer: numpy
-    only (no scipy.optimize, h5py, JAX or matplotlib: issue 11.1)."""
+    """The bench_process case (Carter, shear at 800 cells) and a Maxwell layer: numpy and
+    scipy.linalg only (the normal solve's LU, reused for Newton's derivative; no
+    scipy.optimize, h5py, JAX or matplotlib: issue 11.1)."""
     carter = ["steady", "--K", "0", "--C", "0", "--W", "1e-3", "--mu", "0.3", "--T-ratio", "0.5",
               "--shear-n", "800"]
-    assert _cli_modules(carter) == dict(rc=0, mods=[])
+    assert _cli_modules(carter) == dict(rc=0, mods=["scipy.linalg"])
     layer = ["steady", "--K", "1", "--C", "0.1", "--W", "1e-3", "--mu", "0.3", "--C1", "0.1",
              "--K1", "1", "--T-ratio", "0.5", "--shear-n", "200"]
-    assert _cli_modules(layer) == dict(rc=0, mods=[])
+    assert _cli_modules(layer) == dict(rc=0, mods=["scipy.linalg"])
 
 
 def test_help_and_import_are_light():

@@ -301,12 +301,14 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     command = argv[0] if argv and argv[0] in COMMANDS else None
-    if command in ("steady", "run", "check") and "numpy" not in sys.modules:
-        # (run, check: their closing steady comparison; XLA does not use OpenBLAS)
-        # a few dense solves of <= ~900 unknowns, tens of ms in all on one BLAS thread,
+    if command not in (None, "plot") and "numpy" not in sys.modules:
+        # (run, check, study, sweep: their steady references; XLA does not use OpenBLAS)
+        # dense solves of <= ~900 unknowns, a fraction of a ms each on one BLAS thread,
         # while OpenBLAS's spinning threads on a busy machine made each 0.2-0.6 s
-        # instead of 44 ms (2 shared cores, load average 12); set before numpy loads,
-        # and only when the user has not chosen
+        # instead of 44 ms (2 shared cores, load average 12), and beside JAX's threads
+        # in one process 8 ms instead of 0.4 (301 unknowns, measured); set before numpy
+        # loads (numpy's and scipy's OpenBLAS both read it; a sweep's worker processes
+        # inherit it), and only when the user has not chosen
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser(command)
     args = parser.parse_args(argv)

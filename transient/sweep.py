@@ -51,6 +51,7 @@ import os
 import sys
 import time as _time
 import tomllib
+from importlib import import_module
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -488,6 +489,10 @@ def _run_task(task: dict) -> list:
         from threadpoolctl import threadpool_limits
     except ImportError:  # without the dist extra: no Dask to compare with
         from contextlib import nullcontext as threadpool_limits
+    # loaded first: threadpoolctl limits the BLAS libraries loaded when it is entered (a
+    # worker process's first task loaded scipy's OpenBLAS inside it, on every core:
+    # other floats than the in-process sweep's, and slower)
+    import_module("scipy.linalg")
     with threadpool_limits(1):
         return (_steady_task if task["mode"] == "steady" else _transient_task)(task)
 
