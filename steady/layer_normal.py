@@ -55,6 +55,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .blas import on_one_blas_thread
 from .normal import DEFAULT_N, _check_n, _operators, _Closed, _Piecewise, _legendre_table, _log_moments
 from .params import ScaledProny, check_number
 
@@ -303,6 +304,7 @@ def _edge_integrals(edge):
     return c * i0, c * (8.0 * beta(a + 1.0, 3.0 - a) - i0)
 
 
+@on_one_blas_thread
 def solve_layer_normal(law: ScaledProny, V_over_R_per_s: float, W: float | None = None, *,
                        D: float | None = None, elastic: bool = True, n: int = DEFAULT_N,
                        rtol: float = 1e-12) -> LayerNormalSolution:

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .blas import on_one_blas_thread
 from .params import check_number
 
 __all__ = ["NormalSolution", "solve_normal", "DEFAULT_N", "K_CLOSED_FORM"]
@@ -342,6 +343,7 @@ def _load(ops, F, D):
     return -D * float(ops.wq @ (ops.xi * F))
 
 
+@on_one_blas_thread
 def solve_normal(K, C, W=None, *, D=None, elastic: bool = True, n: int = DEFAULT_N,
                  rtol: float = 1e-12) -> NormalSolution:
     """Solve the steady normal problem for (K, C) and either the load W or the size D.

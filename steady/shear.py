@@ -52,6 +52,7 @@ from typing import Callable
 
 import numpy as np
 
+from .blas import on_one_blas_thread
 from .params import check_number
 
 __all__ = [
@@ -367,6 +368,7 @@ def shear_layer_operator(law, V_over_R_per_s: float, D: float):
     return max(J0, 0.0), K1, terms
 
 
+@on_one_blas_thread
 def solve_shear(pressure, *, C1: float | None = None, K1: float | None = None,
                 theta: float | None = None, beta: float = 0.0, mu: float,
                 T: float | None = None, delta: float | None = None,

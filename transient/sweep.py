@@ -51,7 +51,6 @@ import os
 import sys
 import time as _time
 import tomllib
-from importlib import import_module
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -481,19 +480,14 @@ def _run_task(task: dict) -> list:
     """One task (a batch of points) of either mode; module-level so that processes and
     Dask workers import it by name.
 
-    BLAS runs on one thread inside a task (threadpoolctl, of the ``dist`` extra): the
-    LU factorisations of the steady solvers round differently with different thread
-    counts, and Dask's workers start with one BLAS thread; parallelism is across tasks.
+    BLAS runs on one thread inside a task (`steady.blas.one_blas_thread`: numpy's and
+    scipy's OpenBLAS): the LU factorisations of the steady solvers round differently
+    with different thread counts, and Dask's workers start with one BLAS thread;
+    parallelism is across tasks.
     """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # without the dist extra: no Dask to compare with
-        from contextlib import nullcontext as threadpool_limits
-    # loaded first: threadpoolctl limits the BLAS libraries loaded when it is entered (a
-    # worker process's first task loaded scipy's OpenBLAS inside it, on every core:
-    # other floats than the in-process sweep's, and slower)
-    import_module("scipy.linalg")
-    with threadpool_limits(1):
+    from steady.blas import one_blas_thread
+
+    with one_blas_thread():
         return (_steady_task if task["mode"] == "steady" else _transient_task)(task)
 
 
