@@ -327,7 +327,7 @@ def test_bad_sweep_names_every_problem(tmp_path):
                         '"layer.thickness_m" = [1e-4, -1.0, -2.0]\n"layer.bogus" = [1.0]\n')
     text = "\n".join(p)
     for part in ("speed_m_per_s[1]", "speed_m_per_s[3]", "normal_load_N_per_m[0]",
-                 "normal_load_N_per_m[2]", "layer.thickness_m = -1", "layer.thickness_m = -2",
+                 "normal_load_N_per_m[2]", "layer.thickness_m[1] = -1", "layer.thickness_m[2] = -2",
                  "layer.bogus"):
         assert part in text, (part, text)
     assert len(p) == 7, text
@@ -338,7 +338,7 @@ def test_bad_sweep_names_every_problem(tmp_path):
                         '[axes]\n"layer.thickness_m" = [5e-5, -1e-4, 0.0]\nspeed_m_per_s = [0.0, 0.1, 0.1]\n')
     assert [x.split(":")[0] for x in p if "speeed" in x] == ["operating_point.speeed_m_per_s"], p
     for part in ("speed_m_per_s[0]", "speed_m_per_s: repeated", "operating_point.friction.coefficient",
-                 "layer.thickness_m = -0.0001", "layer.thickness_m = 0 m"):
+                 "layer.thickness_m[1] = -0.0001", "layer.thickness_m[2] = 0 m"):
         assert sum(part in x for x in p) == 1, (part, p)
     assert len(p) == 6, p
     # a bad dotted operating value once (it was also sent on to the scenario's check,
@@ -348,7 +348,11 @@ def test_bad_sweep_names_every_problem(tmp_path):
                         '[axes]\n"layer.thickness_m" = [1e-4, 1e-4, -1.0]\n')
     assert sum("friction.coefficient" in x for x in p) == 1, p
     assert any("layer.thickness_m: repeated" in x for x in p), p
-    assert any("layer.thickness_m = -1" in x for x in p), p
+    assert any("layer.thickness_m[2] = -1" in x for x in p), p
+    # a scenario-key axis holding a non-number: its numbers are still checked against the
+    # scenario, each under its index (they were skipped, and named without an index)
+    p = _sweep_problems(tmp_path / "d", '[axes]\n"layer.thickness_m" = [-1.0, 1e-4, "x", -2.0]\n')
+    assert sorted(x.split(" =")[0] for x in p) == [f"axes.layer.thickness_m[{i}]" for i in (0, 2, 3)], p
 
 
 def test_missing_scenario_exit_2(tmp_path):

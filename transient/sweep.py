@@ -319,6 +319,7 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
                 dotted[key] = v   # only a number goes on to the scenario's own check
         except ValueError as exc:
             problems.append(str(exc))
+    scenario_checks = []  # (dotted key, {value: its first index}) of the axes
     for key, vals in ax_in.items():
         where = f"axes.{key}"
         if not isinstance(vals, list):
@@ -331,13 +332,16 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
             problems.append(f"{where}: unknown axis key; allowed: {', '.join(OPERATING_KEYS)} "
                             "or a scalar scenario key by its dotted name (section.key)")
             continue
-        arr, bad = [], []
+        arr, bad, numeric = [], [], {}
         for i, v in enumerate(vals):  # every bad value named, not the first alone
             try:
                 arr.append(_operating_value(key, v, f"{where}[{i}]") if key in OPERATING_KEYS
                            else check_number(f"{where}[{i}]", v, ""))
+                numeric.setdefault(arr[-1], i)
             except ValueError as exc:
                 bad.append(str(exc))
+        if key not in OPERATING_KEYS:  # its numbers go to the scenario's check, bad or not
+            scenario_checks.append((key, numeric))
         if bad:
             if len({repr(v) for v in vals}) != len(vals):
                 bad.append(f"{where}: repeated values; an axis' values must be distinct")
@@ -388,16 +392,18 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
                 problems += exc.problems
                 dotted_ok = False
         # scenario keys: validate each axis value once (not the product), every value
-        # (a new user's file with two bad keys was told of the first only)
-        for key, arr in axes:
-            if key in OPERATING_KEYS:
-                continue
-            for v in arr:
+        # (a new user's file with two bad keys was told of the first only), each problem
+        # under the value's index, and the numbers of an axis that also holds non-numbers
+        for key, numeric in scenario_checks:
+            name = f"axes.{key}"
+            for v, i in numeric.items():
                 try:
                     with_dotted(scenario, {**(dotted if dotted_ok else {}), key: float(v)},
                                 context="axes.")
                 except ScenarioError as exc:
-                    problems += exc.problems
+                    problems += [f"{name}[{i}]{line[len(name):]}" if line.startswith(name + " ")
+                                 or line.startswith(name + ":") else f"{line} (at {name}[{i}])"
+                                 for line in exc.problems]
         for key in ("speed_m_per_s", "normal_load_N_per_m"):
             if key in operating or any(k == key for k, _ in axes):
                 continue
