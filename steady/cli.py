@@ -179,7 +179,7 @@ SHEAR_KEYS = (
     ("K1", "h pi E*/(2 V eta_tau), layer shear viscosity group"),
     ("beta", "pi E* (k1 - k2)/2, normal-tangential coupling (eq. 3.1)"),
     ("shear", "general (eqs. 3.2-3.5) or simplified (closed forms 3.8-3.13)"),
-    ("T", "2Q/(pi R E*), tangential force (cylinder on base, +x)"),
+    ("T", "2Q/(pi R E*), tangential force the cylinder exerts on the base (+x)"),
     ("T_over_muW", "T/(mu W)"),
     ("delta", "(V - omega R)/V, creepage"),
     ("M", "2 m/(pi E* R^2), driving moment: D^2 int (xi+L) P - T (eq. 4.1)"),
@@ -432,8 +432,8 @@ def _run_scenario(args) -> int:
                                                "includes -Q under traction (eq. 4.1)",
                     pressure_moment_N_per_m="(mu_R + T/W) w [N/m]: the pressure's moment over R, "
                                             "the rolling resistance without the traction's -Q",
-                    tangential_force_N_per_m="Q [N/m], tangential force on the cylinder (+x), "
-                                             "T w/W",
+                    tangential_force_N_per_m="Q = T w/W [N/m], the tangential force the cylinder "
+                                             "exerts on the base (+x; on the cylinder: -Q)",
                     **_LAW_MEANINGS)
     if not args.json and "zones" in results:
         results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"

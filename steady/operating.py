@@ -54,7 +54,7 @@ __all__ = ["OperatingPoint", "operating_point", "rolling_friction", "layer_penet
 
 # the tangential controls `operating_point` accepts (keyword: meaning [unit])
 CONTROLS = {
-    "tangential_force_N_per_m": "force Q on the cylinder's contact, +X [N/m]",
+    "tangential_force_N_per_m": "force Q the cylinder exerts on the base, +X [N/m]",
     "tangential_force_ratio": "Q/(mu w) [-], in [-1, 1] below full sliding",
     "creepage": "(V - omega R)/V [-]",
     "slip_velocity_m_per_s": "V - omega R [m/s]",

@@ -355,6 +355,16 @@ def test_bad_sweep_names_every_problem(tmp_path):
     assert sorted(x.split(" =")[0] for x in p) == [f"axes.layer.thickness_m[{i}]" for i in (0, 2, 3)], p
 
 
+@pytest.mark.parametrize("option", [("--processes", "0"), ("--processes", "-1"), ("--workers", "0")])
+def test_bad_process_counts_exit_2(tmp_path, option):
+    """A process or worker count below 1 is refused, naming the option and its range
+    (`--processes -1` ran a sweep and exited 0: a new user's finding)."""
+    path = _files(tmp_path, BARE, 'mode = "steady"\n[axes]\nspeed_m_per_s = [1.0]\n')
+    r = _cli("sweep", str(path), "--out", str(tmp_path / "x.nc"), *option)
+    assert r.returncode == 2 and f"{option[0]} = {option[1]}" in r.stderr and "[1, 1024]" in r.stderr
+    assert not (tmp_path / "x.nc").exists()
+
+
 def test_missing_scenario_exit_2(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('scenario = "nowhere.toml"\n[axes]\nspeed_m_per_s = [1.0]\n')
@@ -480,3 +490,28 @@ def test_plot_warns_about_unfinished_points(speed_sweep, tmp_path, capsys):
     assert plot_sweep_file(part, tmp_path / "plots")
     err = capsys.readouterr().err
     assert "2 of 6 points finished ok" in err and "4 pending" in err, err
+
+
+@pytest.mark.parametrize("finished", [0, 1])
+def test_interrupted_sweep_says_what_it_kept(tmp_path, monkeypatch, capsys, finished):
+    """Ctrl-C during a sweep: the message counts the finished points in the file (it
+    said "the finished points are in ..." with none finished: a new user's finding)."""
+    from transient import cli
+    from transient import sweep as sw
+
+    path = _files(tmp_path, BARE, 'mode = "steady"\n[axes]\nspeed_m_per_s = [1.0, 2.0]\n')
+    real = sw._in_process
+
+    def stopped(tasks):  # Ctrl-C after `finished` tasks (one point each)
+        for i, rows in enumerate(real(tasks)):
+            if i == finished:
+                raise KeyboardInterrupt
+            yield rows
+
+    monkeypatch.setattr(sw, "_in_process", stopped)
+    out = tmp_path / "x.nc"
+    rc = cli.main(["sweep", str(path), "--out", str(out), "--processes", "1", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 130 and int((sw.read_sweep(out).finished).sum()) == finished
+    want = (f"{finished} of 2 points are finished" if finished else "no point had finished")
+    assert want in err and "--resume" in err, err

@@ -297,6 +297,24 @@ def _os_error_line(exc: OSError) -> str:
     return f"{path}: {why}" if path else why
 
 
+def _sweep_interrupted_hint(args) -> str:
+    """What a Ctrl-C'd sweep keeps: the count of finished points in its file (the file is
+    valid after every finished task), and how to go on."""
+    out = getattr(args, "out", None)
+    if not out or not os.path.exists(out):
+        return ""
+    try:
+        from .sweep import read_sweep
+
+        res = read_sweep(out)
+        done, total = int(res.finished.sum()), int(res.status.size)
+    except Exception:  # not a sweep file of ours (another process's, a broken one)
+        return ""
+    if done == 0:
+        return f"; no point had finished ({out} holds 0 of {total}): run it again with --resume"
+    return f"; {done} of {total} points are finished in {out}: continue with --resume"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -326,9 +344,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"viscoroll {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C outside a run's steps (building, the closing check)
-        hint = (f"; the finished points are in {args.out}: continue with --resume"
-                if args.command == "sweep" and getattr(args, "out", None)
-                and os.path.exists(args.out) else "")
+        hint = _sweep_interrupted_hint(args) if args.command == "sweep" else ""
         print(f"\nviscoroll {args.command}: interrupted{hint}", file=sys.stderr)
         return 130
 

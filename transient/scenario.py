@@ -501,8 +501,8 @@ class Scenario:
         tables carry them).
     time_s: (n,) strictly increasing from 0 [s]; normal_load_N_per_m: (n,) >= 0
         [N/m]; velocity_m_per_s: (n,) [m/s], V = dX_c/dt in the fixed frame;
-        exactly one of tangential_force_N_per_m (n,) [N/m] (force Q on the
-        cylinder's contact, the base's tau integrated: positive in +X) or
+        exactly one of tangential_force_N_per_m (n,) [N/m] (Q = integral of tau
+        dX, the force the cylinder exerts on the base: positive in +X) or
         slip_velocity_m_per_s (n,) [m/s] (V - omega R) is not None. Values are
         linear in time between the entries. Arrays are read-only.
     numerics: `Numerics`; output: `Output`; text: the TOML source verbatim

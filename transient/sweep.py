@@ -80,7 +80,7 @@ OPERATING_KEYS = {
     "normal_load_N_per_m": ("N/m", "normal load w per unit length"),
     "creepage": ("1", "creepage (V - omega R)/V"),
     "tangential_force_ratio": ("1", "tangential force ratio Q/(mu w)"),
-    "tangential_force_N_per_m": ("N/m", "tangential force Q on the cylinder's contact, +X"),
+    "tangential_force_N_per_m": ("N/m", "tangential force Q the cylinder exerts on the base, +X"),
 }
 _TRANSIENT_OPTIONS = {"widths": (15.0, "contact widths", 1e4), "ramp_widths": (0.5, "contact widths", 100.0),
                       "batch_size": (16, "points", 4096)}
@@ -99,8 +99,8 @@ _COMMON = {
     "contact_right_m": ("m", "right contact edge", "right contact edge relative to the cylinder's "
                         "centre, fixed frame"),
     "pmax_Pa": ("Pa", "peak pressure", "maximum contact pressure"),
-    "tangential_force_N_per_m": ("N/m", "tangential force", "Q on the cylinder's contact, +X, "
-                                 "fixed frame"),
+    "tangential_force_N_per_m": ("N/m", "tangential force", "Q, the force the cylinder exerts "
+                                 "on the base (integral of tau dX), +X, fixed frame"),
     "T_over_muW": ("1", "traction ratio", "Q/(mu w) in the paper's frame (NaN when mu = 0)"),
     "creepage": ("1", "creepage", "(V - omega R)/V; NaN where undefined (full sliding under "
                  "force control)"),
@@ -676,6 +676,8 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
         raise ValueError("workers and scheduler: give at most one (a local cluster or a running one)")
     if workers is not None:
         workers = int(check_number("--workers", workers, "processes", low=1, high=1024))
+    if processes is not None:
+        processes = int(check_number("--processes", processes, "processes", low=1, high=1024))
     if resume and overwrite:
         raise ValueError("resume and overwrite: give at most one")
     res = _empty(spec)
