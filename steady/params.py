@@ -488,11 +488,14 @@ class Problem:
                                  "(C, K, C1, K1); use Problem.scaled_layer()")
         s = lay.thickness_m * math.pi * self.E_star / 2.0
         R = self.radius_m
+
+        def ratio(den):  # extreme but valid inputs can underflow R x modulus to 0: inf, not
+            return s / den if den != 0 else (math.inf if s != 0 else math.nan)  # a crash
         return dict(
-            C=s / (R * lay.normal_modulus_Pa),
-            C1=s / (R * lay.shear_modulus_Pa),
-            k_n=s / (R * lay.normal_viscosity_Pa_s),
-            k_tau=s / (R * lay.shear_viscosity_Pa_s),
+            C=ratio(R * lay.normal_modulus_Pa),
+            C1=ratio(R * lay.shear_modulus_Pa),
+            k_n=ratio(R * lay.normal_viscosity_Pa_s),
+            k_tau=ratio(R * lay.shear_viscosity_Pa_s),
         )
 
     @property

@@ -70,6 +70,16 @@ def test_existing_file_needs_overwrite(tmp_path, capsys):
     assert out.read_bytes() == b"not yours"
 
 
+@pytest.mark.parametrize("key", ["normal_viscosity_Pa_s", "shear_modulus_Pa"])
+def test_layer_constant_that_underflows_is_an_input_error(tmp_path, capsys, key):
+    """A layer modulus or viscosity so small that R x it underflows to 0 (valid alone:
+    > 0) is reported, not a ZeroDivisionError (found by the property test below)."""
+    assert _run(tmp_path, _doc(**{f"layer__{key}": 5e-324}), "--dry-run") == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.startswith("viscoroll run: error: layer: the scaled "
+                                                     "layer constant"), err
+
+
 def test_oversized_window_is_an_input_error(tmp_path, capsys):
     doc = _doc(numerics__cells_per_contact=65536, numerics__window_contact_widths=2.0)
     assert _run(tmp_path, doc, "--dry-run") == 2

@@ -655,20 +655,22 @@ def _bytes(b: float) -> str:
 
 # Cost model of a run on a 2-core x86 machine (benchmarks/bench_run.py measures it):
 # a process with JAX loaded and one chunk compiled; the time per step grows with the
-# window (dense (n_win, n_win) products in the contact iterations); a chunk's and a
-# snapshot's fixed costs (transfer, SI conversion, HDF5 writes); compilation.
-_BASE_RSS = 600e6          # [B]
-_STEP_S = (3.0e-5, 1.0e-8)  # [s] per step: a + b n_win^2
+# window (dense (n_win, n_win) products in the contact iterations) and the grid (every
+# cell's layer advanced each step); a chunk's and a snapshot's fixed costs (transfer, SI
+# conversion, HDF5 writes); compilation. Fitted on the machine of 2026-12-24 (AMD EPYC,
+# 2 cores; benchmarks/README.md): warm runs of the start-up at 32-512 cells per contact
+# (windows 72-1152 cells) took 0.75, 1.19, 3.50 and 16.6 s whole, first runs 4.9 s (32
+# cells) and 18.9 s (512). The earlier sessions' machine was about twice as slow: there,
+# expect up to twice the estimate.
+_BASE_RSS = 600e6          # [B] (a first run's peak: compilation; a cached run's is ~300 MB)
+_STEP_S = (3.8e-5, 6.6e-10, 3.5e-8)  # [s] per step: a + b n_win^2 + c n_grid
 _CHUNK_S = 2.0e-3          # [s] per chunk
 _SNAP_S = 5.0e-5           # [s] per snapshot, plus its bytes at _WRITE_BPS
 _WRITE_BPS = 200e6         # [B/s] compressing and writing field data
-_START_S = 0.7             # [s] the process: Python, numpy, JAX and the package imported
-_COMPILE_S = 7.0           # [s] a chunk program not in the cache: diffrax imported, traced, compiled
+_START_S = 0.4             # [s] the process: Python, numpy, scipy, JAX and the package imported
+_COMPILE_S = 4.0           # [s] a chunk program not in the cache: diffrax imported, traced, compiled
 _LOAD_S = 0.2              # [s] a chunk program from the cache (this machine's executable loaded)
-# (start and load measured again 2026-12-18, quiet: cached runs of carter.toml and the
-# start-up took 1.13-1.22 s and 1.55-1.59 s whole, estimated 1.89 s and 2.21 s before;
-# 1.29 s and 1.6 s now)
-_CHECK_S = 0.3             # [s] the closing steady comparison
+_CHECK_S = 0.1             # [s] the closing steady comparison
 _SERIES_BYTES = 8 * (len(Diagnostics._fields) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
 
 
@@ -678,7 +680,7 @@ def estimate_run(scenario: Scenario, disc: Grid, model: Model | None = None) -> 
     good to a factor of about 2 (benchmarks/README.md). The wall time is the whole
     process's (start-up and the closing check included); with the `model`, whether its
     chunk program is in the compilation cache already (`transient.compiled`) sets the
-    compilation's share (a first run of a size class pays about 7 s), else a first run
+    compilation's share (a first run of a size class pays about 4 s), else a first run
     is assumed."""
     from .compiled import program_cached
     from .output import FIELDS, SERIES
@@ -703,7 +705,8 @@ def estimate_run(scenario: Scenario, disc: Grid, model: Model | None = None) -> 
     file_bytes = 1e5 + series_bytes + n_snap * min(packed, row_bytes)
     file_max = 1e5 + series_bytes + n_snap * row_bytes
     wall = (_START_S + (_LOAD_S if cached else _COMPILE_S) + _CHECK_S
-            + n * (_STEP_S[0] + _STEP_S[1] * disc.n_win ** 2) + n_chunks * _CHUNK_S
+            + n * (_STEP_S[0] + _STEP_S[1] * disc.n_win ** 2 + _STEP_S[2] * disc.n_grid)
+            + n_chunks * _CHUNK_S
             + n_snap * (_SNAP_S + row_bytes / _WRITE_BPS))
     per_chunk = chunk * (_SERIES_BYTES + 8 * len(SERIES)) * 3 \
         + (chunk // snap_every) * 4 * 8 * disc.n_grid * 2

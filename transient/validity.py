@@ -350,7 +350,7 @@ def validity_warnings(scenario, model, disc) -> list[str]:
     if lay is None:
         return out
     h = lay.thickness_m
-    if h / a_min > H_OVER_A_MAX:
+    if a_min > 0 and h / a_min > H_OVER_A_MAX:  # (a_min = 0: no contact to compare with)
         out.append(f"layer not thin against the contact (the Winkler layer model, eq. 1.7, "
                    f"needs h << a): h = {_fmt(h)} m, smallest contact half-width a = "
                    f"{_fmt(a_min)} m at t = {_fmt(t_min)} s, h/a = {h / a_min:.3g} > "
