@@ -153,7 +153,7 @@ def test_property_dry_run_accepts_or_reports(tmp_path, capsys, doc):
 
 
 _NAMED = re.compile(r"^(\[?(cylinder|base|layer|friction|motion|numerics|output)\b|unknown_key"
-                    r"|<string>|--out|/)")
+                    r"|<string>|--out|/|the run (file )?would )")  # (the last: too big to fit)
 
 
 # --- --resume refusals (6.3): no traceback, one line, exit 2 -------------------------

@@ -250,8 +250,13 @@ def test_a_run_too_big_for_the_disk_is_refused_unless_forced(tmp_path, capsys, m
     err = [ln for ln in capsys.readouterr().err.splitlines() if ": error: " in ln]
     assert len(err) == 1 and "output.field_interval_s" in err[0] and "--force" in err[0]
     assert not out.exists()
-    assert main(["run", str(scn), "--dry-run"]) == 0  # the dry run says so, and passes
-    assert "output.field_interval_s" in capsys.readouterr().err
+    # the dry run says so, and exits as the run would (it exited 0: a new user's finding)
+    assert main(["run", str(scn), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert "error: " in err and "output.field_interval_s" in err and "would be refused" in err
+    assert main(["run", str(scn), "--dry-run", "--force"]) == 0   # told to go ahead: warnings
+    err = capsys.readouterr().err
+    assert "warning: " in err and "output.field_interval_s" in err and "error" not in err
     assert main(["run", str(scn), "--out", str(out), "--quiet", "--force"]) == 0
     assert f"wrote {out}" in capsys.readouterr().out and read_run(out).complete
 

@@ -180,6 +180,12 @@ def _cmd_run(args) -> int:
     if args.dry_run:
         print(_describe(scn, disc))
         print(est.describe())
+        if problems and not args.force:  # the run would be refused: say so, as it would
+            for p in problems:
+                print(f"viscoroll run: error: {p}", file=sys.stderr)
+            print("viscoroll run: error: the run would be refused (exit 2, as here); "
+                  "--force runs it anyway", file=sys.stderr)
+            return 2
         for p in problems:
             print(f"viscoroll run: warning: {p}", file=sys.stderr)
         return 0
