@@ -219,3 +219,21 @@ def test_an_existing_out_is_refused_at_once(tmp_path):
                           "--out", str(out)], capture_output=True, text=True, env=env, timeout=120)
     assert res.returncode == 2 and "run file exists" in res.stderr, res.stderr
     assert res.stdout.strip() == "False"
+
+
+def test_out_in_a_folder_where_no_file_can_be_made(tmp_path, capsys, monkeypatch):
+    """A folder that passes the permission test but takes no file (as root: /proc, a
+    read-only mount) is refused at once, naming it (a run said "0 B free" and a sweep
+    printed HDF5's raw message: a new user's finding)."""
+    import errno
+    import tempfile
+
+    def no_file(*a, **k):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(tempfile, "mkstemp", no_file)
+    out = tmp_path / "r.h5"
+    assert _run(tmp_path, _doc(), "--out", str(out)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"viscoroll run: error: --out {out}: cannot create a file in the folder "
+                   f"{tmp_path}: Read-only file system"], err

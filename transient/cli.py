@@ -284,6 +284,18 @@ def prepare_output_file(path, what: str = "run file", example: str = "run.h5") -
     if not os.access(p.parent, os.W_OK | os.X_OK):
         raise ValueError(f"--out {path}: cannot write into the folder {p.parent}: "
                          "permission denied")
+    # and a file made there for real: as root os.access says yes everywhere, also where no
+    # file can be made (/proc, a read-only mount), and the run then failed later with a
+    # misleading "0 B free" or HDF5's raw message (a new user's finding)
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".viscoroll-probe-", dir=p.parent)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as exc:
+        raise ValueError(f"--out {path}: cannot create a file in the folder {p.parent}: "
+                         f"{exc.strerror or exc}") from None
 
 
 def _os_error_line(exc: OSError) -> str:
