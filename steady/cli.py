@@ -162,13 +162,31 @@ def _run_steady(args) -> int:
         results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"
                                      for z in shear["zones"])
     _emit(results, meanings, args.json)
-    if sol.D > 0.1:  # after the results: an error above stays the only line
-        import sys
-
-        print(f"viscoroll steady: warning: contact half-width (a+b)/(2R) = D = {sol.D:.3g} > 0.1: "
-              "beyond the small-contact (half-plane, f = x^2/2R) assumption of the model",
-              file=sys.stderr)
+    _warn_limits(sol.D)
     return 0
+
+
+def _warn_limits(D: float, h_over_R: float | None = None, delta_max: float | None = None) -> None:
+    """Warn (stderr, after the results: an error above stays the only line) where the
+    solution leaves the model's assumptions (`steady.params`: A_OVER_R_MAX, H_OVER_A_MAX,
+    STRAIN_MAX; the same limits `viscoroll run` warns of). D = (a+b)/(2R); h_over_R: the
+    layer's thickness over R; delta_max: the largest penetration v3/R."""
+    import sys
+
+    from .params import A_OVER_R_MAX, H_OVER_A_MAX, STRAIN_MAX
+
+    out = []
+    if D > A_OVER_R_MAX:
+        out.append(f"contact half-width (a+b)/(2R) = D = {D:.3g} > {A_OVER_R_MAX:g}: beyond the "
+                   "small-contact (half-plane, f = x^2/2R) assumption of the model")
+    if h_over_R and D > 0 and h_over_R / D > H_OVER_A_MAX:
+        out.append(f"layer not thin against the contact (the Winkler layer model, eq. 1.7, "
+                   f"needs h << a): h/a = {h_over_R / D:.3g} > {H_OVER_A_MAX:g}")
+    if h_over_R and delta_max is not None and delta_max / h_over_R > STRAIN_MAX:
+        out.append(f"layer penetration beyond small strain: v3/h = {delta_max / h_over_R:.3g} > "
+                   f"{STRAIN_MAX:g}; the linear layer law assumes small strains")
+    for line in out:
+        print(f"viscoroll steady: warning: {line}", file=sys.stderr)
 
 
 # --- the shear part of `viscoroll steady` (steady.shear; docs/shear.md) -------------
@@ -443,6 +461,8 @@ def _run_scenario(args) -> int:
                 if k in results}
         results = {**laws, **{k: v for k, v in results.items() if k not in ("K", "C")}}
     _emit(results, meanings, args.json)
+    lay = pr.layer
+    _warn_limits(sol.D, None if lay is None else lay.thickness_m / pr.radius_m, sol.delta_max)
     return 0
 
 

@@ -35,7 +35,16 @@ __all__ = [
     "Groups",
     "check_number",
     "effective_modulus",
+    "A_OVER_R_MAX",
+    "H_OVER_A_MAX",
+    "STRAIN_MAX",
 ]
+
+# Where the model's assumptions end (docs/model.md section 1; warned, not refused, by
+# `viscoroll steady` and `viscoroll run`, transient.validity):
+A_OVER_R_MAX = 0.1   # line contact: the contact half-width a small against the radius R
+H_OVER_A_MAX = 0.5   # thin (Winkler) layer, eq. 1.7: the thickness h small against a
+STRAIN_MAX = 0.1     # small-strain layer: its penetration v3 small against h
 
 
 def check_number(

@@ -254,3 +254,22 @@ def test_negative_speed_reports_the_force_in_the_fixed_frame(capsys):
     # the scenario's force beyond mu w at a lighter load: refused in N/m, naming the way out
     with pytest.raises(ValueError, match=r"tangential_force_N_per_m = 200 N/m at the load 300 N/m.*--load-N-per-m"):
         _run(capsys, scn, ["--load-N-per-m", "300"])
+
+
+def test_scenario_mode_warns_where_the_model_ends(capsys):
+    """The limits `viscoroll run` warns of (steady.params: a/R, h/a, v3/h) in scenario
+    mode too, after the results, exit 0 (it was silent: a new user's finding). At 1 mm/s
+    the start-up's layer creeps to v3/h ~ 6; v3/h from the printed Delta_max."""
+    scn = str(ROOT / "scenarios" / "start-up.toml")
+    assert main(["steady", scn, "--json"]) == 0
+    out = capsys.readouterr()
+    assert "warning" not in out.err, out.err
+    assert main(["steady", scn, "--speed-m-per-s", "0.001", "--json"]) == 0
+    out = capsys.readouterr()
+    r = json.loads(out.out)
+    from transient.scenario import load_scenario
+
+    pr = load_scenario(scn).problem
+    strain = r["delta_max"] * pr.radius_m / pr.layer.thickness_m
+    assert strain > 0.1
+    assert f"v3/h = {strain:.3g} > 0.1" in out.err, out.err

@@ -34,6 +34,10 @@ import math
 import numpy as np
 
 from steady import reference as ref
+# the model's own limits, kept where the model is (line contact a/R, thin layer h/a,
+# small strain v3/h)
+from steady.params import A_OVER_R_MAX as HERTZ_A_OVER_R_MAX
+from steady.params import H_OVER_A_MAX, STRAIN_MAX
 
 __all__ = [
     "validity_warnings",
@@ -51,11 +55,8 @@ __all__ = [
 ]
 
 MIN_CONTACT_CELLS = 8.0  # fewest cells across a contact width 2a (numerics' lower bound)
-H_OVER_A_MAX = 0.5       # thin-layer (Winkler) model: h small against a
-STRAIN_MAX = 0.1         # small-strain layer: penetration v3 over thickness h
 MAX_WINDOW_CELLS = 8192  # the window's two dense (n_win, n_win) float64 operators: 1 GiB
 MAX_GRID_CELLS = 20_000_000  # each per-cell state array: 160 MB
-HERTZ_A_OVER_R_MAX = 0.1  # line contact: half-width small against the radius
 
 
 def _fmt(x: float) -> str:
