@@ -45,8 +45,9 @@ def test_transient_end_states_agree_with_steady(pair):
     for k in ("contact_left_m", "contact_right_m"):
         assert np.all(np.abs(t[k] - s[k]) < 1.5e-2 * width), k
     # the steady copy in the transient file is the steady sweep, bitwise
-    for k in ("D", "L", "mu_R", "delta_max"):
+    for k in ("D", "L", "mu_R", "delta_max", "pmax_Pa"):
         assert _same(t[f"{k}_steady"], s[k]), k
+    np.testing.assert_allclose(t["pmax_Pa"], s["pmax_Pa"], rtol=3e-2)
     # free rolling: Q = 0 at the end state, to the solver's tolerance
     assert np.all(np.abs(t["T_over_muW"]) < 1e-6)
     # the approach is measured and shorter than the rolled distance

@@ -351,7 +351,8 @@ def _end_state(scn, info, op, r: dict, P_end, despike, measure, within) -> dict:
                 tangential_force_N_per_m=T_fixed * p.force_scale_N_per_m,
                 T_over_muW=sgn * T_fixed / muW if muW > 0 else math.nan,
                 creepage=avg(r["c"]) / (V / R),
-                D_steady=op.D, L_steady=op.L, delta_max_steady=op.delta_max, mu_R_steady=op.mu_R)
+                D_steady=op.D, L_steady=op.L, delta_max_steady=op.delta_max, mu_R_steady=op.mu_R,
+                pmax_Pa_steady=op.pmax_Pa)
     # approach (transient.study.convergence): one cell of travel averaged, then despiked
     n_avg = max(1, int(round(1.0 / scn.numerics.cells_per_step)))
     run = (lambda a: np.convolve(a, np.ones(n_avg) / n_avg, mode="full")[: a.size]) if n_avg > 1 else (lambda a: a)

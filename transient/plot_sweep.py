@@ -39,7 +39,16 @@ def is_sweep_file(path) -> bool:
 
 
 def _label(key: str, units: str) -> str:
-    return f"{key} [{units}]"
+    """An axis label: the variable's key and unit; no unit for a number ("1"); a stress
+    in MPa (`_scale`)."""
+    if units == "1":
+        return key
+    return f"{key.removesuffix('_Pa')} [MPa]" if units == "Pa" else f"{key} [{units}]"
+
+
+def _scale(units: str) -> float:
+    """The factor from the file's SI values to `_label`'s unit (Pa -> MPa)."""
+    return 1e-6 if units == "Pa" else 1.0
 
 
 # the operating axes by name and symbol (the file's keys are for programs)
@@ -122,11 +131,12 @@ def plot_sweep_file(path, out) -> list[Path]:
         names = [n for n in _CURVES if n in var and n != key and _informative(var[n])]
         for name in names:
             fig, ax = plt.subplots(figsize=(6.5, 4.2))
-            y = var[name]
+            f = _scale(meta[name][0])
+            y = var[name] * f
             xs = np.abs(x) if logx else x
             ax.plot(xs, y, "o-", label="transient end state" if res.mode == "transient" else "steady")
             if f"{name}_steady" in var:
-                ax.plot(xs, var[f"{name}_steady"], "k--", label="steady")
+                ax.plot(xs, var[f"{name}_steady"] * f, "k--", label="steady")
             if logx:
                 ax.set_xscale("log")
                 if name == "mu_R" and np.all(np.nan_to_num(y) > 0):
@@ -160,7 +170,7 @@ def plot_sweep_file(path, out) -> list[Path]:
     for name in _MAPS:
         if name not in var or not _informative(var[name][sel]):
             continue
-        z = var[name][sel]
+        z = var[name][sel] * _scale(meta[name][0])
         fig, ax = plt.subplots(figsize=(6.5, 4.8))
         # a positive quantity spanning more than a decade on a log colour scale (a new
         # user's mu_R map over 5e-4..0.09 was one dark colour on a linear one)

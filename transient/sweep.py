@@ -116,6 +116,7 @@ _TRANSIENT = {
     "L_steady": ("1", "steady L", "L of the steady solution at the point"),
     "delta_max_steady": ("1", "steady Delta_max", "Delta_max of the steady solution at the point"),
     "mu_R_steady": ("1", "steady mu_R", "mu_R of the steady solution at the point"),
+    "pmax_Pa_steady": ("Pa", "steady peak pressure", "pmax_Pa of the steady solution at the point"),
     "n_steps": ("1", "steps", "time steps of the point's run"),
 }
 SWEEP_VARIABLES = {"steady": dict(_COMMON), "transient": {**_COMMON, **_TRANSIENT}}
