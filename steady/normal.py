@@ -315,7 +315,8 @@ def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
     `transient.batch`). base: `_base_matrix(ops, K, elastic)`, if built (Newton's
     iterations share it: building it is a fifth of a solve's time).
     """
-    from scipy.linalg import lu_factor, lu_solve   # 0.1 s of imports: on first use
+    from scipy.linalg import lu_solve   # 0.1 s of imports: on first use
+    from scipy.linalg.lapack import dgetrf
 
     N = ops.xi.size
     A = _base_matrix(ops, K, elastic) if base is None else base.copy()
@@ -324,9 +325,12 @@ def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
     A[N, :N] = ops.wq
     A[N, N] = 0.0
     rhs = np.append(D * ops.xi, 0.0)
-    lu = lu_factor(A, overwrite_a=True, check_finite=False)
-    if np.any(np.diag(lu[0]) == 0.0):  # as numpy.linalg.solve did (scipy only warns)
+    # LAPACK's getrf itself: scipy's lu_factor warns (LinAlgWarning, a RuntimeWarning that
+    # -W error turns into an exception no caller catches) where numpy's solve raised
+    lu, piv, info = dgetrf(A, overwrite_a=True)
+    if info != 0:  # info > 0: an exact zero pivot; as numpy.linalg.solve did
         raise np.linalg.LinAlgError(f"solve_normal: singular system at D = {D} (K = {K}, C = {C})")
+    lu = (lu, piv)
     sol = lu_solve(lu, rhs, check_finite=False)
     F, L = sol[:N], float(sol[N])
     if not with_derivative:

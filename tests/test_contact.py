@@ -218,3 +218,44 @@ def test_a_breakdown_is_not_convergence():
     r = jnp.asarray(1e-4 * X / 0.025)
     res = solve_tangential_box(lambda q: 0.0 * q, 1.0, r, b, DX, 0.1 * b, c=0.0, max_iter=20)
     assert not bool(res.converged) and int(res.iterations) == 20
+
+
+def test_the_returned_products_are_the_operator_applied_to_the_result():
+    """`NormalResult.AP` and `TangentialResult.Aq` are the products the iterations carry
+    (the step reuses them for the slip, full sliding and the energy: four products fewer
+    a step); they must be A P and A q to round-off, whichever way the loop ended
+    (converged, capped, warm or cold; force and creepage control)."""
+    n, dx = 120, 0.002
+    rng = np.random.default_rng(11)
+    x = (np.arange(n) - n / 2 + 0.5) * dx
+    m = 60
+    worst = 0.0
+    for c_layer in (0.0, 0.02):   # the bare log kernel, and a layer's compliance on it
+        A = log_kernel_matrix(n, dx, default_reference_length(n * dx)) + c_layer * np.eye(n)
+        Aj = jnp.asarray(A)
+        H = 0.5 * (x - rng.uniform(-0.1, 0.1, (m, 1)) * x.max()) ** 2
+        W = rng.uniform(0.2, 1.0, m) * 1e-4
+        b = None
+        for cap in (500, 3):   # converged, and stopped by the iteration cap
+            normal = jax.jit(jax.vmap(lambda h, w, p0: solve_normal_lcp(
+                lambda p: Aj @ p, A[0, 0], h, w, dx, p0, max_iter=cap)))
+            res = normal(H, W, jnp.zeros((m, n)))
+            P, AP = np.asarray(res.P), np.asarray(res.AP)
+            worst = max(worst, np.max(np.abs(AP - P @ A.T) / np.max(np.abs(P @ A.T), axis=1,
+                                                                     keepdims=True)))
+            if b is None:
+                b = 0.3 * P
+        R = 1e-3 * x / x.max() * A[0, 0] * b.max(axis=1, keepdims=True)
+        T = rng.uniform(-0.8, 0.8, m) * dx * b.sum(1)
+        cr = rng.uniform(-1, 1, m) * 1e-3 * A[0, 0] * b.max(axis=1)
+        force = jax.jit(jax.vmap(lambda r, bb, t, q0: solve_tangential_box(
+            lambda q: Aj @ q, A[0, 0], r, bb, dx, q0, T=t)))
+        creep = jax.jit(jax.vmap(lambda r, bb, k, q0: solve_tangential_box(
+            lambda q: Aj @ q, A[0, 0], r, bb, dx, q0, c=k)))
+        for res in (force(R, b, T, jnp.zeros((m, n))), creep(R, b, cr, jnp.zeros((m, n))),
+                    force(R, b, T, 0.5 * b)):
+            q, Aq = np.asarray(res.q), np.asarray(res.Aq)
+            ref = q @ A.T
+            scale = np.maximum(np.max(np.abs(ref), axis=1, keepdims=True), 1e-300)
+            worst = max(worst, np.max(np.abs(Aq - ref) / scale))
+    assert worst < 1e-13, worst

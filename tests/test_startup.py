@@ -108,7 +108,7 @@ _XLA_CASE = (
     "env1 = os.environ.get('XLA_FLAGS', '')\n"
     "hlo = jax.jit(lambda x: x.sum()).lower(jnp.ones(1000)).compile().as_text()\n"
     "print(json.dumps(dict(tested=tested, on=on, env0=env0, env1=env1,"
-    " tree='reduce-window' in hlo)))")
+    " tree='reduce-window' in hlo, viscoroll_xla=os.environ.get('VISCOROLL_XLA_FLAGS'))))")
 
 
 def test_configure_xla_sets_the_cpu_options_before_the_backend_starts():
@@ -127,6 +127,42 @@ def test_configure_xla_sets_the_cpu_options_before_the_backend_starts():
     assert r["on"] and r["env1"].split() == [own, transient.XLA_CPU_FLAGS[1]] and not r["tree"]
 
 
+def test_configure_xla_merges_a_users_list_of_disabled_passes():
+    """A user's own --xla_disable_hlo_passes=... gets the tree-reduction rewriter added to
+    its list (it blocked ours and configure_xla still said yes: an independent review)."""
+    own = "--xla_disable_hlo_passes=constant_folding"
+    r = _python(_XLA_CASE.format(before=f"os.environ['XLA_FLAGS'] = {own!r}"),
+                ("XLA_FLAGS", "VISCOROLL_XLA_FLAGS"))
+    if not r["tested"]:
+        pytest.skip("XLA's CPU options are not tested with this jaxlib")
+    assert r["on"] and not r["tree"]
+    assert r["env1"].split() == [own + ",tree_reduction_rewriter", transient.XLA_CPU_FLAGS[0]]
+
+
+def test_a_process_on_xla_defaults_starts_its_children_on_them():
+    """A process whose backend started before configure_xla (a notebook that used JAX
+    first) runs XLA's defaults; it says so in VISCOROLL_XLA_FLAGS, so that a sweep's
+    spawned workers run them too (they set the options themselves before: other floats
+    than the in-process sweep's, an independent review). A task sent with the options on
+    turns them on in a fresh worker."""
+    code = ("import os, json, subprocess, sys, transient\n"
+            "import jax.numpy as jnp\n"
+            "jnp.ones(2).block_until_ready()\n"
+            "parent = transient.configure_xla()\n"
+            "child = 'import os, json, transient; print(json.dumps([transient.configure_xla(), "
+            "transient.configure_xla(True), os.environ.get(\"XLA_FLAGS\", \"\")]))'\n"
+            "out = subprocess.run([sys.executable, '-c', child], capture_output=True, text=True,"
+            " check=True).stdout\n"
+            "print(json.dumps(dict(parent=parent, env=os.environ.get('VISCOROLL_XLA_FLAGS'),"
+            " child=json.loads(out))))")
+    r = _python(code, ("XLA_FLAGS", "VISCOROLL_XLA_FLAGS"))
+    assert r["parent"] is False and r["env"] == "off"
+    default, turned_on, flags = r["child"]
+    assert default is False                    # inherits the parent's choice: defaults
+    if turned_on:                              # (a tested jaxlib) a task with them on
+        assert flags.split() == list(transient.XLA_CPU_FLAGS)
+
+
 @pytest.mark.parametrize("before", ["jnp.ones(2).block_until_ready()",   # the backend started
                                     "os.environ['VISCOROLL_XLA_FLAGS'] = 'off'"])
 def test_configure_xla_leaves_xla_as_it_is_when_too_late_or_off(before):
@@ -135,6 +171,7 @@ def test_configure_xla_leaves_xla_as_it_is_when_too_late_or_off(before):
     with VISCOROLL_XLA_FLAGS=off. XLA's tree-reduction rewriter then works as default."""
     r = _python(_XLA_CASE.format(before=before), ("XLA_FLAGS", "VISCOROLL_XLA_FLAGS"))
     assert not r["on"] and r["env1"] == r["env0"] == "" and r["tree"]
+    assert r["viscoroll_xla"] == "off"   # and the processes it starts do as it does
 
 
 def test_every_public_name_resolves():

@@ -91,10 +91,11 @@ _CONFIGURED: set = set()
 #: XLA options of the CPU backend that `configure_xla` adds to ``XLA_FLAGS``. The step is
 #: hundreds of small kernels (a few hundred cells each: docs/transient.md), so what
 #: costs is per kernel, not arithmetic. Measured on the start-up at 128 cells in contact
-#: (benchmarks/README.md): 0.18 -> 0.15 ms a step.
+#: (benchmarks/README.md, 2026-12-24): 0.20-0.21 -> 0.18-0.19 ms a step with diffrax,
+#: 0.19-0.20 -> 0.15-0.16 ms for a bare scan over the step.
 #:
 #: - the concurrency-optimised scheduler off: it spreads independent kernels over
-#:   threads, and the hand-over costs more than a kernel of 288 cells (-8 %);
+#:   threads, and the hand-over costs more than a kernel of 288 cells;
 #: - XLA's tree-reduction rewriter off: it splits every sum over more than 32 values
 #:   into a windowed partial sum and a second reduction (two kernels, one of them
 #:   unfused; about 120 a step). Sums are then sequential: in float64 over at most a
@@ -102,30 +103,62 @@ _CONFIGURED: set = set()
 #:   tolerance.
 XLA_CPU_FLAGS = ("--xla_cpu_enable_concurrency_optimized_scheduler=false",
                  "--xla_disable_hlo_passes=tree_reduction_rewriter")
+# options whose value is a comma-separated list: ours is merged into the user's list
+_XLA_LISTS = ("--xla_disable_hlo_passes",)
 # jaxlib releases the flags are tested with: XLA aborts the process on a flag it does not
 # know, so another release runs with XLA's defaults
 _XLA_TESTED = ((0, 10),)
+_OFF = ("off", "0", "none", "false")
 
 
-def configure_xla() -> bool:
+def _with_xla_options(flags: str) -> str:
+    """``XLA_FLAGS`` with `XLA_CPU_FLAGS` added: an option the user set keeps the user's
+    value, but for a list option (`_XLA_LISTS`), which gets ours appended."""
+    toks = flags.split()
+    for flag in XLA_CPU_FLAGS:
+        name, value = flag.split("=", 1)
+        i = next((k for k, t in enumerate(toks) if t.split("=", 1)[0] == name), None)
+        if i is None:
+            toks.append(flag)
+        elif name in _XLA_LISTS:
+            have = [v for v in toks[i].partition("=")[2].split(",") if v]
+            if value not in have:
+                toks[i] = f"{name}={','.join([*have, value])}"
+    return " ".join(toks)
+
+
+def configure_xla(enable: bool | None = None) -> bool:
     """Add `XLA_CPU_FLAGS` to ``XLA_FLAGS`` (process-wide: XLA reads it once, when JAX
-    starts its backend). Returns whether ``XLA_FLAGS`` names each of these options (ours,
-    or the user's own setting of it: the user's wins). Nothing is added when
-    ``VISCOROLL_XLA_FLAGS`` is "off", when JAX's backend has started already (too late:
-    the flags would not apply, and the compiled-program cache's key must say what the
-    programs were compiled with), or for a jaxlib release the flags are not tested with
-    (`_XLA_TESTED`)."""
+    starts its backend). Returns whether ``XLA_FLAGS`` sets each of these options (ours,
+    or the user's own value: the user's wins, but a list of disabled passes gets ours
+    added).
+
+    enable: None: on, unless ``VISCOROLL_XLA_FLAGS`` is "off"; True or False: as the
+    process that sent a sweep's task had them (`transient.sweep`), so that its workers
+    compile what it does. Nothing is added when off, for a jaxlib release the flags are
+    not tested with (`_XLA_TESTED`), or when JAX's backend has started already (too late:
+    the flags would not apply); a process that runs XLA's defaults then sets
+    ``VISCOROLL_XLA_FLAGS=off``, so that the processes it starts (a sweep's workers) run
+    them too: the same floats (an independent review found 7 of 19 variables of a Dask
+    sweep differing otherwise)."""
     import sys
 
     flags = os.environ.get("XLA_FLAGS", "")
-    names = [f.split("=")[0] for f in XLA_CPU_FLAGS]
-    if all(n in flags for n in names):
-        return True
-    if os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() in ("off", "0", "none", "false"):
-        return False
+    named = _with_xla_options(flags) == " ".join(flags.split())
     bridge = sys.modules.get("jax._src.xla_bridge")
     if bridge is not None and getattr(bridge, "backends_are_initialized", lambda: True)():
-        return False
+        if not named:
+            os.environ["VISCOROLL_XLA_FLAGS"] = "off"
+        return named
+    if enable is None:
+        enable = os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() not in _OFF
+    if not enable:
+        os.environ["VISCOROLL_XLA_FLAGS"] = "off"
+        return named
+    if os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() in _OFF:
+        del os.environ["VISCOROLL_XLA_FLAGS"]   # the sending process had them on
+    if named:
+        return True
     try:
         from importlib.metadata import version
 
@@ -134,8 +167,7 @@ def configure_xla() -> bool:
         return False
     if release not in _XLA_TESTED:
         return False
-    new = [f for f, n in zip(XLA_CPU_FLAGS, names) if n not in flags]
-    os.environ["XLA_FLAGS"] = " ".join([flags, *new]).strip()
+    os.environ["XLA_FLAGS"] = _with_xla_options(flags)
     return True
 
 

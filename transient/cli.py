@@ -343,9 +343,10 @@ def main(argv: list[str] | None = None) -> int:
         # while OpenBLAS's spinning threads on a busy machine made each 0.2-0.6 s
         # instead of 44 ms (2 shared cores, load average 12), and beside JAX's threads
         # in one process 8 ms instead of 0.4 (301 unknowns, measured); set before numpy
-        # loads (numpy's and scipy's OpenBLAS both read it; a sweep's worker processes
-        # inherit it), and only when the user has not chosen
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        # loads (numpy's and scipy's OpenBLAS both read it, MKL and BLIS builds theirs;
+        # a sweep's worker processes inherit them), and only when the user has not chosen
+        for var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+            os.environ.setdefault(var, "1")   # (steady.blas then has nothing to limit)
     parser = build_parser(command)
     args = parser.parse_args(argv)
     try:

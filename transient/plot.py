@@ -577,7 +577,9 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
                 ax.grid(alpha=0.3)
                 _legend_beside(ax)
                 continue
-            ax.plot(t, cr, color="tab:purple",
+            # a wide line under the others: free rolling's zero sits under the steady
+            # dashes (a new user could not see it)
+            ax.plot(t, cr, color="tab:purple", lw=3, alpha=0.6,
                     label=r"(V - $\omega$R)/V where |V| > 0.1% of peak")
             if ov is not None and ov.creepage is not None:
                 ax.axhline(ov.creepage, color="k", ls="--", lw=1, label="steady")
@@ -594,7 +596,9 @@ def _plot_histories(plt, run: Run, ov: SteadyOverlay | None, out: Path) -> Path:
                 ax.axhline(ov.moment_N, color="k", ls="--", lw=1, label="steady")
         elif kind == "muR":
             d = " = m/(w R)" if "rolling_friction_coefficient" in s["_derived"] else ""
-            ax.plot(t, s["rolling_friction_coefficient"], color="tab:olive",
+            # wide, under the rolling resistance drawn thin on top: without a traction
+            # (Q = 0) the two are one curve, and the first was hidden (a new user's finding)
+            ax.plot(t, s["rolling_friction_coefficient"], color="tab:olive", lw=3, alpha=0.6,
                     label=r"$\mu_R$" + d + " (includes -R Q)")
             if ov is not None:
                 ax.axhline(ov.mu_R, color="k", ls="--", lw=1, label="steady")

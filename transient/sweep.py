@@ -476,8 +476,13 @@ def _steady_task(task: dict) -> list:
 
 
 def _transient_task(task: dict) -> list:
-    """Worker: one batch of transient points -> [(index, status, message, values)]."""
+    """Worker: one batch of transient points -> [(index, status, message, values)]. XLA's
+    options as the sending process had them (`transient.configure_xla`: a worker whose
+    backend started already keeps its own)."""
+    from . import configure_xla
     from .batch import run_batch
+
+    configure_xla(task.get("xla"))
 
     return run_batch(task["scenario"], task["points"], widths=task["widths"],
                      ramp_widths=task["ramp_widths"], pad_to=task.get("batch_size"))
@@ -620,6 +625,10 @@ def _tasks(spec: SweepSpec, pending: list[int], n_parallel: int) -> list[dict]:
         size = max(1, min(50, math.ceil(len(pending) / (4 * max(1, n_parallel)))))
     base = dict(mode=spec.mode, scenario=spec.scenario, widths=spec.widths,
                 ramp_widths=spec.ramp_widths)
+    if spec.mode == "transient":  # the workers compile with this process's XLA options
+        from . import configure_xla
+
+        base["xla"] = configure_xla()
     if spec.mode == "transient":  # a short last batch runs the others' program (padded lanes)
         base["batch_size"] = min(size, len(pending))
     return [dict(base, points=[(i, spec.point(i)) for i in pending[j:j + size]])
