@@ -341,11 +341,14 @@ def test_the_estimate_knows_whether_the_program_is_cached(runs, monkeypatch, tmp
     the cache the fixture filled, the estimate holds its load and not its compilation;
     an empty cache, a first run's compilation (a new user found the estimate 5-10 times
     low on a first run)."""
-    from transient import compiled
+    from transient import compiled, runner
     from transient.model import build_model
     from transient.runner import _COMPILE_S, _LOAD_S, estimate_run
 
     _, _, cache, _ = runs
+    # the cost model's constants (the fixture's runs recorded this machine's timings in
+    # the cache: tests/test_run_file.py checks that calibration)
+    monkeypatch.setattr(runner, "_calibration", lambda: (1.0, _COMPILE_S))
     monkeypatch.setattr(compiled, "_PROGRAMS", {})   # as in a new process: from disk
     scn = _scenario()
     model, disc = build_model(scn)

@@ -184,28 +184,28 @@ def test_resume_truncates_to_checkpoint_and_continues_identically(tmp_path):
 
 
 def test_resume_rebuilds_a_file_whose_checkpoint_links_are_broken(tmp_path, monkeypatch):
-    """A SIGKILL inside a checkpoint's link update can leave HDF5's group index
-    inconsistent (seen once: "Couldn't delete link (record is not in B-tree)"). Resume
-    then rebuilds the file from its valid rows and checkpoint; the run ends identical."""
+    """A SIGKILL inside a link update (an older version's checkpoint swap) can leave
+    HDF5's group index inconsistent (seen: "Couldn't delete link (record is not in
+    B-tree)", "Link iteration failed"). Resume reads the links before any edit and then
+    rebuilds the file from its valid rows and checkpoint; the run ends identical."""
     p = tmp_path / "run.h5"
     w = write(p, 3)
     t, ser, ft, fields, _ = chunk(3)  # flushed but not checkpointed: must be dropped
     w.append_series(ser)
     w.append_fields(ft, fields)
     w.close(complete=False)
-    with h5py.File(p, "r+") as f:  # a stale second checkpoint group, as after a kill
-        f.copy("checkpoint", "checkpoint_new")
-        f["checkpoint_new"].attrs["step"] = np.int64(-1)
-    real_del = h5py.Group.__delitem__
+    with h5py.File(p, "r") as f:  # the group the next checkpoint goes into (the older)
+        older = min(("checkpoint", "checkpoint_new"), key=lambda n: int(f[n].attrs["step"]))
+    real_iter = h5py.Group.__iter__
 
-    def broken(self, name):
-        if "checkpoint" in str(name):
-            raise KeyError("Couldn't delete link (record is not in B-tree)")
-        return real_del(self, name)
+    def broken(self):
+        if self.name == "/" + older:
+            raise RuntimeError("Link iteration failed (incorrect metadata checksum)")
+        return real_iter(self)
 
-    monkeypatch.setattr(h5py.Group, "__delitem__", broken)
+    monkeypatch.setattr(h5py.Group, "__iter__", broken)
     w, state, step, _ = RunWriter.resume(p, scenario_text=TOML)
-    monkeypatch.setattr(h5py.Group, "__delitem__", real_del)
+    monkeypatch.setattr(h5py.Group, "__iter__", real_iter)
     assert step == 2 and (w.series_rows, w.field_rows) == (3 * ROWS, 3)
     write(p, 2, start=3, writer=w).close(complete=True)
     run = read_run(p)
@@ -213,13 +213,38 @@ def test_resume_rebuilds_a_file_whose_checkpoint_links_are_broken(tmp_path, monk
     assert run.attrs["grid"] == "uniform" and run.groups == GROUPS
 
 
+def test_checkpoints_change_no_link_after_the_first_two(tmp_path):
+    """The two checkpoint groups take the checkpoints in turn, rewritten in place: after
+    the first two, no link of the file is created or removed (a kill inside the old
+    delete-and-rename left the root's link index unreadable, every dataset with it: CI,
+    test_sigkill_leaves_a_readable_resumable_file). Each is valid after its write, the
+    newer holds the latest step, and resume takes it."""
+    p = tmp_path / "run.h5"
+    w = write(p, 2)
+    created = []
+    real_create, real_del = h5py.Group.create_group, h5py.Group.__delitem__
+    h5py.Group.create_group = lambda self, *a, **k: created.append(a[0]) or real_create(self, *a, **k)
+    h5py.Group.__delitem__ = lambda self, n: created.append(("del", n)) or real_del(self, n)
+    try:
+        write(p, 3, start=2, writer=w)
+    finally:
+        h5py.Group.create_group, h5py.Group.__delitem__ = real_create, real_del
+    assert created == [], created
+    w.close(complete=False)
+    with h5py.File(p, "r") as f:
+        steps = {n: (int(f[n].attrs["step"]), bool(f[n].attrs["valid"]))
+                 for n in ("checkpoint", "checkpoint_new")}
+    assert sorted(steps.values()) == [(3, True), (4, True)], steps
+    assert read_run(p).checkpoint_step == 4
+    assert RunWriter.resume(p, scenario_text=TOML)[2] == 4
+
+
 @pytest.mark.parametrize("overwrite", [False, True])
 def test_a_checkpoint_whose_link_update_fails_rebuilds_the_file(tmp_path, monkeypatch, overwrite):
-    """The same broken index met later, by the first checkpoint after a resume that
-    did not touch the links (seen once in test_sigkill_at_many_moments): the checkpoint
-    is already complete, so the writer rebuilds its file from its rows and that
-    checkpoint and goes on writing; also while an overwrite's new file waits beside
-    the old one."""
+    """Broken metadata met by a checkpoint's in-place write (as a kill can leave it,
+    seen once in test_sigkill_at_many_moments): the checkpoint's arrays are in hand, so
+    the writer rebuilds its file from its rows and that checkpoint and goes on writing;
+    also while an overwrite's new file waits beside the old one."""
     p = tmp_path / "run.h5"
     if overwrite:
         write(p, 1).close(complete=True)
@@ -228,15 +253,15 @@ def test_a_checkpoint_whose_link_update_fails_rebuilds_the_file(tmp_path, monkey
         w = write(p, 2, writer=w)
     else:
         w = write(p, 2)
-    real_del, calls = h5py.Group.__delitem__, []
+    real_set, calls = h5py.Dataset.__setitem__, []
 
-    def broken(self, name):
-        if name == "checkpoint" and not calls:
-            calls.append(name)
-            raise KeyError("Couldn't delete link (record is not in B-tree)")
-        return real_del(self, name)
+    def broken(self, key, value):
+        if self.name.startswith("/checkpoint") and not calls:
+            calls.append(self.name)
+            raise RuntimeError("Can't write data (incorrect metadata checksum)")
+        return real_set(self, key, value)
 
-    monkeypatch.setattr(h5py.Group, "__delitem__", broken)
+    monkeypatch.setattr(h5py.Dataset, "__setitem__", broken)
     write(p, 1, start=2, writer=w)
     assert calls, "the injected failure was not met"
     assert w.has_checkpoint and (w.series_rows, w.field_rows) == (3 * ROWS, 3)
@@ -253,23 +278,23 @@ def test_a_failed_rebuild_leaves_no_copy_and_the_file_resumable(tmp_path, monkey
     review of the rebuild fallback)."""
     p = tmp_path / "run.h5"
     w = write(p, 2)
-    real_del, real_append = h5py.Group.__delitem__, RunWriter.append_series
+    real_set, real_append = h5py.Dataset.__setitem__, RunWriter.append_series
 
-    def broken(self, name):
-        if name == "checkpoint":
-            raise KeyError("Couldn't delete link (record is not in B-tree)")
-        return real_del(self, name)
+    def broken(self, key, value):
+        if self.name.startswith("/checkpoint") and not self.file.filename.endswith(".rebuild"):
+            raise RuntimeError("Can't write data (incorrect metadata checksum)")
+        return real_set(self, key, value)
 
     def full_disk(self, data):
         if self.path.endswith(".rebuild"):
             raise OSError(28, "No space left on device")
         return real_append(self, data)
 
-    monkeypatch.setattr(h5py.Group, "__delitem__", broken)
+    monkeypatch.setattr(h5py.Dataset, "__setitem__", broken)
     monkeypatch.setattr(RunWriter, "append_series", full_disk)
     with pytest.raises(OSError, match="No space left"):
         write(p, 1, start=2, writer=w)
-    monkeypatch.setattr(h5py.Group, "__delitem__", real_del)
+    monkeypatch.setattr(h5py.Dataset, "__setitem__", real_set)
     monkeypatch.setattr(RunWriter, "append_series", real_append)
     w.close(complete=False)
     assert sorted(os.listdir(tmp_path)) == ["run.h5"], os.listdir(tmp_path)

@@ -303,3 +303,47 @@ def test_a_long_estimate_says_it_in_hours_or_days():
     assert "estimated wall time 5e+03 s (about 1.4 hours)" in est(5000.0)
     assert "estimated wall time 30 s (its" in est(30.0)
     assert "(about 120 days)" in est(120 * 86400.0)      # not 1.2e+02 days
+
+
+def test_the_estimate_learns_this_machine(tmp_path, monkeypatch):
+    """The cost model's calibration (transient.runner, `_calibration`): each finished run
+    records its measured/modelled time after the first chunk and its compile time; the
+    estimate then scales the run's part by the median ratio and takes the median compile
+    time of this machine (the constants, fitted on one machine, were 2-10 times off on
+    another: a new user's 106 s estimate for 14 s). A broken file is ignored."""
+    from transient import runner
+    from transient.model import build_model
+
+    path = tmp_path / "timings.json"
+    monkeypatch.setattr(runner, "_calibration_file", lambda: (str(path), "this-machine"))
+    scn = parse_scenario(SHORT)
+    model, disc = build_model(scn)
+    base = runner.estimate_run(scn, disc)   # no file: the constants
+    assert runner._calibration() == (1.0, runner._COMPILE_S)
+    fixed = runner._START_S + runner._CHECK_S
+    run_part = base.wall_s - fixed - runner._COMPILE_S
+    # three runs recorded (ratios 1.5, 2, 9: the median 2; compile 6, 8, 30 s: 8)
+    for ratio, comp in ((1.5, 6.0), (2.0, 8.0), (9.0, 30.0)):
+        first = comp + ratio * runner._run_cost(scn, disc, 100)
+        rest = 0.3 / runner._run_cost(scn, disc, 1)   # 0.3 s of the model's steps: measured
+        runner._record_timing(scn, disc, first + ratio * runner._run_cost(scn, disc, rest),
+                              first, 100, 100 + rest, compiled_now=True)
+    factor, comp = runner._calibration()
+    assert factor == pytest.approx(2.0) and comp == pytest.approx(8.0)
+    est = runner.estimate_run(scn, disc)
+    assert est.wall_s - fixed - comp == pytest.approx(2.0 * run_part)
+    assert "compilation included, about 8 s" in est.describe()   # (no model: cache not looked up)
+    # another machine's entries are not this one's; the last 20 kept
+    data = __import__("json").loads(path.read_text())
+    assert list(data) == ["this-machine"] and len(data["this-machine"]["step"]) == 3
+    for _ in range(30):
+        runner._record_timing(scn, disc, 10.0, 1.0, 100, 100 + rest, compiled_now=False)
+    data = __import__("json").loads(path.read_text())
+    assert len(data["this-machine"]["step"]) == 20 and len(data["this-machine"]["compile_s"]) == 3
+    # too short a run records no ratio; a broken file reads as none
+    runner._record_timing(scn, disc, 0.1, 0.05, 100, 150, compiled_now=False)
+    assert len(__import__("json").loads(path.read_text())["this-machine"]["step"]) == 20
+    path.write_text("{not json")
+    assert runner._calibration() == (1.0, runner._COMPILE_S)
+    runner._record_timing(scn, disc, 10.0, 1.0, 100, 100 + rest, compiled_now=False)  # anew
+    assert len(__import__("json").loads(path.read_text())["this-machine"]["step"]) == 1

@@ -178,6 +178,26 @@ _FIELD_COMPRESSION = dict(compression="gzip", compression_opts=1, shuffle=True)
 _CKPT, _CKPT_NEW = "checkpoint", "checkpoint_new"
 
 
+def _latest_checkpoint(f):
+    """The valid checkpoint group with the larger step, or None (`write_checkpoint`:
+    the two groups take the checkpoints in turn); a group a kill left unreadable counts
+    as invalid."""
+    best = None
+    for name in (_CKPT, _CKPT_NEW):
+        try:
+            if name not in f:
+                continue
+            g = f[name]
+            if not bool(g.attrs.get("valid", False)):
+                continue
+            step = int(g.attrs["step"])
+        except (KeyError, OSError, RuntimeError):
+            continue
+        if best is None or step > best[0]:
+            best = (step, g)
+    return None if best is None else best[1]
+
+
 class RunExistsError(FileExistsError, ValueError):
     """The run file exists and neither overwrite nor resume was asked for."""
 
@@ -467,12 +487,17 @@ class RunWriter:
             return False
 
     def write_checkpoint(self, step: int, t: float, state: Mapping[str, np.ndarray]) -> None:
-        """Replace the checkpoint with the simulator's ``state`` after ``step`` at time t [s].
+        """Record the simulator's ``state`` after ``step`` at time t [s] as the checkpoint.
 
         state: name -> array (any shape, numeric; no NaN/inf). Records the series and
-        field rows written so far, to which `resume` truncates. The new group is
-        written and flushed before the old one is removed; `resume` takes whichever
-        complete one has the larger step.
+        field rows written so far, to which `resume` truncates. Two groups, `checkpoint`
+        and `checkpoint_new`, take the checkpoints in turn, rewritten in place: the one
+        not holding the latest valid checkpoint is marked invalid (flushed), its arrays
+        overwritten, and marked valid after a flush; `resume` takes whichever valid one
+        has the larger step. After the first two checkpoints no link of the file
+        changes: a kill inside a link update (the old delete-and-rename) could leave
+        the root group's link index unreadable, and every dataset with it ("Link
+        iteration failed (incorrect metadata checksum)", seen once in CI).
         """
         arrays = {}
         for n, v in state.items():
@@ -482,31 +507,38 @@ class RunWriter:
             _finite_check("checkpoint", n, a.reshape(1, -1) if a.ndim == 0 else a, 0)
             arrays[n] = a
         f = self._f
-        if _CKPT_NEW in f:
-            del f[_CKPT_NEW]
-        g = f.create_group(_CKPT_NEW, track_order=True)
-        for n, a in arrays.items():
-            g.create_dataset(n, data=a, track_times=False).attrs.update(
-                dict(zip(("units", "description"), CHECKPOINT.get(n, ("1", "simulator state")))))
-        g.attrs["step"] = np.int64(step)
-        g.attrs["t_s"] = np.float64(t)
-        g.attrs["series_rows"] = np.int64(self.series_rows)
-        g.attrs["field_rows"] = np.int64(self.field_rows)
-        self.flush()
-        g.attrs["valid"] = np.bool_(True)
-        f.flush()
         try:
-            if _CKPT in f:
-                del f[_CKPT]
-            f.move(_CKPT_NEW, _CKPT)
+            latest = _latest_checkpoint(f)
+            name = _CKPT_NEW if latest is None or latest.name.lstrip("/") == _CKPT else _CKPT
+            if name in f:
+                g = f[name]
+                g.attrs["valid"] = np.bool_(False)   # durable before its arrays change
+                f.flush()
+            else:
+                g = f.create_group(name, track_order=True)
+            for n in [n for n in g if n not in arrays]:
+                del g[n]
+            for n, a in arrays.items():
+                d = g.get(n)
+                if d is not None and d.shape == a.shape and d.dtype == a.dtype:
+                    d[...] = a
+                    continue
+                if d is not None:
+                    del g[n]
+                g.create_dataset(n, data=a, track_times=False).attrs.update(
+                    dict(zip(("units", "description"), CHECKPOINT.get(n, ("1", "simulator state")))))
+            g.attrs["step"] = np.int64(step)
+            g.attrs["t_s"] = np.float64(t)
+            g.attrs["series_rows"] = np.int64(self.series_rows)
+            g.attrs["field_rows"] = np.int64(self.field_rows)
+            self.flush()
+            g.attrs["valid"] = np.bool_(True)
             f.flush()
         except (KeyError, RuntimeError):
-            # a kill inside an earlier checkpoint's link update can leave the root's
-            # link index inconsistent in a way the resume's own edit did not meet
-            # ("Couldn't delete link (record is not in B-tree)", a KeyError): the new
-            # checkpoint is complete and valid, so rebuild the file from its rows and
-            # this checkpoint (an I/O error, an OSError such as a full disk, is not
-            # caught: a rebuild would not cure it)
+            # metadata a kill left inconsistent in a file resumed as it is ("record is
+            # not in B-tree", a KeyError; a bad checksum, a RuntimeError): rebuild the
+            # file from its rows and this checkpoint (an I/O error, an OSError such as a
+            # full disk, is not caught: a rebuild would not cure it)
             self._rebuild_here(step, t, arrays)
         self._commit()
 
@@ -594,24 +626,23 @@ class RunWriter:
             if scenario_text is not None and f.attrs["scenario_toml"] != scenario_text:
                 raise ValueError(f"{path}: the file was written for a different scenario "
                                  "text; resume needs the same scenario (or --overwrite)")
-            cands = [f[g] for g in (_CKPT, _CKPT_NEW)
-                     if g in f and bool(f[g].attrs.get("valid", False))]
-            if not cands:
+            g = _latest_checkpoint(f)
+            if g is None:
                 raise ValueError(f"{path}: no checkpoint to resume from; pass --overwrite "
                                  "to start again")
-            g = max(cands, key=lambda g: int(g.attrs["step"]))
             ns, nf = int(g.attrs["series_rows"]), int(g.attrs["field_rows"])
             state = {n: g[n][()] for n in g}
             step, t = int(g.attrs["step"]), float(g.attrs["t_s"])
             try:
-                if g.name.lstrip("/") == _CKPT_NEW:
-                    if _CKPT in f:
-                        del f[_CKPT]
-                    f.move(_CKPT_NEW, _CKPT)
-                elif _CKPT_NEW in f:
-                    del f[_CKPT_NEW]
+                # the other group (invalid, or older) is left: the next checkpoint is
+                # written into it in place (`write_checkpoint`); its links are read here
+                # to find metadata a kill left inconsistent before any edit
+                for other in (_CKPT, _CKPT_NEW):
+                    if other in f:
+                        list(f[other])
+                list(f)
             except (KeyError, OSError, RuntimeError):
-                # a kill inside a checkpoint's link update can leave the group index
+                # a kill inside an older version's link update can leave the group index
                 # inconsistent ("record is not in B-tree"): rebuild the file from its
                 # valid rows and checkpoint instead of editing it in place
                 f.close()
@@ -731,10 +762,8 @@ def read_run(path) -> Run:
                  + [f[n].shape[0] for n in f_names])
         series = {n: f[n][:ns] for n in s_names if n != "time_s"}
         fields = {n: f[n][:nf] for n in f_names}
-        ck = None
-        for g in (_CKPT, _CKPT_NEW):
-            if g in f and bool(f[g].attrs.get("valid", False)):
-                ck = max(ck or 0, int(f[g].attrs["step"]))
+        g = _latest_checkpoint(f)
+        ck = None if g is None else int(g.attrs["step"])
         return Run(
             series=series, fields=fields, x_m=f["x_m"][:], time_s=f["time_s"][:ns],
             field_time_s=f["field_time_s"][:nf], attrs=attrs,

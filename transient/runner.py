@@ -351,6 +351,7 @@ def _simulate(scenario, writer, progress, elastic, resume, stop_after_steps, kee
     bar = _Progress(n_total, progress)
     wall0 = _time.perf_counter()
     compile_s = 0.0
+    compiled_before, done0 = _compiled_count(), done
     f8 = np.float64  # host scalars and arrays in: no eager JAX operation (each compiles)
     t_stop = np.asarray(n_total * dt, f8)
     if not keep and writer is None:
@@ -421,6 +422,8 @@ def _simulate(scenario, writer, progress, elastic, resume, stop_after_steps, kee
         interrupt.check()
     bar.close()
     wall = _time.perf_counter() - wall0
+    _record_timing(scenario, disc, wall, compile_s, min(chunk, n_total - done0), n_total - done0,
+                   compiled_now=_compiled_count() > compiled_before)
     raw = jax.tree_util.tree_map(lambda *v: np.concatenate(v), *raws) if raws else {}
     snapshots = {n: np.stack([s[n] for s in snaps]) for n in _SNAPSHOT_KEYS} if snaps else {}
     series, fields = _si_views(scenario, model, raw, snapshots)
@@ -614,7 +617,9 @@ class RunEstimate:
     machine's costs); file_bytes: estimated file size (fields compressed: the cells away
     from the contact and the travel hold zeros); file_bytes_max: without compression;
     peak_memory_bytes: estimated peak resident memory of the process; cached: whether
-    the chunk program is in the compilation cache (None: not known, or the cache off)."""
+    the chunk program is in the compilation cache (None: not known, or the cache off);
+    compile_s: the compilation a first run of the size class pays [s] (this machine's
+    recorded median, `_calibration`)."""
 
     n_steps: int
     n_snapshots: int
@@ -624,12 +629,14 @@ class RunEstimate:
     file_bytes_max: float
     peak_memory_bytes: float
     cached: bool | None = None
+    compile_s: float | None = None
 
     def describe(self) -> str:
         """One line, SI with binary prefixes."""
+        c = _COMPILE_S if self.compile_s is None else self.compile_s
         comp = {True: "its compiled program is in the cache",
-                False: f"a first run of this size class: about {_COMPILE_S:.0f} s of it compiling",
-                None: f"compilation included, about {_COMPILE_S:.0f} s"}[self.cached]
+                False: f"a first run of this size class: about {c:.2g} s of it compiling",
+                None: f"compilation included, about {c:.2g} s"}[self.cached]
         return (f"{self.n_steps} steps in {self.n_chunks} chunks, {self.n_snapshots} field "
                 f"snapshots; estimated wall time {self.wall_s:.3g} s{_long(self.wall_s)} ({comp}), file "
                 f"{_bytes(self.file_bytes)} (at most {_bytes(self.file_bytes_max)} "
@@ -673,6 +680,108 @@ _LOAD_S = 0.2              # [s] a chunk program from the cache (this machine's 
 _CHECK_S = 0.1             # [s] the closing steady comparison
 _SERIES_BYTES = 8 * (len(Diagnostics._fields) + len(ENERGY_NAMES) + 2)  # one step, in the chunk output
 
+# The cost model learns this machine (another machine, another load): each finished run
+# records, in the compiled-program cache (`transient.compiled.cache_folder`), the ratio
+# of its measured step time to `_step_cost`'s, and its compile time when it compiled its
+# program; `estimate_run` scales the steps by the median ratio of this machine's last
+# `_CALIBRATION_KEEP` runs and takes the median compile time (the constants above until
+# a run has been recorded).
+_CALIBRATION_FILE = "timings.json"
+_CALIBRATION_KEEP = 20
+
+
+def _compiled_count() -> int:
+    """Programs XLA has compiled in this process (`transient.compiled.STATS`)."""
+    from .compiled import STATS
+
+    return STATS["compiled"]
+
+
+def _step_cost(n_win: int, n_grid: int) -> float:
+    """The cost model's seconds a step, before calibration."""
+    return _STEP_S[0] + _STEP_S[1] * n_win ** 2 + _STEP_S[2] * n_grid
+
+
+def _run_cost(scenario: Scenario, disc: Grid, steps: float) -> float:
+    """The cost model's seconds for `steps` of a run's steps with their share of chunks
+    and field snapshots (`estimate_run`'s terms, before calibration)."""
+    from .output import FIELDS
+
+    chunk, _, field_every = cadence(scenario.output, disc.dt_s, disc.n_steps, disc.n_grid)
+    row_bytes = sum(np.dtype(v[1]).itemsize for v in FIELDS.values()) * disc.n_grid
+    return steps * (_step_cost(disc.n_win, disc.n_grid) + _CHUNK_S / chunk
+                    + (_SNAP_S + row_bytes / _WRITE_BPS) / field_every)
+
+
+def _calibration_file():
+    """(path, this machine's key) of the timings file, or (None, None) without a cache."""
+    from .compiled import _machine, cache_folder
+
+    folder = cache_folder()
+    if folder is None:
+        return None, None
+    try:
+        return os.path.join(folder, _CALIBRATION_FILE), _machine()
+    except Exception:  # no backend: nothing to key on
+        return None, None
+
+
+def _read_calibration(path) -> dict:
+    import json
+
+    try:
+        with open(path) as f:
+            data = json.load(f)
+        return data if isinstance(data, dict) else {}
+    except (OSError, ValueError):  # none yet, or not ours: the constants
+        return {}
+
+
+def _calibration() -> tuple[float, float]:
+    """(step-time factor, compile seconds) of this machine: medians of its recorded runs,
+    else (1, `_COMPILE_S`)."""
+    path, key = _calibration_file()
+    mine = _read_calibration(path).get(key, {}) if path else {}
+    med = lambda xs, d: (float(np.median(xs)) if isinstance(xs, list) and xs
+                         and all(isinstance(x, (int, float)) and x > 0 for x in xs) else d)
+    return med(mine.get("step"), 1.0), med(mine.get("compile_s"), _COMPILE_S)
+
+
+def _record_timing(scenario, disc, wall: float, first_s: float, first_steps: int, steps: int,
+                   *, compiled_now: bool) -> None:
+    """Record a finished run's ratio of measured to modelled time after its first chunk
+    (steps, chunks, snapshots: `_run_cost`), and its compile time when it compiled, for
+    `_calibration`; a run too short to measure (< 100 steps or 0.2 s after its first
+    chunk) records no ratio. Written atomically (a temporary file renamed); a failure to
+    write is ignored (a run does not depend on it)."""
+    import json
+    import tempfile
+
+    rest = steps - first_steps
+    path, key = _calibration_file()
+    if path is None or steps <= 0:
+        return
+    sample = {}
+    if rest >= 100 and wall - first_s > 0.2:
+        sample["step"] = (wall - first_s) / _run_cost(scenario, disc, rest)
+    if compiled_now:
+        ratio = sample.get("step", _calibration()[0])
+        sample["compile_s"] = max(first_s - ratio * _run_cost(scenario, disc, first_steps), 0.1)
+    if not sample:
+        return
+    try:
+        data = _read_calibration(path)
+        mine = data.setdefault(key, {})
+        for k, v in sample.items():
+            old = mine.get(k) if isinstance(mine.get(k), list) else []
+            mine[k] = (old + [float(v)])[-_CALIBRATION_KEEP:]
+        fd, tmp = tempfile.mkstemp(prefix=".timings-", dir=os.path.dirname(path))
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f)
+        os.replace(tmp, path)
+    except (OSError, TypeError, ValueError):
+        pass
+
 
 def estimate_run(scenario: Scenario, disc: Grid, model: Model | None = None) -> RunEstimate:
     """Steps, wall time, file size and peak memory of `run_to_file` for a scenario
@@ -704,17 +813,17 @@ def estimate_run(scenario: Scenario, disc: Grid, model: Model | None = None) -> 
         + 300 * len(FIELDS)
     file_bytes = 1e5 + series_bytes + n_snap * min(packed, row_bytes)
     file_max = 1e5 + series_bytes + n_snap * row_bytes
-    wall = (_START_S + (_LOAD_S if cached else _COMPILE_S) + _CHECK_S
-            + n * (_STEP_S[0] + _STEP_S[1] * disc.n_win ** 2 + _STEP_S[2] * disc.n_grid)
-            + n_chunks * _CHUNK_S
-            + n_snap * (_SNAP_S + row_bytes / _WRITE_BPS))
+    factor, compile_s = _calibration()
+    wall = (_START_S + (_LOAD_S if cached else compile_s) + _CHECK_S
+            + factor * (n * _step_cost(disc.n_win, disc.n_grid) + n_chunks * _CHUNK_S
+                        + n_snap * (_SNAP_S + row_bytes / _WRITE_BPS)))
     per_chunk = chunk * (_SERIES_BYTES + 8 * len(SERIES)) * 3 \
         + (chunk // snap_every) * 4 * 8 * disc.n_grid * 2
     memory = (_BASE_RSS + 4 * 8 * disc.n_win ** 2 + 12 * 8 * disc.n_grid + per_chunk
               + 2 * row_bytes)
     return RunEstimate(n_steps=n, n_snapshots=n_snap, n_chunks=n_chunks, wall_s=wall,
                        file_bytes=file_bytes, file_bytes_max=file_max, peak_memory_bytes=memory,
-                       cached=cached)
+                       cached=cached, compile_s=compile_s)
 
 
 def fit_problems(estimate: RunEstimate, folder: str) -> list[str]:
