@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .blas import on_one_blas_thread
-from .params import check_number
+from .params import SolveError, check_number
 
 __all__ = ["NormalSolution", "solve_normal", "DEFAULT_N", "K_CLOSED_FORM"]
 
@@ -411,7 +411,7 @@ def _find_D(ops, K, C, W, elastic, rtol):
         F, L, slope = _solve_fixed_D(ops, K, C, D, elastic, with_derivative=True, base=base)
         w = _load(ops, F, D)
         if not (w > 0 and math.isfinite(slope)):
-            raise RuntimeError(f"solve_normal: W(D) = {w} at D = {D} for K = {K}, C = {C}")
+            raise SolveError(f"solve_normal: W(D) = {w} at D = {D} for K = {K}, C = {C}")
         f = math.log(w / W)
         if abs(f) < best[0]:
             best = (abs(f), (D, F, L))
@@ -425,7 +425,7 @@ def _find_D(ops, K, C, W, elastic, rtol):
         x -= step
     if best[0] < _W_NOISE:
         return best[1]
-    raise RuntimeError(f"solve_normal: no convergence for K = {K}, C = {C}, W = {W}")
+    raise SolveError(f"solve_normal: no convergence for K = {K}, C = {C}, W = {W}")
 
 
 # W(D) is computed to about 1e-9 relative (rigid mode: 1e-9 to 5e-8 near De ~ 0.1);

@@ -35,10 +35,40 @@ __all__ = [
     "Groups",
     "check_number",
     "effective_modulus",
+    "SolveError",
+    "group_error",
     "A_OVER_R_MAX",
     "H_OVER_A_MAX",
     "STRAIN_MAX",
 ]
+
+class SolveError(RuntimeError):
+    """A steady solver found no solution for inputs that are individually valid: the
+    groups lie beyond what it resolves (e.g. K ~ 1e18 from a layer viscosity of
+    1e-10 Pa s: an edge layer of width ~C/(D K) no mesh resolves). The command line
+    reports it in one line, exit 2."""
+
+
+# the layer key each scaled group comes from (paper eqs. 1.7, 2.1, 3.3; docs/model.md
+# section 3): K = h pi E*/(2 V eta_n), C = h pi E*/(2 R lambda_n), k = h pi E*/(2 R eta)
+_GROUP_KEYS = {"K": ("normal_viscosity_Pa_s", "Pa s"), "k_n": ("normal_viscosity_Pa_s", "Pa s"),
+               "C": ("normal_modulus_Pa", "Pa"), "K1": ("shear_viscosity_Pa_s", "Pa s"),
+               "k_tau": ("shear_viscosity_Pa_s", "Pa s"), "C1": ("shear_modulus_Pa", "Pa")}
+
+
+def group_error(problem, name: str, value: float) -> str:
+    """One line for a scaled layer group that is not a finite float (individually valid
+    but extreme inputs: a viscosity of 5e-324 Pa s makes K = inf), naming the scenario
+    key it comes from where there is one (a new user was told "K = inf" of a K never
+    entered)."""
+    key, unit = _GROUP_KEYS.get(name, (None, ""))
+    lay = getattr(problem, "layer", None)
+    v = getattr(lay, key, None) if key else None
+    where = (f"layer.{key} = {v:g} {unit}" if isinstance(v, (int, float)) else "layer")
+    return (f"{where}: gives the scaled group {name} = {value:.3g} (docs/model.md section 3: "
+            "K = h pi E*/(2 V eta_n), C = h pi E*/(2 R lambda_n)), which must be a finite "
+            "float >= 0; the layer's moduli or viscosities are out of a physical range")
+
 
 # Where the model's assumptions end (docs/model.md section 1; warned, not refused, by
 # `viscoroll steady` and `viscoroll run`, transient.validity):

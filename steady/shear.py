@@ -53,7 +53,7 @@ from typing import Callable
 import numpy as np
 
 from .blas import on_one_blas_thread
-from .params import check_number
+from .params import SolveError, check_number
 
 __all__ = [
     "PressureProfile",
@@ -542,7 +542,7 @@ def _solve_general(pressure, C1, K1, terms, beta, mu, T, delta, n_cells, elastic
         seen.add(key)
         status = new
     else:
-        raise RuntimeError(f"solve_shear: active set did not settle in {max_iter} iterations")
+        raise SolveError(f"solve_shear: active set did not settle in {max_iter} iterations")
 
     T_ratio = float((w @ q) / (mu * intP))
     # at a stick zone's downstream end the margin vanishes like d when there is a

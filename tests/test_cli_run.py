@@ -76,8 +76,9 @@ def test_layer_constant_that_underflows_is_an_input_error(tmp_path, capsys, key)
     > 0) is reported, not a ZeroDivisionError (found by the property test below)."""
     assert _run(tmp_path, _doc(**{f"layer__{key}": 5e-324}), "--dry-run") == 2
     err = capsys.readouterr().err
-    assert "Traceback" not in err and err.startswith("viscoroll run: error: layer: the scaled "
-                                                     "layer constant"), err
+    assert "Traceback" not in err and err.startswith(f"viscoroll run: error: layer.{key} = "
+                                                     "4.94066e-324"), err
+    assert "gives the scaled group" in err
 
 
 def test_oversized_window_is_an_input_error(tmp_path, capsys):

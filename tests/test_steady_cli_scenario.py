@@ -273,3 +273,22 @@ def test_scenario_mode_warns_where_the_model_ends(capsys):
     strain = r["delta_max"] * pr.radius_m / pr.layer.thickness_m
     assert strain > 0.1
     assert f"v3/h = {strain:.3g} > 0.1" in out.err, out.err
+
+
+@pytest.mark.parametrize("eta, start", [
+    (5e-324, "viscoroll steady: error: layer.normal_viscosity_Pa_s = 4.94066e-324 Pa s: gives "
+             "the scaled group k_n = inf"),          # the groups overflow: named by their key
+    (1e-10, "viscoroll steady: error: solve_normal: no convergence for K = 1.4"),  # beyond the solver
+])
+def test_extreme_layer_values_are_one_line_exit_2(tmp_path, capsys, eta, start):
+    """Individually valid but absurd layer values: one line naming what went wrong, exit 2
+    (a traceback for 1e-10 Pa s, and "K = inf" of a K never entered, for a new user)."""
+    text = (ROOT / "scenarios" / "start-up.toml").read_text()
+    import re
+
+    text = re.sub(r"(?m)^normal_viscosity_Pa_s\s*=.*$", f"normal_viscosity_Pa_s = {eta!r}", text)
+    path = tmp_path / "e.toml"
+    path.write_text(text)
+    assert main(["steady", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(start), err

@@ -353,6 +353,11 @@ def test_bad_sweep_names_every_problem(tmp_path):
     # scenario, each under its index (they were skipped, and named without an index)
     p = _sweep_problems(tmp_path / "d", '[axes]\n"layer.thickness_m" = [-1.0, 1e-4, "x", -2.0]\n')
     assert sorted(x.split(" =")[0] for x in p) == [f"axes.layer.thickness_m[{i}]" for i in (0, 2, 3)], p
+    # a value that parses but overflows the scaled groups is refused before the sweep runs
+    # (it failed every such point at run time, exit 0: a new user's finding)
+    p = _sweep_problems(tmp_path / "e", '[axes]\n"layer.normal_viscosity_Pa_s" = [1e7, 5e-324]\n')
+    assert len(p) == 1 and p[0].startswith("axes.layer.normal_viscosity_Pa_s[1] = 4.94066e-324 Pa s: "
+                                           "gives the scaled group"), p
 
 
 @pytest.mark.parametrize("option", [("--processes", "0"), ("--processes", "-1"), ("--workers", "0")])

@@ -362,6 +362,17 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # an output path that cannot be written: one line, exit 2
         print(f"viscoroll {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:
+        from steady.params import SolveError
+
+        if not isinstance(exc, SolveError):
+            raise
+        # a steady solver beyond its range (valid inputs, absurd groups): one line, exit 2
+        print(f"viscoroll {args.command}: error: {exc}: no steady solution for these groups; "
+              "from a scenario they come from the layer's moduli and viscosities (K = h pi E*/"
+              "(2 V eta_n), C = h pi E*/(2 R lambda_n): docs/model.md section 3): check their "
+              "values and SI units", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:  # Ctrl-C outside a run's steps (building, the closing check)
         hint = _sweep_interrupted_hint(args) if args.command == "sweep" else ""
         print(f"\nviscoroll {args.command}: interrupted{hint}", file=sys.stderr)

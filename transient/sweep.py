@@ -399,12 +399,22 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
             name = f"axes.{key}"
             for v, i in numeric.items():
                 try:
-                    with_dotted(scenario, {**(dotted if dotted_ok else {}), key: float(v)},
-                                context="axes.")
+                    scn_v = with_dotted(scenario, {**(dotted if dotted_ok else {}), key: float(v)},
+                                        context="axes.")
+                    # and the scaled groups the simulator and the steady solvers compute
+                    # with (a viscosity of 5e-324 Pa s parses, and made K = inf: every such
+                    # point failed at run time, exit 0; a new user's finding)
+                    from .validity import check_scaled
+
+                    check_scaled(scn_v)
                 except ScenarioError as exc:
                     problems += [f"{name}[{i}]{line[len(name):]}" if line.startswith(name + " ")
                                  or line.startswith(name + ":") else f"{line} (at {name}[{i}])"
                                  for line in exc.problems]
+                except ValueError as exc:
+                    problems += [f"{name}[{i}]{line[len(key):]}" if line.startswith(key + " = ")
+                                 else f"{name}[{i}] = {v:g}: {line}"
+                                 for line in getattr(exc, "problems", None) or [str(exc)]]
         for key in ("speed_m_per_s", "normal_load_N_per_m"):
             if key in operating or any(k == key for k, _ in axes):
                 continue

@@ -37,7 +37,7 @@ from steady import reference as ref
 # the model's own limits, kept where the model is (line contact a/R, thin layer h/a,
 # small strain v3/h)
 from steady.params import A_OVER_R_MAX as HERTZ_A_OVER_R_MAX
-from steady.params import H_OVER_A_MAX, STRAIN_MAX
+from steady.params import H_OVER_A_MAX, STRAIN_MAX, group_error
 
 __all__ = [
     "validity_warnings",
@@ -114,13 +114,12 @@ def check_scaled(scenario) -> list[str]:
             "loads in a physical range)")
     from .core.layer import layer_rates  # a general law: its Maxwell-like stand-ins
 
-    for k, v in layer_rates(pr).items():
-        if not (math.isfinite(v) and v >= 0):
-            unit = "" if k in ("C", "C1") else " 1/s"
-            raise ValueError(
-                f"layer: the scaled layer constant {k} = {v:.3g}{unit} (docs/model.md section 3: "
-                "C = h pi E*/(2 R lambda), k = h pi E*/(2 R eta)) must be a finite float >= 0; "
-                "the layer's moduli or viscosities are out of a physical range")
+    bad = [group_error(pr, k, v) for k, v in layer_rates(pr).items()
+           if not (math.isfinite(v) and v >= 0)]
+    if bad:  # each named by the scenario key it comes from (a new user was told "k_n = inf")
+        exc = ValueError(bad[0])
+        exc.problems = bad
+        raise exc
     a_R = ref.hertz_half_width(W)
     out = []
     if a_R > HERTZ_A_OVER_R_MAX:
