@@ -7,6 +7,9 @@ jitted code is an error here, not a silent cast."""
 import os
 
 os.environ.setdefault("EQX_ON_ERROR", "nan")
+# the suite's runs are not the user's: no timing samples in the user's cache (the dry
+# run's calibration, transient.runner._calibration; its own test switches it on)
+os.environ["VISCOROLL_TIMINGS"] = "off"
 
 import transient  # noqa: E402
 

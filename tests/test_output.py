@@ -213,20 +213,20 @@ def test_resume_rebuilds_a_file_whose_checkpoint_links_are_broken(tmp_path, monk
     assert run.attrs["grid"] == "uniform" and run.groups == GROUPS
 
 
-def test_checkpoints_change_no_link_after_the_first_two(tmp_path):
+def test_checkpoints_change_no_link_after_the_first(tmp_path):
     """The two checkpoint groups take the checkpoints in turn, rewritten in place: after
-    the first two, no link of the file is created or removed (a kill inside the old
+    the first, which makes both, no link of the file is created or removed (a kill inside the old
     delete-and-rename left the root's link index unreadable, every dataset with it: CI,
     test_sigkill_leaves_a_readable_resumable_file). Each is valid after its write, the
     newer holds the latest step, and resume takes it."""
     p = tmp_path / "run.h5"
-    w = write(p, 2)
+    w = write(p, 1)
     created = []
     real_create, real_del = h5py.Group.create_group, h5py.Group.__delitem__
     h5py.Group.create_group = lambda self, *a, **k: created.append(a[0]) or real_create(self, *a, **k)
     h5py.Group.__delitem__ = lambda self, n: created.append(("del", n)) or real_del(self, n)
     try:
-        write(p, 3, start=2, writer=w)
+        write(p, 4, start=1, writer=w)
     finally:
         h5py.Group.create_group, h5py.Group.__delitem__ = real_create, real_del
     assert created == [], created

@@ -347,3 +347,30 @@ def test_the_estimate_learns_this_machine(tmp_path, monkeypatch):
     assert runner._calibration() == (1.0, runner._COMPILE_S)
     runner._record_timing(scn, disc, 10.0, 1.0, 100, 100 + rest, compiled_now=False)  # anew
     assert len(__import__("json").loads(path.read_text())["this-machine"]["step"]) == 1
+
+
+def test_a_run_records_its_timing_and_a_bad_file_does_not_fail_it(tmp_path, monkeypatch):
+    """`run_to_file` records this machine's timing at its end (`_record_timing` from
+    `simulate`: the steps after the first chunk, and whether it compiled); a timings
+    file of another shape (valid JSON, not ours) neither fails the run nor the dry run
+    (an independent review: an AttributeError failed every finished run)."""
+    import json
+
+    from transient import runner
+    from transient.runner import run_to_file
+
+    path = tmp_path / "timings.json"
+    monkeypatch.setattr(runner, "_calibration_file", lambda: (str(path), "m"))
+    seen = []
+    real = runner._record_timing
+    monkeypatch.setattr(runner, "_record_timing", lambda *a, **k: seen.append((a, k)) or real(*a, **k))
+    scn = parse_scenario(SHORT)
+    run_to_file(scn, tmp_path / "a.h5", check=False)
+    (s, disc, wall, first_s, first_steps, steps), kw = seen[-1]
+    assert steps == disc.n_steps and 0 < first_steps <= steps and 0 < first_s <= wall
+    assert set(kw) == {"compiled_now"}
+    for junk in ({"m": 5}, {"m": {"step": "x", "compile_s": [1e9, "y"]}}, [1, 2]):
+        path.write_text(json.dumps(junk))
+        assert runner._calibration() == (1.0, runner._COMPILE_S)
+        run_to_file(scn, tmp_path / "a.h5", overwrite=True, check=False)   # finishes
+        assert read_run(tmp_path / "a.h5").complete

@@ -198,6 +198,37 @@ def _latest_checkpoint(f):
     return None if best is None else best[1]
 
 
+def _present(f, names) -> list:
+    """The names of `names` that `f` holds, looked up one by one (not by listing the
+    group: a broken link index can fail a listing while lookups by name still work,
+    an independent review), in the order of `names`."""
+    out = []
+    for n in names:
+        try:
+            if n in f:
+                out.append(n)
+        except (KeyError, RuntimeError):
+            pass
+    return out
+
+
+def _checkpoint_dataset(g, n, a):
+    g.create_dataset(n, data=a, track_times=False).attrs.update(
+        dict(zip(("units", "description"), CHECKPOINT.get(n, ("1", "simulator state")))))
+
+
+def _new_checkpoint_group(f, name, arrays):
+    """A checkpoint group holding `arrays`, not valid (its attributes all created now,
+    so that the checkpoints only modify them in place)."""
+    g = f.create_group(name, track_order=True)
+    for n, a in arrays.items():
+        _checkpoint_dataset(g, n, a)
+    for k, v in (("step", np.int64(-1)), ("t_s", np.float64(0.0)), ("series_rows", np.int64(0)),
+                 ("field_rows", np.int64(0)), ("valid", np.bool_(False))):
+        g.attrs[k] = v
+    return g
+
+
 class RunExistsError(FileExistsError, ValueError):
     """The run file exists and neither overwrite nor resume was asked for."""
 
@@ -482,7 +513,7 @@ class RunWriter:
     def has_checkpoint(self) -> bool:
         """Whether the file holds a checkpoint (`resume` can continue it)."""
         try:
-            return _CKPT in self._f or _CKPT_NEW in self._f
+            return _latest_checkpoint(self._f) is not None   # a valid one (not only a group)
         except Exception:
             return False
 
@@ -508,37 +539,44 @@ class RunWriter:
             arrays[n] = a
         f = self._f
         try:
+            if _CKPT not in f or _CKPT_NEW not in f:
+                # both groups, with their arrays, at the first checkpoint, while none is
+                # valid yet: every later checkpoint only overwrites (the second one adding
+                # its group while the first was the only valid checkpoint could be killed
+                # inside the root's link update: an independent review, 3 in 550 kills)
+                for name in (_CKPT, _CKPT_NEW):
+                    if name not in f:
+                        _new_checkpoint_group(f, name, arrays)
+                f.flush()
             latest = _latest_checkpoint(f)
             name = _CKPT_NEW if latest is None or latest.name.lstrip("/") == _CKPT else _CKPT
-            if name in f:
-                g = f[name]
-                g.attrs["valid"] = np.bool_(False)   # durable before its arrays change
-                f.flush()
-            else:
-                g = f.create_group(name, track_order=True)
-            for n in [n for n in g if n not in arrays]:
-                del g[n]
-            for n, a in arrays.items():
-                d = g.get(n)
-                if d is not None and d.shape == a.shape and d.dtype == a.dtype:
-                    d[...] = a
-                    continue
-                if d is not None:
-                    del g[n]
-                g.create_dataset(n, data=a, track_times=False).attrs.update(
-                    dict(zip(("units", "description"), CHECKPOINT.get(n, ("1", "simulator state")))))
-            g.attrs["step"] = np.int64(step)
-            g.attrs["t_s"] = np.float64(t)
-            g.attrs["series_rows"] = np.int64(self.series_rows)
-            g.attrs["field_rows"] = np.int64(self.field_rows)
-            self.flush()
-            g.attrs["valid"] = np.bool_(True)
+            g = f[name]
+            g.attrs.modify("valid", np.bool_(False))   # flushed before its arrays change
             f.flush()
-        except (KeyError, RuntimeError):
+            names = set(g)
+            if names != set(arrays) or any(g[n].shape != a.shape or g[n].dtype != a.dtype
+                                           for n, a in arrays.items()):
+                for n in names:              # another state layout: the group anew (rare)
+                    del g[n]
+                for n, a in arrays.items():
+                    _checkpoint_dataset(g, n, a)
+            else:
+                for n, a in arrays.items():
+                    g[n][...] = a
+            for k, v in (("step", np.int64(step)), ("t_s", np.float64(t)),
+                         ("series_rows", np.int64(self.series_rows)),
+                         ("field_rows", np.int64(self.field_rows))):
+                g.attrs.modify(k, v)
+            self.flush()
+            g.attrs.modify("valid", np.bool_(True))
+            f.flush()
+        except (KeyError, RuntimeError, ValueError):
             # metadata a kill left inconsistent in a file resumed as it is ("record is
-            # not in B-tree", a KeyError; a bad checksum, a RuntimeError): rebuild the
-            # file from its rows and this checkpoint (an I/O error, an OSError such as a
-            # full disk, is not caught: a rebuild would not cure it)
+            # not in B-tree", a KeyError; a bad checksum, a RuntimeError; an unreadable
+            # dataset that h5py's lookup calls absent, then "name already exists", a
+            # ValueError): rebuild the file from its rows and this checkpoint (an I/O
+            # error, an OSError such as a full disk, is not caught: a rebuild would not
+            # cure it)
             self._rebuild_here(step, t, arrays)
         self._commit()
 
@@ -559,8 +597,11 @@ class RunWriter:
     def flush(self) -> None:
         """Make everything appended so far durable: data first, then the row counts."""
         self._f.flush()
-        self._f.attrs["series_rows"] = np.int64(self.series_rows)
-        self._f.attrs["field_rows"] = np.int64(self.field_rows)
+        # in place (`attrs.modify`): `attrs[k] = v` deletes and recreates the attribute,
+        # an edit of the root's attribute index that a kill could leave unreadable
+        # ("record is not in B-tree"; an independent review)
+        self._f.attrs.modify("series_rows", np.int64(self.series_rows))
+        self._f.attrs.modify("field_rows", np.int64(self.field_rows))
         self._f.flush()
 
     def close(self, complete: bool) -> None:
@@ -641,25 +682,31 @@ class RunWriter:
                     if other in f:
                         list(f[other])
                 list(f)
-            except (KeyError, OSError, RuntimeError):
-                # a kill inside an older version's link update can leave the group index
-                # inconsistent ("record is not in B-tree"): rebuild the file from its
-                # valid rows and checkpoint instead of editing it in place
-                f.close()
-                return cls._rebuild(path, ns, nf, state, step, t, lock)
-            for n in list(f):
-                if n in SERIES:
+                for n in _present(f, SERIES):
                     f[n].resize((ns,))
-                elif n == "field_time_s":
-                    f[n].resize((nf,))
-                elif n in FIELDS:
+                f["field_time_s"].resize((nf,))
+                for n in _present(f, FIELDS):
                     f[n].resize((nf, f[n].shape[1]))
+                w = cls.__new__(cls)
+                w._init_open(f, path, lock)
+                w.flush()
+            except (KeyError, OSError, RuntimeError, ValueError):
+                # a kill inside a link or attribute update (an older version's checkpoint
+                # swap; a row count rewritten by delete-and-create) can leave an index
+                # inconsistent ("record is not in B-tree", "Link iteration failed"):
+                # rebuild the file from its valid rows and checkpoint instead of editing
+                # it in place
+                try:
+                    f.close()
+                except Exception:
+                    pass
+                return cls._rebuild(path, ns, nf, state, step, t, lock)
         except BaseException:
-            f.close()
+            try:
+                f.close()
+            except Exception:
+                pass
             raise
-        w = cls.__new__(cls)
-        w._init_open(f, path, lock)
-        w.flush()
         return w, state, step, t
 
     @classmethod
@@ -669,9 +716,9 @@ class RunWriter:
         with h5py.File(path, "r") as f:
             root = dict(f.attrs)
             x = f["x_m"][()]
-            series = {n: f[n][:ns] for n in f if n in SERIES}
+            series = {n: f[n][:ns] for n in _present(f, SERIES)}
             ftime = f["field_time_s"][:nf]
-            fields = {n: f[n][:nf] for n in f if n in FIELDS}
+            fields = {n: f[n][:nf] for n in _present(f, FIELDS)}
         groups = {k[len("groups_"):]: float(v) for k, v in root.items() if k.startswith("groups_")}
         extra = {k: v for k, v in root.items() if k not in _RESERVED and not k.startswith("groups_")}
         tmp = path + ".rebuild"
@@ -755,8 +802,8 @@ def read_run(path) -> Run:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path}: not a viscoroll run file")
         attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
-        s_names = [n for n in f if n in SERIES]
-        f_names = [n for n in f if n in FIELDS]
+        s_names = _present(f, SERIES)   # by name: not by listing the root (`_present`)
+        f_names = _present(f, FIELDS)
         ns = min([int(attrs["series_rows"])] + [f[n].shape[0] for n in s_names])
         nf = min([int(attrs["field_rows"]), f["field_time_s"].shape[0]]
                  + [f[n].shape[0] for n in f_names])

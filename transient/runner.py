@@ -422,8 +422,9 @@ def _simulate(scenario, writer, progress, elastic, resume, stop_after_steps, kee
         interrupt.check()
     bar.close()
     wall = _time.perf_counter() - wall0
-    _record_timing(scenario, disc, wall, compile_s, min(chunk, n_total - done0), n_total - done0,
-                   compiled_now=_compiled_count() > compiled_before)
+    if writer is not None:  # (the model's time includes the file's writes)
+        _record_timing(scenario, disc, wall, compile_s, min(chunk, n_total - done0),
+                       n_total - done0, compiled_now=_compiled_count() > compiled_before)
     raw = jax.tree_util.tree_map(lambda *v: np.concatenate(v), *raws) if raws else {}
     snapshots = {n: np.stack([s[n] for s in snaps]) for n in _SNAPSHOT_KEYS} if snaps else {}
     series, fields = _si_views(scenario, model, raw, snapshots)
@@ -714,9 +715,12 @@ def _run_cost(scenario: Scenario, disc: Grid, steps: float) -> float:
 
 
 def _calibration_file():
-    """(path, this machine's key) of the timings file, or (None, None) without a cache."""
+    """(path, this machine's key) of the timings file, or (None, None) without a cache
+    or with ``VISCOROLL_TIMINGS=off`` (the test suite's: its runs are not the user's)."""
     from .compiled import _machine, cache_folder
 
+    if os.environ.get("VISCOROLL_TIMINGS", "").lower() in ("off", "0", "none", "false"):
+        return None, None
     folder = cache_folder()
     if folder is None:
         return None, None
@@ -737,14 +741,25 @@ def _read_calibration(path) -> dict:
         return {}
 
 
+# the recorded values believed (others, e.g. a hand-edited or another version's file,
+# are left out): step-time ratios and compile times [s]
+_CALIBRATION_RANGE = {"step": (1e-3, 1e3), "compile_s": (1e-2, 3600.0)}
+
+
 def _calibration() -> tuple[float, float]:
-    """(step-time factor, compile seconds) of this machine: medians of its recorded runs,
-    else (1, `_COMPILE_S`)."""
+    """(step-time factor, compile seconds) of this machine: medians of its recorded runs
+    (entries out of `_CALIBRATION_RANGE` or not numbers left out), else (1, `_COMPILE_S`)."""
     path, key = _calibration_file()
     mine = _read_calibration(path).get(key, {}) if path else {}
-    med = lambda xs, d: (float(np.median(xs)) if isinstance(xs, list) and xs
-                         and all(isinstance(x, (int, float)) and x > 0 for x in xs) else d)
-    return med(mine.get("step"), 1.0), med(mine.get("compile_s"), _COMPILE_S)
+    mine = mine if isinstance(mine, dict) else {}
+
+    def med(name, default):
+        lo, hi = _CALIBRATION_RANGE[name]
+        xs = mine.get(name)
+        xs = [float(x) for x in xs if isinstance(x, (int, float)) and not isinstance(x, bool)
+              and lo <= x <= hi] if isinstance(xs, list) else []
+        return float(np.median(xs)) if xs else default
+    return med("step", 1.0), med("compile_s", _COMPILE_S)
 
 
 def _record_timing(scenario, disc, wall: float, first_s: float, first_steps: int, steps: int,
@@ -769,18 +784,29 @@ def _record_timing(scenario, disc, wall: float, first_s: float, first_steps: int
         sample["compile_s"] = max(first_s - ratio * _run_cost(scenario, disc, first_steps), 0.1)
     if not sample:
         return
+    tmp = None
     try:
         data = _read_calibration(path)
-        mine = data.setdefault(key, {})
+        mine = data.get(key)
+        if not isinstance(mine, dict):   # another format's entry: replaced
+            mine = data[key] = {}
         for k, v in sample.items():
             old = mine.get(k) if isinstance(mine.get(k), list) else []
             mine[k] = (old + [float(v)])[-_CALIBRATION_KEEP:]
         fd, tmp = tempfile.mkstemp(prefix=".timings-", dir=os.path.dirname(path))
         with os.fdopen(fd, "w") as f:
             json.dump(data, f)
+        os.chmod(tmp, 0o644)   # (mkstemp's 0600: other users of a shared cache read it)
         os.replace(tmp, path)
-    except (OSError, TypeError, ValueError):
+        tmp = None
+    except Exception:  # anything: a finished run never fails on its timings
         pass
+    finally:
+        if tmp is not None:
+            try:
+                os.remove(tmp)
+            except OSError:
+                pass
 
 
 def estimate_run(scenario: Scenario, disc: Grid, model: Model | None = None) -> RunEstimate:
