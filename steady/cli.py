@@ -162,23 +162,28 @@ def _run_steady(args) -> int:
         results["zones"] = ", ".join(f"{z['kind']} [{z['start']:.4f}, {z['end']:.4f}]"
                                      for z in shear["zones"])
     _emit(results, meanings, args.json)
-    _warn_limits(sol.D)
+    _warn_limits(sol.D, L=sol.L)
     return 0
 
 
-def _warn_limits(D: float, h_over_R: float | None = None, delta_max: float | None = None) -> None:
+def _warn_limits(D: float, h_over_R: float | None = None, delta_max: float | None = None,
+                 L: float = 0.0) -> None:
     """Warn (stderr, after the results: an error above stays the only line) where the
     solution leaves the model's assumptions (`steady.params`: A_OVER_R_MAX, H_OVER_A_MAX,
-    STRAIN_MAX; the same limits `viscoroll run` warns of). D = (a+b)/(2R); h_over_R: the
-    layer's thickness over R; delta_max: the largest penetration v3/R."""
+    STRAIN_MAX; the same limits `viscoroll run` warns of). D = (a+b)/(2R), L its shift:
+    the farther edge lies D (1 + |L|) R from the centre; h_over_R: the layer's thickness
+    over R; delta_max: the largest penetration v3/R."""
     import sys
 
     from .params import A_OVER_R_MAX, H_OVER_A_MAX, STRAIN_MAX
 
     out = []
-    if D > A_OVER_R_MAX:
-        out.append(f"contact half-width (a+b)/(2R) = D = {D:.3g} > {A_OVER_R_MAX:g}: beyond the "
-                   "small-contact (half-plane, f = x^2/2R) assumption of the model")
+    edge = D * (1.0 + abs(L))   # the farther contact edge over R (a new user: b/R = 0.14, D 0.07)
+    if edge > A_OVER_R_MAX:
+        out.append(f"contact not small against the radius: its farther edge lies at "
+                   f"D (1 + |L|) = {edge:.3g} R (D = (a+b)/(2R) = {D:.3g}, L = {L:.3g}) > "
+                   f"{A_OVER_R_MAX:g} R: beyond the small-contact (half-plane, f = x^2/2R) "
+                   "assumption of the model")
     if h_over_R and D > 0 and h_over_R / D > H_OVER_A_MAX:
         out.append(f"layer not thin against the contact (the Winkler layer model, eq. 1.7, "
                    f"needs h << a): h/a = {h_over_R / D:.3g} > {H_OVER_A_MAX:g}")
@@ -472,7 +477,8 @@ def _run_scenario(args) -> int:
         results = {**laws, **{k: v for k, v in results.items() if k not in ("K", "C")}}
     _emit(results, meanings, args.json)
     lay = pr.layer
-    _warn_limits(sol.D, None if lay is None else lay.thickness_m / pr.radius_m, sol.delta_max)
+    _warn_limits(sol.D, None if lay is None else lay.thickness_m / pr.radius_m, sol.delta_max,
+                 L=sol.L)
     return 0
 
 

@@ -238,3 +238,22 @@ def test_out_in_a_folder_where_no_file_can_be_made(tmp_path, capsys, monkeypatch
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"viscoroll run: error: --out {out}: cannot create a file in the folder "
                    f"{tmp_path}: Read-only file system"], err
+
+
+def test_a_slow_roll_warns_of_its_long_step_and_its_short_stretch(tmp_path, capsys):
+    """At 1 mm/s the step (set from the peak speed) is longer than the load ramp, and the
+    last stretch rolls a fiftieth of a contact width: both warned before the run (a new
+    user's run silently swallowed the ramp and failed its closing check, exit 0)."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "scenarios" / "start-up.toml").read_text()
+    text = re.sub(r"(?m)^velocity_m_per_s\s*=.*$",
+                  "velocity_m_per_s = [0.0, 0.0, 0.0, 0.001, 0.001]", text)
+    assert _run(tmp_path, text, "--dry-run") == 0
+    err = capsys.readouterr().err
+    assert "warning: time step longer than a segment of the motion table: dt = 0.0483 s" in err, err
+    assert "warning: the last constant stretch rolls 0.018 contact widths" in err, err
+    scn = str(Path(__file__).resolve().parents[1] / "scenarios" / "start-up.toml")
+    assert main(["run", scn, "--dry-run"]) == 0          # the bundled start-up: neither
+    err = capsys.readouterr().err
+    assert "segment of the motion table" not in err and "constant stretch rolls" not in err

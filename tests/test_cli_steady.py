@@ -119,3 +119,19 @@ def test_console_entry_point_subprocess():
                        capture_output=True, text=True, env=env, cwd=root, timeout=120)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["D"] == pytest.approx(solve_normal(1, 0.1, W=1e-3).D, rel=1e-12)
+
+
+def test_contact_size_warning_measures_the_farther_edge(capsys):
+    """The small-contact warning takes the farther contact edge, D (1 + |L|) R, not the
+    half-length D (a new user's b/R = 0.14 passed with D = 0.07): at K = 3, C = 1,
+    W = 5e-4, D = 0.095 < 0.1 but D (1 + L) = 0.103."""
+    from transient.cli import main
+
+    assert main(["steady", "--K", "3", "--C", "1", "--W", "5e-4", "--json"]) == 0
+    out = capsys.readouterr()
+    r = json.loads(out.out)
+    assert r["D"] < 0.1 < r["D"] * (1 + abs(r["L"]))
+    assert "warning: contact not small against the radius: its farther edge lies at " \
+           f"D (1 + |L|) = {r['D'] * (1 + abs(r['L'])):.3g} R" in out.err, out.err
+    assert main(["steady", "--K", "3", "--C", "1", "--W", "3e-4", "--json"]) == 0
+    assert "warning" not in capsys.readouterr().err

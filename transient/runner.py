@@ -638,8 +638,8 @@ class RunEstimate:
         comp = {True: "its compiled program is in the cache",
                 False: f"a first run of this size class: about {c:.2g} s of it compiling",
                 None: f"compilation included, about {c:.2g} s"}[self.cached]
-        return (f"{self.n_steps} steps in {self.n_chunks} chunks, {self.n_snapshots} field "
-                f"snapshots; estimated wall time {self.wall_s:.3g} s{_long(self.wall_s)} ({comp}), file "
+        return (f"{self.n_steps} steps in {self.n_chunks} chunk{'s' * (self.n_chunks != 1)}, "
+                f"{self.n_snapshots} field snapshot{'s' * (self.n_snapshots != 1)}; estimated wall time {self.wall_s:.3g} s{_long(self.wall_s)} ({comp}), file "
                 f"{_bytes(self.file_bytes)} (at most {_bytes(self.file_bytes_max)} "
                 f"uncompressed), peak memory {_bytes(self.peak_memory_bytes)}")
 

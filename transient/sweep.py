@@ -654,12 +654,22 @@ def _process_pool(tasks, processes: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
+    from concurrent.futures.process import BrokenProcessPool
+
     # spawn: no fork of a process that may hold JAX's threads
     with ProcessPoolExecutor(max_workers=processes, mp_context=mp.get_context("spawn")) as ex:
         futs = [ex.submit(_run_task, t) for t in tasks]
         try:
             for fu in as_completed(futs):
-                yield fu.result()
+                try:
+                    yield fu.result()
+                except BrokenProcessPool as exc:
+                    # (a new user's script: spawn's children re-run the script's module)
+                    raise RuntimeError(
+                        "run_sweep: the steady points' worker processes died: a script that "
+                        "calls run_sweep must do so under `if __name__ == '__main__':` (its "
+                        "workers are spawned and import the script), or pass processes=1 "
+                        "(docs/sweep.md)") from exc
         finally:
             for fu in futs:
                 fu.cancel()

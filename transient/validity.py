@@ -47,6 +47,7 @@ __all__ = [
     "window_index_range",
     "dwell_time_s",
     "MIN_CONTACT_CELLS",
+    "STEADY_WIDTHS_MIN",
     "H_OVER_A_MAX",
     "STRAIN_MAX",
     "MAX_WINDOW_CELLS",
@@ -55,6 +56,9 @@ __all__ = [
 ]
 
 MIN_CONTACT_CELLS = 8.0  # fewest cells across a contact width 2a (numerics' lower bound)
+STEADY_WIDTHS_MIN = 1.0  # contact widths rolled in the last constant stretch, below which
+                         # its end is no steady state (the bundled start-up settles to
+                         # 1e-4 in ~10; docs/transient.md)
 MAX_WINDOW_CELLS = 8192  # the window's two dense (n_win, n_win) float64 operators: 1 GiB
 MAX_GRID_CELLS = 20_000_000  # each per-cell state array: 160 MB
 
@@ -338,6 +342,36 @@ def validity_warnings(scenario, model, disc) -> list[str]:
                    f"estimated contact width 2a = {_fmt(2 * a_min)} m spans {cells:.2g} cells "
                    f"of {_fmt(dx)} m (< {MIN_CONTACT_CELLS:g}); the grid is sized for the "
                    "peak load: raise numerics.cells_per_contact")
+
+    # a table segment shorter than a step: its change falls inside one step (a slow roll
+    # sets a long step from the peak speed: a 5 ms load ramp inside a 48 ms step, silently,
+    # for a new user)
+    seg = np.diff(np.asarray(scenario.time_s, float))
+    if seg.size and disc.dt_s > seg.min() * (1 + 1e-9):
+        i = int(np.argmin(seg))
+        out.append(f"time step longer than a segment of the motion table: dt = "
+                   f"{_fmt(disc.dt_s)} s against {_fmt(seg[i])} s from t = "
+                   f"{_fmt(scenario.time_s[i])} s to {_fmt(scenario.time_s[i + 1])} s (the "
+                   "change falls inside one step); set numerics.dt_s to at most the segment")
+    # the last constant stretch (where the closing check compares with steady) against
+    # the distance a start-up needs to settle (a few contact widths)
+    from .check import last_steady_stretch
+
+    try:
+        t0, t1 = last_steady_stretch(scenario)
+    except ValueError:
+        t0 = t1 = None
+    if t0 is not None:
+        m = scenario.motion_at(t1)
+        a_end = _half_width(pr, float(m["normal_load_N_per_m"]) / Fs,
+                            abs(float(m["velocity_m_per_s"]))) * R
+        widths = abs(float(m["velocity_m_per_s"])) * (t1 - t0) / (2 * a_end) if a_end > 0 else math.inf
+        if widths < STEADY_WIDTHS_MIN:
+            out.append(f"the last constant stretch rolls {widths:.2g} contact widths (t = "
+                       f"{_fmt(t0)} to {_fmt(t1)} s at {_fmt(abs(float(m['velocity_m_per_s'])))} m/s, "
+                       f"2a = {_fmt(2 * a_end)} m): too short to reach steady state (a start-up "
+                       f"needs a few, < {STEADY_WIDTHS_MIN:g} warned); the closing comparison "
+                       "with steady will show the difference: lengthen the last stretch")
 
     cells_per_step = scenario.peak_speed * disc.dt_s / dx
     if cells_per_step > 1.0 * (1 + 1e-9):
