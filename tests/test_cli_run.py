@@ -257,3 +257,29 @@ def test_a_slow_roll_warns_of_its_long_step_and_its_short_stretch(tmp_path, caps
     assert main(["run", scn, "--dry-run"]) == 0          # the bundled start-up: neither
     err = capsys.readouterr().err
     assert "segment of the motion table" not in err and "constant stretch rolls" not in err
+
+
+@pytest.mark.parametrize("command", [["plot", "run.h5"], ["figures"], ["study", "convergence", "s.toml"]])
+def test_output_folders_are_checked_first_naming_out(tmp_path, capsys, monkeypatch, command):
+    """plot, figures and study --out DIR: a file in the way, or a folder that takes no
+    file, is one line naming --out, exit 2, before any work and creating nothing (they
+    printed "[Errno 2] No such file or directory" without the option: a new user)."""
+    import errno
+    import tempfile
+
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    assert main([*command, "--out", str(blocker / "plots")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"viscoroll {command[0]}: error: --out {blocker / 'plots'}: cannot create the "
+                   f"folder: Not a directory ({blocker} is a file)"], err
+
+    def no_file(*a, **k):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(tempfile, "mkstemp", no_file)
+    assert main([*command, "--out", str(tmp_path / "new" / "plots")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"viscoroll {command[0]}: error: --out {tmp_path / 'new' / 'plots'}: cannot "
+                   f"create files in {tmp_path}: Read-only file system"], err
+    assert not (tmp_path / "new").exists()

@@ -298,6 +298,32 @@ def prepare_output_file(path, what: str = "run file", example: str = "run.h5") -
                          f"{exc.strerror or exc}") from None
 
 
+def check_output_folder(path) -> None:
+    """Check, before any work and without creating anything, that the output folder
+    ``path`` (`plot`, `figures`, `study` --out) can be made and written: no file where a
+    folder of the path should be, and a file can be created in its nearest existing
+    folder (a real probe: as root os.access says yes everywhere, also in /proc). Raises
+    ValueError naming --out and why (exit 2): these commands said "[Errno 2] No such file
+    or directory" or "Not a directory" without the option (a new user's finding)."""
+    import tempfile
+    from pathlib import Path
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"--out {path}: exists and is not a folder")
+    up = p
+    while not up.exists():
+        up = up.parent
+    if not up.is_dir():
+        raise ValueError(f"--out {path}: cannot create the folder: Not a directory ({up} is a file)")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".viscoroll-probe-", dir=up)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as exc:
+        raise ValueError(f"--out {path}: cannot create files in {up}: {exc.strerror or exc}") from None
+
+
 def _os_error_line(exc: OSError) -> str:
     """One line for an OSError: the path and the reason (HDF5's flags text dropped)."""
     import re
@@ -350,6 +376,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser(command)
     args = parser.parse_args(argv)
     try:
+        out = getattr(args, "out", None)
+        if out and args.command in ("plot", "figures", "study"):   # --out DIR
+            check_output_folder(out)
+        elif out and args.command == "layer":                      # --out FILE.toml
+            prepare_output_file(out, "layer file", "layer.toml")
         return int(args.func(args) or 0)
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
