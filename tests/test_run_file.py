@@ -93,9 +93,15 @@ def test_second_writer_is_refused_and_a_finished_file_survives_another_run(tmp_p
     before = out.read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml", "same.h5"]
 
-    # a third run replacing it, killed as soon as it holds the lock (still compiling:
-    # no checkpoint yet): the finished file is untouched
-    third = _cli("run", str(scn), "--out", str(out), "--overwrite", "--quiet")
+    # a third run replacing it, killed as soon as it holds the lock, before its first
+    # checkpoint: the finished file is untouched. (Its whole run in one chunk: with the
+    # program in the cache a 100-step chunk reached its checkpoint within the 0.2 s on a
+    # fast machine, and the overwrite then replaced the file, as it should)
+    scn3 = tmp_path / "one-chunk" / "s.toml"
+    scn3.parent.mkdir()
+    assert "chunk_steps = 100\n" in TEXT
+    scn3.write_text(TEXT.replace("chunk_steps = 100\n", "chunk_steps = 1000000\n"))
+    third = _cli("run", str(scn3), "--out", str(out), "--overwrite", "--quiet")
     try:
         _wait_for(lock, third)
         time.sleep(0.2)
