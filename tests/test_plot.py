@@ -403,3 +403,30 @@ def test_time_axes_start_at_the_start_of_the_run(run_file, tmp_path, monkeypatch
         for line in figs["energy.png"].axes[0].get_lines():
             x, y = line.get_data()
             assert x[0] == 0.0 and y[0] == 0.0
+
+
+def test_sweep_plot_axes_log_scale_and_labels():
+    """Sweep plots: a positive axis over 30x or more is a log axis (a viscosity map over
+    1e6..1e8 Pa s was linear); a log axis of a few decades is labelled at 1, 2, 3, 5 x
+    10^k as plain numbers, the minor ticks unlabelled (they overlapped on a one-decade
+    speed axis: a new user)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from transient.plot_sweep import _log_axis, _log_labels
+
+    assert _log_axis("layer.normal_viscosity_Pa_s", [1e6, 1e7, 1e8])
+    assert not _log_axis("layer.thickness_m", [5e-5, 1e-4])
+    assert _log_axis("speed_m_per_s", [-0.3, -0.03]) and not _log_axis("speed_m_per_s", [-1.0, 1.0])
+    fig, ax = plt.subplots()
+    ax.plot([0.05, 0.1, 0.2], [1.0, 2.0, 3.0])
+    ax.set_xscale("log")
+    _log_labels(ax)
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
+    assert labels == ["0.05", "0.1", "0.2"], labels
+    assert not any(t.get_text() for t in ax.xaxis.get_minorticklabels())
+    plt.close(fig)

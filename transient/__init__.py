@@ -22,8 +22,8 @@ setting. `configure_jax` does, explicitly; the CLI calls it before JAX is import
 and `build_model`, `simulate` and `run_to_file` call it.
 """
 
-import os
-from importlib import import_module
+import os as _os
+from importlib import import_module as _import_module
 
 _LAZY = {
     "Numerics": "scenario", "Output": "scenario", "Scenario": "scenario",
@@ -60,7 +60,7 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
       The keys do not depend on the folder's path (XLA's own caches are off), so a
       copied or moved cache still hits.
     """
-    os.environ.setdefault("EQX_ON_ERROR", "nan")
+    _os.environ.setdefault("EQX_ON_ERROR", "nan")
     configure_xla()
     import jax
 
@@ -68,12 +68,12 @@ def configure_jax(*, compilation_cache: bool = True) -> None:
     if not compilation_cache or "jax_compilation_cache_dir" in _CONFIGURED:
         return
     _CONFIGURED.add("jax_compilation_cache_dir")
-    folder = os.environ.get("VISCOROLL_JAX_CACHE",
-                            os.path.join(os.path.expanduser("~"), ".cache", "viscoroll", "jax"))
+    folder = _os.environ.get("VISCOROLL_JAX_CACHE",
+                            _os.path.join(_os.path.expanduser("~"), ".cache", "viscoroll", "jax"))
     if folder.lower() in ("", "0", "off", "none"):
         return
     try:
-        os.makedirs(folder, exist_ok=True)
+        _os.makedirs(folder, exist_ok=True)
     except OSError:
         return
     jax.config.update("jax_compilation_cache_dir", folder)
@@ -143,20 +143,20 @@ def configure_xla(enable: bool | None = None) -> bool:
     sweep differing otherwise)."""
     import sys
 
-    flags = os.environ.get("XLA_FLAGS", "")
+    flags = _os.environ.get("XLA_FLAGS", "")
     named = _with_xla_options(flags) == " ".join(flags.split())
     bridge = sys.modules.get("jax._src.xla_bridge")
     if bridge is not None and getattr(bridge, "backends_are_initialized", lambda: True)():
         if not named:
-            os.environ["VISCOROLL_XLA_FLAGS"] = "off"
+            _os.environ["VISCOROLL_XLA_FLAGS"] = "off"
         return named
     if enable is None:
-        enable = os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() not in _OFF
+        enable = _os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() not in _OFF
     if not enable:
-        os.environ["VISCOROLL_XLA_FLAGS"] = "off"
+        _os.environ["VISCOROLL_XLA_FLAGS"] = "off"
         return named
-    if os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() in _OFF:
-        del os.environ["VISCOROLL_XLA_FLAGS"]   # the sending process had them on
+    if _os.environ.get("VISCOROLL_XLA_FLAGS", "").lower() in _OFF:
+        del _os.environ["VISCOROLL_XLA_FLAGS"]   # the sending process had them on
     if named:
         return True
     try:
@@ -167,7 +167,7 @@ def configure_xla(enable: bool | None = None) -> bool:
         return False
     if release not in _XLA_TESTED:
         return False
-    os.environ["XLA_FLAGS"] = _with_xla_options(flags)
+    _os.environ["XLA_FLAGS"] = _with_xla_options(flags)
     return True
 
 
@@ -183,7 +183,7 @@ def _package_version() -> str:
 
 def __getattr__(name):
     if name in _LAZY:
-        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+        value = getattr(_import_module(f".{_LAZY[name]}", __name__), name)
     elif name == "__version__":
         value = _package_version()
     else:

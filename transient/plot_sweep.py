@@ -85,8 +85,44 @@ def _edges(x, log: bool) -> np.ndarray:
     return np.exp(e) if log else e
 
 
+def _log_axis(key: str, x) -> bool:
+    """Whether an axis is drawn on a log scale: a speed of one sign (|V| drawn), or any
+    positive axis spanning 30 times or more (a viscosity axis over 1e6..1e8 Pa s was
+    linear, its lowest values squeezed into one column: seen on a map)."""
+    x = np.asarray(x, float)
+    if key == "speed_m_per_s":
+        return bool(np.all(x > 0) or np.all(x < 0))
+    return bool(x.size > 1 and np.all(x > 0) and x.max() >= 30 * x.min())
+
+
+def _log_labels(ax) -> None:
+    """Tick labels of the figure's log axes spanning a few decades at 1, 2, 3 and 5 times
+    a power of ten, as plain numbers, the minor ticks unlabelled (matplotlib labelled
+    every minor tick of a one-decade speed axis, overlapping: "3x10^-2 4x10^-2", a new
+    user). Wider axes keep matplotlib's decades."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+
+    for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+        if scale != "log":
+            continue
+        lo, hi = sorted(axis.get_view_interval())
+        if not (lo > 0 and np.log10(hi / lo) < 2.5):
+            continue
+        ticks = [m * 10.0 ** k for k in range(int(np.floor(np.log10(lo))), int(np.ceil(np.log10(hi))) + 1)
+                 for m in (1, 2, 3, 5) if lo <= m * 10.0 ** k <= hi]
+        if len(ticks) < 2:
+            continue
+        axis.set_major_locator(FixedLocator(ticks))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+        axis.set_minor_formatter(NullFormatter())
+
+
 def _save(plt, fig, path: Path) -> Path:
     """Lay out, write (PNG, 110 dpi) and close one figure; returns its path."""
+    for ax in fig.axes:
+        if not hasattr(ax, "get_xscale") or ax.get_label() == "<colorbar>":
+            continue
+        _log_labels(ax)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -127,7 +163,7 @@ def plot_sweep_file(path, out) -> list[Path]:
         return written
     if len(keys) == 1:
         key, x = res.axes[0]
-        logx = key == "speed_m_per_s" and (np.all(x > 0) or np.all(x < 0))
+        logx = _log_axis(key, x)
         names = [n for n in _CURVES if n in var and n != key and _informative(var[n])]
         for name in names:
             fig, ax = plt.subplots(figsize=(6.5, 4.2))
@@ -165,8 +201,8 @@ def plot_sweep_file(path, out) -> list[Path]:
         return written
     (k1, x1), (k2, x2) = res.axes[0], res.axes[1]
     sel = (slice(None), slice(None)) + (0,) * (len(keys) - 2)
-    log1 = k1 == "speed_m_per_s" and np.all(x1 > 0)
-    log2 = k2 == "speed_m_per_s" and np.all(x2 > 0)
+    log1 = _log_axis(k1, x1) and np.all(x1 > 0)
+    log2 = _log_axis(k2, x2) and np.all(x2 > 0)
     for name in _MAPS:
         if name not in var or not _informative(var[name][sel]):
             continue
