@@ -395,16 +395,11 @@ def _run_scenario(args) -> int:
     n = DEFAULT_N if args.n is None else args.n
     W = 2.0 * w / (math.pi * pr.radius_m * pr.E_star)
     if pr.is_maxwell:
-        from .params import group_error
+        from .params import check_groups
 
         # the layer's scaled constants first, each named by the scenario key it comes
         # from (the groups' own check said "K = inf" of a K the user never entered)
-        bad = [group_error(pr, k, v) for k, v in pr.rates().items()
-               if not (math.isfinite(v) and v >= 0)]
-        if bad:
-            exc = ValueError(bad[0])
-            exc.problems = bad
-            raise exc
+        check_groups(pr, pr.rates())
         g = pr.groups(velocity_m_per_s=V, normal_load_N_per_m=w)
         sol = solve_normal(g.K, g.C, W=W, elastic=args.elastic, n=n)
         results = normal_results(sol)

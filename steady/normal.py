@@ -310,9 +310,7 @@ def _solve_fixed_D(ops: _Operators, K: float, C: float, D: float, elastic: bool,
     With ``with_derivative``, also dlnW/dlnD from one more solve with the same matrix:
     A(D) y = r(D) gives A y' = r' - A' y, with A' = (C/D^2) on the F diagonal and -1
     in the L column, r' = (xi, 0). One LU factorisation serves both solves (LAPACK
-    getrf/getrs through scipy.linalg: numpy's solve factorises each time, and holds
-    the GIL, so that a batch's references could not share the cores;
-    `transient.batch`). base: `_base_matrix(ops, K, elastic)`, if built (Newton's
+    getrf/getrs through scipy.linalg: numpy's solve factorised each time). base: `_base_matrix(ops, K, elastic)`, if built (Newton's
     iterations share it: building it is a fifth of a solve's time).
     """
     from scipy.linalg import lu_solve   # 0.1 s of imports: on first use

@@ -36,11 +36,12 @@ __all__ = [
     "check_number",
     "effective_modulus",
     "SolveError",
-    "group_error",
+    "check_groups",
     "A_OVER_R_MAX",
     "H_OVER_A_MAX",
     "STRAIN_MAX",
 ]
+
 
 class SolveError(RuntimeError):
     """A steady solver found no solution for inputs that are individually valid: the
@@ -56,18 +57,28 @@ _GROUP_KEYS = {"K": ("normal_viscosity_Pa_s", "Pa s"), "k_n": ("normal_viscosity
                "k_tau": ("shear_viscosity_Pa_s", "Pa s"), "C1": ("shear_modulus_Pa", "Pa")}
 
 
-def group_error(problem, name: str, value: float) -> str:
-    """One line for a scaled layer group that is not a finite float (individually valid
-    but extreme inputs: a viscosity of 5e-324 Pa s makes K = inf), naming the scenario
-    key it comes from where there is one (a new user was told "K = inf" of a K never
-    entered)."""
-    key, unit = _GROUP_KEYS.get(name, (None, ""))
+def check_groups(problem, groups: dict) -> None:
+    """Raise ValueError (its ``problems``: one line each) for the scaled layer groups
+    (name -> value, e.g. `Problem.rates`) that are not finite floats >= 0 (individually
+    valid but extreme inputs: a viscosity of 5e-324 Pa s makes K = inf), each naming the
+    scenario key it comes from where there is one (a new user was told "K = inf" of a K
+    never entered)."""
     lay = getattr(problem, "layer", None)
-    v = getattr(lay, key, None) if key else None
-    where = (f"layer.{key} = {v:g} {unit}" if isinstance(v, (int, float)) else "layer")
-    return (f"{where}: gives the scaled group {name} = {value:.3g} (docs/model.md section 3: "
-            "K = h pi E*/(2 V eta_n), C = h pi E*/(2 R lambda_n)), which must be a finite "
-            "float >= 0; the layer's moduli or viscosities are out of a physical range")
+    problems = []
+    for name, value in groups.items():
+        if math.isfinite(value) and value >= 0:
+            continue
+        key, unit = _GROUP_KEYS.get(name, (None, ""))
+        v = getattr(lay, key, None) if key else None
+        where = f"layer.{key} = {v:g} {unit}" if isinstance(v, (int, float)) else "layer"
+        problems.append(f"{where}: gives the scaled group {name} = {value:.3g} (docs/model.md "
+                        "section 3: K = h pi E*/(2 V eta_n), C = h pi E*/(2 R lambda_n)), which "
+                        "must be a finite float >= 0; the layer's moduli or viscosities are out "
+                        "of a physical range")
+    if problems:
+        exc = ValueError(problems[0])
+        exc.problems = problems
+        raise exc
 
 
 # Where the model's assumptions end (docs/model.md section 1; warned, not refused, by

@@ -287,15 +287,20 @@ def prepare_output_file(path, what: str = "run file", example: str = "run.h5") -
     # and a file made there for real: as root os.access says yes everywhere, also where no
     # file can be made (/proc, a read-only mount), and the run then failed later with a
     # misleading "0 B free" or HDF5's raw message (a new user's finding)
-    import tempfile
-
     try:
-        fd, probe = tempfile.mkstemp(prefix=".viscoroll-probe-", dir=p.parent)
-        os.close(fd)
-        os.remove(probe)
+        _probe_file(p.parent)
     except OSError as exc:
         raise ValueError(f"--out {path}: cannot create a file in the folder {p.parent}: "
                          f"{exc.strerror or exc}") from None
+
+
+def _probe_file(folder) -> None:
+    """Create and remove a file in `folder`; OSError where none can be made."""
+    import tempfile
+
+    fd, probe = tempfile.mkstemp(prefix=".viscoroll-probe-", dir=folder)
+    os.close(fd)
+    os.remove(probe)
 
 
 def check_output_folder(path) -> None:
@@ -305,7 +310,6 @@ def check_output_folder(path) -> None:
     folder (a real probe: as root os.access says yes everywhere, also in /proc). Raises
     ValueError naming --out and why (exit 2): these commands said "[Errno 2] No such file
     or directory" or "Not a directory" without the option (a new user's finding)."""
-    import tempfile
     from pathlib import Path
 
     p = Path(path)
@@ -317,9 +321,7 @@ def check_output_folder(path) -> None:
     if not up.is_dir():
         raise ValueError(f"--out {path}: cannot create the folder: Not a directory ({up} is a file)")
     try:
-        fd, probe = tempfile.mkstemp(prefix=".viscoroll-probe-", dir=up)
-        os.close(fd)
-        os.remove(probe)
+        _probe_file(up)
     except OSError as exc:
         raise ValueError(f"--out {path}: cannot create files in {up}: {exc.strerror or exc}") from None
 

@@ -525,10 +525,11 @@ class RunWriter:
         and `checkpoint_new`, take the checkpoints in turn, rewritten in place: the one
         not holding the latest valid checkpoint is marked invalid (flushed), its arrays
         overwritten, and marked valid after a flush; `resume` takes whichever valid one
-        has the larger step. After the first two checkpoints no link of the file
-        changes: a kill inside a link update (the old delete-and-rename) could leave
-        the root group's link index unreadable, and every dataset with it ("Link
-        iteration failed (incorrect metadata checksum)", seen once in CI).
+        has the larger step. The first checkpoint makes both groups, so that once one is
+        valid no link of the file changes: a kill inside a link update (the old
+        delete-and-rename) could leave the root group's link index unreadable, and every
+        dataset with it ("Link iteration failed (incorrect metadata checksum)", seen once
+        in CI).
         """
         arrays = {}
         for n, v in state.items():

@@ -703,15 +703,19 @@ def _step_cost(n_win: int, n_grid: int) -> float:
     return _STEP_S[0] + _STEP_S[1] * n_win ** 2 + _STEP_S[2] * n_grid
 
 
-def _run_cost(scenario: Scenario, disc: Grid, steps: float) -> float:
-    """The cost model's seconds for `steps` of a run's steps with their share of chunks
-    and field snapshots (`estimate_run`'s terms, before calibration)."""
+def _run_cost(scenario: Scenario, disc: Grid, steps: float, chunks: float | None = None,
+              snapshots: float | None = None) -> float:
+    """The cost model's seconds for `steps` steps, `chunks` chunks and `snapshots` field
+    snapshots (by default the steps' share of the run's chunks and snapshots), before
+    calibration: `estimate_run`'s and `_record_timing`'s one formula."""
     from .output import FIELDS
 
     chunk, _, field_every = cadence(scenario.output, disc.dt_s, disc.n_steps, disc.n_grid)
     row_bytes = sum(np.dtype(v[1]).itemsize for v in FIELDS.values()) * disc.n_grid
-    return steps * (_step_cost(disc.n_win, disc.n_grid) + _CHUNK_S / chunk
-                    + (_SNAP_S + row_bytes / _WRITE_BPS) / field_every)
+    chunks = steps / chunk if chunks is None else chunks
+    snapshots = steps / field_every if snapshots is None else snapshots
+    return (steps * _step_cost(disc.n_win, disc.n_grid) + chunks * _CHUNK_S
+            + snapshots * (_SNAP_S + row_bytes / _WRITE_BPS))
 
 
 def _calibration_file():
@@ -841,8 +845,7 @@ def estimate_run(scenario: Scenario, disc: Grid, model: Model | None = None) -> 
     file_max = 1e5 + series_bytes + n_snap * row_bytes
     factor, compile_s = _calibration()
     wall = (_START_S + (_LOAD_S if cached else compile_s) + _CHECK_S
-            + factor * (n * _step_cost(disc.n_win, disc.n_grid) + n_chunks * _CHUNK_S
-                        + n_snap * (_SNAP_S + row_bytes / _WRITE_BPS)))
+            + factor * _run_cost(scenario, disc, n, n_chunks, n_snap))
     per_chunk = chunk * (_SERIES_BYTES + 8 * len(SERIES)) * 3 \
         + (chunk // snap_every) * 4 * 8 * disc.n_grid * 2
     memory = (_BASE_RSS + 4 * 8 * disc.n_win ** 2 + 12 * 8 * disc.n_grid + per_chunk

@@ -395,6 +395,8 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
         # scenario keys: validate each axis value once (not the product), every value
         # (a new user's file with two bad keys was told of the first only), each problem
         # under the value's index, and the numbers of an axis that also holds non-numbers
+        from .validity import check_scaled
+
         for key, numeric in scenario_checks:
             name = f"axes.{key}"
             for v, i in numeric.items():
@@ -404,8 +406,6 @@ def parse_sweep(text: str, *, base_dir: str | os.PathLike = ".", source: str = "
                     # and the scaled groups the simulator and the steady solvers compute
                     # with (a viscosity of 5e-324 Pa s parses, and made K = inf: every such
                     # point failed at run time, exit 0; a new user's finding)
-                    from .validity import check_scaled
-
                     check_scaled(scn_v)
                 except ScenarioError as exc:
                     problems += [f"{name}[{i}]{line[len(name):]}" if line.startswith(name + " ")
@@ -635,12 +635,11 @@ def _tasks(spec: SweepSpec, pending: list[int], n_parallel: int) -> list[dict]:
         size = max(1, min(50, math.ceil(len(pending) / (4 * max(1, n_parallel)))))
     base = dict(mode=spec.mode, scenario=spec.scenario, widths=spec.widths,
                 ramp_widths=spec.ramp_widths)
-    if spec.mode == "transient":  # the workers compile with this process's XLA options
+    if spec.mode == "transient":
         from . import configure_xla
 
-        base["xla"] = configure_xla()
-    if spec.mode == "transient":  # a short last batch runs the others' program (padded lanes)
-        base["batch_size"] = min(size, len(pending))
+        base["xla"] = configure_xla()   # the workers compile with this process's XLA options
+        base["batch_size"] = min(size, len(pending))   # a short last batch: padded lanes
     return [dict(base, points=[(i, spec.point(i)) for i in pending[j:j + size]])
             for j in range(0, len(pending), size)]
 
@@ -653,7 +652,6 @@ def _in_process(tasks):
 def _process_pool(tasks, processes: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
-
     from concurrent.futures.process import BrokenProcessPool
 
     # spawn: no fork of a process that may hold JAX's threads

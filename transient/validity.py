@@ -37,7 +37,7 @@ from steady import reference as ref
 # the model's own limits, kept where the model is (line contact a/R, thin layer h/a,
 # small strain v3/h)
 from steady.params import A_OVER_R_MAX as HERTZ_A_OVER_R_MAX
-from steady.params import H_OVER_A_MAX, STRAIN_MAX, group_error
+from steady.params import H_OVER_A_MAX, STRAIN_MAX, check_groups
 
 __all__ = [
     "validity_warnings",
@@ -118,12 +118,7 @@ def check_scaled(scenario) -> list[str]:
             "loads in a physical range)")
     from .core.layer import layer_rates  # a general law: its Maxwell-like stand-ins
 
-    bad = [group_error(pr, k, v) for k, v in layer_rates(pr).items()
-           if not (math.isfinite(v) and v >= 0)]
-    if bad:  # each named by the scenario key it comes from (a new user was told "k_n = inf")
-        exc = ValueError(bad[0])
-        exc.problems = bad
-        raise exc
+    check_groups(pr, layer_rates(pr))   # each named by its scenario key (was "k_n = inf")
     a_R = ref.hertz_half_width(W)
     out = []
     if a_R > HERTZ_A_OVER_R_MAX:
