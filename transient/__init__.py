@@ -100,9 +100,20 @@ _CONFIGURED: set = set()
 #:   into a windowed partial sum and a second reduction (two kernels, one of them
 #:   unfused; about 120 a step). Sums are then sequential: in float64 over at most a
 #:   few thousand cells, a relative round-off of ~1e-13, far inside the solvers'
-#:   tolerance.
+#:   tolerance;
+#: - vectors of 512 bits preferred (LLVM's vectoriser; on a CPU with narrower registers,
+#:   two or four of them a loop): the batch's kernels (a sweep's points in lockstep,
+#:   `transient.core.batched`) are elementwise over (points, cells); measured
+#:   (benchmarks/README.md, 2026-12-24, AMD EPYC with AVX-512), a 16-point chunk at 32 /
+#:   128 cells a window 6.6 -> 5.5 ms / 19.3 -> 17.3 ms, and 8.2 -> 6.3 ms with XLA held
+#:   to AVX2 (``--xla_cpu_max_isa=AVX2``); a single run's step 0.152 -> 0.148 ms;
+#: - XLA's older loop emitters instead of its MLIR fusion emitters: the same kernels'
+#:   speed, and XLA's compilation of a run's program 1.9 -> 1.1 s (what a cold run
+#:   waits for).
 XLA_CPU_FLAGS = ("--xla_cpu_enable_concurrency_optimized_scheduler=false",
-                 "--xla_disable_hlo_passes=tree_reduction_rewriter")
+                 "--xla_disable_hlo_passes=tree_reduction_rewriter",
+                 "--xla_cpu_prefer_vector_width=512",
+                 "--xla_cpu_use_fusion_emitters=false")
 # options whose value is a comma-separated list: ours is merged into the user's list
 _XLA_LISTS = ("--xla_disable_hlo_passes",)
 # jaxlib releases the flags are tested with: XLA aborts the process on a flag it does not

@@ -33,6 +33,10 @@ from .stepper import Failure, State, step
 
 __all__ = ["BatchStep", "run_batch_chunk"]
 
+# the vmap's axis name: the solvers reduce their one-product branch over it
+# (`transient.core.contact._product`)
+LANES = "lanes"
+
 
 def _step_batch(models: Model, G, t0, t1, y: State) -> State:
     """vmap of `step` over the batch (models, y: leaves (B, ...); t0, t1: (B,) [s]);
@@ -40,9 +44,9 @@ def _step_batch(models: Model, G, t0, t1, y: State) -> State:
     def one(m, a, b, yi):
         if G is not None:
             m = dataclasses.replace(m, G=G)
-        return step(m, a, b, yi)
+        return step(m, a, b, yi, lanes=LANES)
 
-    return jax.vmap(one)(models, t0, t1, y)
+    return jax.vmap(one, axis_name=LANES)(models, t0, t1, y)
 
 
 class BatchStep(diffrax.AbstractSolver):

@@ -69,6 +69,25 @@ class TangentialResult(NamedTuple):
     Aq: jax.Array = None
 
 
+def _product(plain, cheap, fresh, lanes):
+    """The operator's product with the new iterate: ``cheap()`` (by linearity from the
+    products in hand) where the step was plain, else ``fresh()`` (one product more).
+
+    lanes: None for a single solve (a `lax.cond`: the product only where needed). Under
+    `jax.vmap(..., axis_name=lanes)` (a batch of solves, `transient.core.batched`) a
+    per-lane cond would become a select that computes both branches with every operand
+    broadcast to the batch, the shared kernel matrix G included ((B, n, n) each
+    iteration, a batched matrix-vector product instead of one matrix product: measured,
+    a third of the batch's step at 128 cells). There the predicate is reduced over the
+    lanes (`lax.psum`): the fresh products, one (B, n) x (n, n) product, only in the
+    iterations where some lane needs one; each lane takes its own branch's value, the
+    floats of the single solve."""
+    if lanes is None:
+        return jax.lax.cond(plain, cheap, fresh)
+    need = jax.lax.psum(jnp.where(plain, 0, 1), lanes) > 0
+    return jax.lax.cond(need, lambda: jnp.where(plain, cheap(), fresh()), cheap)
+
+
 def _masked_mean(x, mask):
     m = jnp.sum(mask, dtype=x.dtype)
     return jnp.where(m > 0, jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(m, 1), 0.0)
@@ -85,11 +104,12 @@ def _roundoff(Ax, b, mask):
     return _ROUNDOFF_EPS * jnp.finfo(Ax.dtype).eps * size
 
 
-def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
+def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500, lanes=None):
     """Polonsky-Keer CG for the normal problem above.
 
     matvec: P (n,) -> A P (n,); diag: A's (constant) diagonal; h (n,); W: load (scaled, = dx sum P); dx: cell width;
-    P0 (n,): warm start (any; made feasible here). Returns `NormalResult`.
+    P0 (n,): warm start (any; made feasible here); lanes: the `jax.vmap` axis name when
+    called in a batch of solves (`_product`), else None. Returns `NormalResult`.
     W <= 0 returns P = 0.
     """
     n = h.shape[0]
@@ -142,7 +162,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
         # A Pn = scale (A P - alpha A t); else one product more. The converging steps
         # are plain: one product per iteration instead of two
         plain = ~(collapsed | any_ol | jnp.any(Pc < 0.0))
-        APn = jax.lax.cond(plain, lambda: scale * (AP - alpha * At), lambda: matvec(Pn))
+        APn = _product(plain, lambda: scale * (AP - alpha * At), lambda: matvec(Pn), lanes)
         err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
         err = jnp.where(broke, jnp.inf, err)
         # the conjugation restarts after any step that was not plain (a clip, an
@@ -169,14 +189,14 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500):
 
 
 def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0.0,
-                         tol=1e-10, max_iter=500):
+                         tol=1e-10, max_iter=500, lanes=None):
     """Projected CG for the Coulomb box problem above.
 
     matvec: q -> A q; diag: A's (constant) diagonal; r (n,): the explicit part of the slip increment; bound (n,) >= 0:
     mu P (the traction bound; 0 outside contact); dx: cell width; q0 (n,): warm start.
     Exactly one of c (creepage control: the rigid slip over the step) or T (force
-    control: dx sum q = T, c becomes the multiplier; c0 its warm start).
-    Returns `TangentialResult`; slip increment S = c + r - A q.
+    control: dx sum q = T, c becomes the multiplier; c0 its warm start). lanes: as
+    `solve_normal_lcp`. Returns `TangentialResult`; slip increment S = c + r - A q.
     """
     if (c is None) == (T is None):
         raise ValueError("solve_tangential_box: give exactly one of c (creepage) or T (force)")
@@ -243,7 +263,7 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         # A qn: after a plain conjugate step (nothing clipped or released, the force's
         # shift at round-off) A q - alpha A t, from the products in hand (as
         # `solve_normal_lcp`: one product per iteration); else one product more
-        Aqn = jax.lax.cond(plain, lambda: Aq - alpha * At, lambda: matvec(qn))
+        Aqn = _product(plain, lambda: Aq - alpha * At, lambda: matvec(qn), lanes)
         err = dx * jnp.sum(jnp.abs(qn - q)) / scale
         err = jnp.where(broke, jnp.inf, err)
         # restart after a clip or a release, as in `solve_normal_lcp`

@@ -391,26 +391,29 @@ def _win_rows(model: Model, w: Window, a):
     return jax.lax.dynamic_slice(a, (jnp.zeros_like(w.i0c), w.i0c), (a.shape[0], model.n_win))
 
 
-def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm):
+def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm, lanes=None):
     """Sub-step 2: the normal contact at t1 with the layer's step compliance c_n and
     history offset z_n (`transient.core.layer`): gap = f + G P + c_n P + z_n - gamma
-    (- beta B q_est in the coupled mode). Returns (NormalResult, A_n, h)."""
+    (- beta B q_est in the coupled mode). lanes: as `step`. Returns (NormalResult, A_n, h)."""
     cn = model.normal.compliance(dt)
     zoff = model.normal.offset(dt, _win_rows(model, w, y.Sn), w.en0)
     h = 0.5 * (w.xw - w.xc1) ** 2 + zoff
     An = lambda p: model.G @ p + cn * p
     cpl = model.beta if model.coupled else 0.0
     nres = solve_normal_lcp(An, model.G[0, 0] + cn, h - cpl * beta_operator(q_est, model.dx),
-                            w.W1, model.dx, P_warm, tol=model.tol, max_iter=model.max_iter)
+                            w.W1, model.dx, P_warm, tol=model.tol, max_iter=model.max_iter,
+                            lanes=lanes)
     return nres, An, h
 
 
-def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_warm, c_warm, P_warm):
+def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_warm, c_warm, P_warm,
+                     lanes=None):
     """Sub-step 3: the stick/slip problem with the pressure P1 known (AP1: the normal
     operator's product (G + c_n I) P1, `NormalResult.AP`). Slip increment
     S = c dt - A_t q^{n+1} + r with A_t = G + c_t I (c_t: the shear layer's step
     compliance) and r = G q^n + (u3^n - z_t) - beta B (P^{n+1} - P^n), u3^n/R = et^n
-    and z_t the shear history offset. Returns (TangentialResult, A_t, r, dB, bound)."""
+    and z_t the shear history offset. lanes: as `step`. Returns (TangentialResult, A_t,
+    r, dB, bound)."""
     dt = t1 - t0
     interp = lambda tab, t: _table(t, model.t_tab, tab)
     ct = model.shear.compliance(dt)
@@ -431,7 +434,7 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
         T1 = interp(model.Tc_tab, t1)
         tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm,
                                     T=jnp.clip(T1, -model.mu * w.W1, model.mu * w.W1),
-                                    c0=c_warm, tol=model.tol, max_iter=model.max_iter)
+                                    c0=c_warm, tol=model.tol, max_iter=model.max_iter, lanes=lanes)
         # full sliding (|T| >= mu W): q = mu P sgn T exactly, and c the least rigid
         # slip that keeps every contact cell sliding that way (S >= 0 for T > 0)
         full = (jnp.abs(T1) >= model.mu * w.W1) & (w.W1 > 0) & (model.mu > 0)
@@ -449,7 +452,7 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     else:
         c_given = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
         tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm, c=c_given,
-                                    tol=model.tol, max_iter=model.max_iter)
+                                    tol=model.tol, max_iter=model.max_iter, lanes=lanes)
     return tres, At, r, dB, bound
 
 
@@ -565,10 +568,12 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     )
 
 
-def step(model: Model, t0, t1, y: State) -> State:
+def step(model: Model, t0, t1, y: State, lanes=None) -> State:
     """Advance the state from t0 to t1 [s] (module docstring): place the window,
     solve the normal and tangential problems (swept to a fixed point in the coupled
-    mode), advance the layer, book the energy, record the diagnostics."""
+    mode), advance the layer, book the energy, record the diagnostics. lanes: None for
+    a single run; the `jax.vmap` axis name when the step runs vmapped over a batch
+    (`transient.core.batched`: the solvers' products, `transient.core.contact`)."""
     dt = t1 - t0
     w = place_window(model, t0, t1, y)
     shift = lambda a: _shift(a, (w.xc1 - y.xc) / model.dx)
@@ -578,9 +583,9 @@ def step(model: Model, t0, t1, y: State) -> State:
 
     def solve_pair(q_est, P_warm, q_warm, c_warm):
         """Normal problem with the shear estimate q_est, then the stick/slip problem."""
-        nres, An, h = normal_solve(model, w, dt, y, q_est, P_warm)
+        nres, An, h = normal_solve(model, w, dt, y, q_est, P_warm, lanes)
         tres, At, r, dB, bound = tangential_solve(model, w, t0, t1, y, nres.P, nres.AP, Gq0, q_warm,
-                                                  c_warm, P_warm)
+                                                  c_warm, P_warm, lanes)
         return nres, tres, r, dB, bound, h
 
     out = solve_pair(shift(w.q0), shift(w.P0), shift(w.q0), c_prev * dt)
