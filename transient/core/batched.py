@@ -1,7 +1,8 @@
 """Many operating points advanced in lockstep: one diffrax solve whose state holds B points.
 
 The same step as a single run (`transient.core.stepper.step`, the physics of
-docs/model.md section 4, fixed frame, scaled units), `jax.vmap`-ed over the points *inside*
+docs/model.md section 4, fixed frame, scaled units; its energy terms not booked: a batch
+reports none, `step`'s ``energy``), `jax.vmap`-ed over the points *inside*
 the diffrax solver, so that diffrax's own control flow (the step loop, the saving) is
 traced and compiled once, unbatched, instead of being vmapped per point (that made every
 branch a select and the compilation twice that of a single run, measured:
@@ -44,7 +45,7 @@ def _step_batch(models: Model, G, t0, t1, y: State) -> State:
     def one(m, a, b, yi):
         if G is not None:
             m = dataclasses.replace(m, G=G)
-        return step(m, a, b, yi, lanes=LANES)
+        return step(m, a, b, yi, lanes=LANES, energy=False)
 
     return jax.vmap(one, axis_name=LANES)(models, t0, t1, y)
 

@@ -16,7 +16,7 @@ paper's Maxwell layer with the theta rules (numerics.dashpot_rule "trapezoidal",
 the grid is advanced each step, with p = 0 outside the window (the layer relaxes there).
 
 The step's sub-steps: `place_window`, `normal_solve`, `tangential_solve`,
-`advance_layer`, `energy_increments`, `diagnostics`.
+`advance_layer`, `approach`, `energy_increments`, `diagnostics`.
 
 Normal problem at t_{n+1} (docs/model.md section 4), on the active window:
 
@@ -65,7 +65,7 @@ from .model import Model
 
 __all__ = ["State", "initial_state", "step", "Diagnostics", "Failure",
            "stick_mask", "Window", "LayerUpdate", "place_window", "normal_solve", "tangential_solve",
-           "advance_layer", "energy_increments", "diagnostics"]
+           "advance_layer", "approach", "energy_increments", "diagnostics"]
 
 ENERGY_NAMES = ("external", "dashpot_normal", "dashpot_shear", "friction", "discretisation")
 
@@ -391,6 +391,14 @@ def _win_rows(model: Model, w: Window, a):
     return jax.lax.dynamic_slice(a, (jnp.zeros_like(w.i0c), w.i0c), (a.shape[0], model.n_win))
 
 
+def _G(model: Model, p, lanes=None):
+    """G p (n_win,): the log kernel's product (G symmetric: `kernels.log_kernel_matrix`).
+    Vmapped (lanes: `step`) as p G, so that the batch's product is (B, n) x (n, n) as
+    laid out; G p under vmap is G P^T, transposed back (measured: 6 % of a batch's
+    step in the transposes). The same sums; the order of the additions may differ."""
+    return model.G @ p if lanes is None else p @ model.G
+
+
 def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm, lanes=None):
     """Sub-step 2: the normal contact at t1 with the layer's step compliance c_n and
     history offset z_n (`transient.core.layer`): gap = f + G P + c_n P + z_n - gamma
@@ -398,7 +406,7 @@ def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm, lanes=Non
     cn = model.normal.compliance(dt)
     zoff = model.normal.offset(dt, _win_rows(model, w, y.Sn), w.en0)
     h = 0.5 * (w.xw - w.xc1) ** 2 + zoff
-    An = lambda p: model.G @ p + cn * p
+    An = lambda p: _G(model, p, lanes) + cn * p
     cpl = model.beta if model.coupled else 0.0
     nres = solve_normal_lcp(An, model.G[0, 0] + cn, h - cpl * beta_operator(q_est, model.dx),
                             w.W1, model.dx, P_warm, tol=model.tol, max_iter=model.max_iter,
@@ -418,7 +426,7 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     interp = lambda tab, t: _table(t, model.t_tab, tab)
     ct = model.shear.compliance(dt)
     zoff = model.shear.offset(dt, _win_rows(model, w, y.St), w.et0)
-    At = lambda v: model.G @ v + ct * v
+    At = lambda v: _G(model, v, lanes) + ct * v
     diag_t = model.G[0, 0] + ct
     dB = beta_operator(P1 - w.P0, model.dx)
     r = Gq0 + (w.et0 - zoff) - model.beta * dB
@@ -479,20 +487,26 @@ def advance_layer(model: Model, w: Window, dt, y: State, P1, q1) -> LayerUpdate:
     return LayerUpdate(en=en, et=et, Sn=Sn, St=St, Pf=Pf, qf=qf)
 
 
-def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, nres, P1, q1,
-                      GP1, Gq1, GP0, S, dB, c_dt):
+def approach(w: Window, nres, en1w):
+    """The approach gamma1 over R at t1: the normal solve's multiplier under load, else
+    the gap's least value, min (f + v3/R) over the window (en1w: the window's strains
+    v3/R after the step)."""
+    return jnp.where(w.W1 > 0, nres.gamma, jnp.min(0.5 * (w.xw - w.xc1) ** 2 + en1w))
+
+
+def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, P1, q1,
+                      GP1, Gq1, GP0, S, dB, c_dt, gamma1, en1w):
     """Sub-step 5: the step's energy terms (module docstring), given the products
-    G P1, G q1, G P0 (n_win,) that the step has already formed: (increments of
-    ENERGY_NAMES (5,), stored energy, gamma1)."""
+    G P1, G q1, G P0 (n_win,) that the step has already formed, the approach gamma1
+    (`approach`) and the window's strains en1w: (increments of ENERGY_NAMES (5,),
+    stored energy)."""
     dx = model.dx
     cpl = model.beta if model.coupled else 0.0
     P0, q0 = w.P0, w.q0
     Pb, qb = 0.5 * (P0 + P1), 0.5 * (q0 + q1)
-    en1w = jax.lax.dynamic_slice(lay.en, (w.i0c,), (model.n_win,))
     f1 = 0.5 * (w.xw - w.xc1) ** 2
     f0 = 0.5 * (w.xw - y.xc) ** 2
     gamma0 = jnp.where(jnp.isnan(y.gamma), jnp.min(f0 + w.en0), y.gamma)
-    gamma1 = jnp.where(w.W1 > 0, nres.gamma, jnp.min(f1 + en1w))
     # the layer, every cell: branch dissipation and stored energy (transient.core.layer)
     Dn = model.normal.dissipation(dt, y.Sn, y.en, lay.Sn, lay.en)
     Dt = model.shear.dissipation(dt, y.St, y.et, lay.St, lay.et)
@@ -521,7 +535,7 @@ def energy_increments(model: Model, w: Window, dt, y: State, lay: LayerUpdate, n
         stored = stored + cpl * dx * q1 @ beta_operator(P1, dx)
     layer_disc = dx * grid[3]
     disc = -0.5 * dx * win[4] - dx * win[5] + layer_disc
-    return jnp.stack([ext, d_n, d_t, d_f, disc]), stored, gamma1
+    return jnp.stack([ext, d_n, d_t, d_f, disc]), stored
 
 
 def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt, bound, gamma1, stored):
@@ -568,17 +582,21 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     )
 
 
-def step(model: Model, t0, t1, y: State, lanes=None) -> State:
+def step(model: Model, t0, t1, y: State, lanes=None, energy: bool = True) -> State:
     """Advance the state from t0 to t1 [s] (module docstring): place the window,
     solve the normal and tangential problems (swept to a fixed point in the coupled
-    mode), advance the layer, book the energy, record the diagnostics. lanes: None for
-    a single run; the `jax.vmap` axis name when the step runs vmapped over a batch
-    (`transient.core.batched`: the solvers' products, `transient.core.contact`)."""
+    mode), advance the layer, book the energy, record the diagnostics.
+
+    lanes: None for a single run; the `jax.vmap` axis name when the step runs vmapped
+    over a batch (`transient.core.batched`: the solvers' products, `_G`).
+    energy: False skips the energy terms (`State.energy` stays as it is and
+    `Diagnostics.stored` is 0): a batch reports neither, and they are a tenth of its step
+    (measured). Nothing else changes (the energy is never fed back)."""
     dt = t1 - t0
     w = place_window(model, t0, t1, y)
     shift = lambda a: _shift(a, (w.xc1 - y.xc) / model.dx)
-    Gq0 = model.G @ w.q0  # the explicit part of the slip, the same in every sweep
-    GP0 = model.G @ w.P0  # the energy terms' old gap
+    Gq0 = _G(model, w.q0, lanes)  # the explicit part of the slip, the same in every sweep
+    GP0 = _G(model, w.P0, lanes)  # the energy terms' old gap
     c_prev = y.diag.c
 
     def solve_pair(q_est, P_warm, q_warm, c_warm):
@@ -605,8 +623,13 @@ def step(model: Model, t0, t1, y: State, lanes=None) -> State:
     GP1 = nres.AP - model.normal.compliance(dt) * P1  # the solver's (G + c_n I) P1
 
     lay = advance_layer(model, w, dt, y, P1, q1)
-    dE, stored, gamma1 = energy_increments(model, w, dt, y, lay, nres, P1, q1, GP1, Gq1, GP0, S, dB, c_dt)
     en1w = jax.lax.dynamic_slice(lay.en, (w.i0c,), (model.n_win,))
+    gamma1 = approach(w, nres, en1w)
+    if energy:
+        dE, stored = energy_increments(model, w, dt, y, lay, P1, q1, GP1, Gq1, GP0, S, dB, c_dt,
+                                       gamma1, en1w)
+    else:  # not booked (a batch reports no energies): zero increments and stored energy
+        dE, stored = jnp.zeros(len(ENERGY_NAMES)), jnp.zeros(())
     diag = diagnostics(model, w, t1, dt, nres, tres, P1, q1, en1w, c_dt, bound, gamma1, stored)
     return State(zn=model.normal.viscous_displacement(lay.en, lay.Pf),
                  zt=model.shear.viscous_displacement(lay.et, lay.qf),
