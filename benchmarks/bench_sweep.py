@@ -1,7 +1,7 @@
 """Timing of sweeps (transient.sweep): prints tables; nothing is asserted.
 
     python benchmarks/bench_sweep.py [--points 32] [--widths 4] [--cells-per-contact 16]
-        [--batch-size 16] [--repeats 3] [--steady-points 1000] [--skip-transient]
+        [--batch-size 16] [--repeats 3] [--pool 2] [--steady-points 1000] [--skip-transient]
         [--skip-steady] [--cache]
 
 1. Transient: the same --points free-rolling points (speeds log-spaced over 0.03-0.3 m/s,
@@ -14,7 +14,11 @@
                  sweep` does in transient mode;
      one by one  `transient.runner.simulate` of each point's protocol scenario (what a
                  hand-written loop does: each point its own grid, one compilation per
-                 distinct grid shape; the count is printed).
+                 distinct grid shape; the count is printed);
+     pool        the batched tasks in a pool of --pool worker processes, each on its own
+                 core (a sweep's --processes N), all submitted at once: cold (the pool's
+                 start included) and warm (its workers started and compiled: the rate of a
+                 long sweep), wall seconds.
    Both include each point's setup (one by one: the steady reference solve and the
    model with its sizing solve; batched: the reference, which also sizes the grid;
    timed alone, printed as "setup") and run BLAS on one thread (as a sweep's task does). Cold: the first calls in the process (compilation included);
@@ -42,6 +46,9 @@ ap.add_argument("--cells-per-contact", type=int, default=16)
 ap.add_argument("--batch-size", type=int, default=16, help="points per vmapped batch (the sweep default)")
 ap.add_argument("--repeats", type=int, default=3, help="warm repetitions (medians)")
 ap.add_argument("--steady-points", type=int, default=1000)
+ap.add_argument("--pool", type=int, default=2,
+                help="also the batched tasks in a pool of this many pinned worker processes "
+                     "(--processes N of a sweep); 1: not")
 ap.add_argument("--skip-transient", action="store_true")
 ap.add_argument("--skip-steady", action="store_true")
 ap.add_argument("--cache", action="store_true")
@@ -109,6 +116,7 @@ def transient():
     nok = sum(1 for r in out if r[1] == 1)
     steps = [r[3]["n_steps"] for r in out if r[1] == 1] or [0]
     warm = [(_timed(batched), _timed(one_by_one)) for _ in range(args.repeats)]
+    pool = _pooled(tasks) if args.pool > 1 and len(tasks) > 1 else None
     ts = [_timed(setup) for _ in range(args.repeats)]
     tr = [_timed(setup_reference) for _ in range(args.repeats)]
     med = lambda xs: float(np.median(xs))
@@ -125,6 +133,13 @@ def transient():
     for label, (bw, bc), (ow, oc) in rows:
         print(f"{label:6s} {bw:8.2f}{bc:8.2f} {ow:8.2f}{oc:8.2f} {n / bw:14.2f} {n / ow:13.2f} "
               f"{ow / bw:11.2f} {oc / bc:10.2f}", flush=True)
+    if pool is not None:
+        (pc, pw, same) = pool
+        print(f"batched in a pool of {args.pool} worker processes, each on its own core (`--processes "
+              f"{args.pool}`: `transient.sweep._process_pool`), wall [s]: cold (the pool's start, "
+              f"imports and compilations included) {pc:.2f}, warm (started, compiled: the rate of a "
+              f"long sweep) {pw:.3f} = {n / pw:.1f} points/s; ratio to one by one (this process), "
+              f"warm: {rows[1][2][0] / pw:.2f}; pool == in-process bitwise: {same}")
     sc = med([t[1] for t in ts])
     sr = med([t[1] for t in tr])
     print(f"where the time goes (CPU s): per-point setup: one by one (steady reference + model with "
@@ -133,6 +148,39 @@ def transient():
           f"{rows[1][1][1] - sr:.2f}, one by one {rows[1][2][1] - sc:.2f}; cold - warm "
           f"(compilation): batched {cold[0][1] - rows[1][1][1]:.1f}, one by one "
           f"{cold[1][1] - rows[1][2][1]:.1f}")
+
+
+def _pooled(tasks):
+    """(cold wall [s], warm wall [s] (median of --repeats), bitwise equal to in-process) of
+    the tasks in a pool of --pool pinned worker processes, all submitted at once."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from transient.sweep import _pin_worker, _run_task
+
+    ctx = mp.get_context("spawn")
+    here = [r for task in tasks for r in _run_task(task)]
+
+    def run(ex):
+        futs = [ex.submit(_run_task, task) for task in tasks]
+        return [r for f in futs for r in f.result()]
+
+    t = time.perf_counter()
+    with ProcessPoolExecutor(args.pool, mp_context=ctx, initializer=_pin_worker,
+                             initargs=(ctx.Value("i", 0), sorted(os.sched_getaffinity(0)))) as ex:
+        got = run(ex)
+        cold = time.perf_counter() - t
+        for _ in range(2):  # every worker compiles its program (which worker takes which task varies)
+            run(ex)
+        warm = []
+        for _ in range(args.repeats):
+            t = time.perf_counter()
+            got = run(ex)
+            warm.append(time.perf_counter() - t)
+    same = all(a[:3] == b[:3] and all(np.array_equal(np.float64(a[3][k]).view(np.int64),
+                                                     np.float64(b[3][k]).view(np.int64)) for k in a[3])
+               for a, b in zip(got, here))
+    return cold, float(np.median(warm)), same
 
 
 def steady():

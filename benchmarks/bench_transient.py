@@ -235,13 +235,13 @@ np_total = float(np.sum(chunk_np))
 np_per = float(np.median(chunk_np)) / K
 
 # --- where the time goes: stub the solvers out of a copy of the step --------------------
-def no_tangential(matvec, diag_, r, bound, dx, q0, *, c=None, T=None, c0=0.0, tol=0, max_iter=0):
+def no_tangential(matvec, diag_, r, bound, dx, q0, *, c=None, T=None, c0=0.0, tol=0, max_iter=0, lanes=None):
     q = jnp.clip(q0, -bound, bound)
     return TangentialResult(q, jnp.asarray(c if c is not None else c0, float),
                             jnp.array(0), jnp.array(0.0), jnp.array(True), matvec(q))
 
 
-def no_normal(matvec, diag_, h, W, dx, P0, *, tol=0, max_iter=0):
+def no_normal(matvec, diag_, h, W, dx, P0, *, tol=0, max_iter=0, lanes=None):
     return NormalResult(P0, jnp.asarray(0.0), jnp.array(0), jnp.array(0.0), jnp.array(True), matvec(P0))
 
 

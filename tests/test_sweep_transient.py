@@ -213,3 +213,42 @@ def test_plot_of_a_transient_sweep_draws_the_distance_to_steady(pair, tmp_path):
     names = [p.name for p in plot_sweep_file(f, tmp_path / "plots")]
     assert "sweep_widths_to_1pct_vs_speed_m_per_s.png" in names, names
     assert np.all(np.isfinite(tr.variables["widths_to_1pct_mu_R"]))
+
+
+def test_transient_pool_equals_in_process(pair, tmp_path):
+    """Two batches in the default pool of worker processes, each pinned to its own core
+    (`transient.sweep._pin_worker`: XLA then runs the batch's program on one thread),
+    give the in-process results, bitwise."""
+    _, _, path = pair
+    text = path.read_text().replace("batch_size = 3", "batch_size = 2")
+    path2 = path.with_name("two_batches.toml")
+    path2.write_text(text)
+    spec = load_sweep(path2)
+    here = run_sweep(spec, tmp_path / "here.nc", processes=1)
+    pooled = run_sweep(spec, tmp_path / "pool.nc", processes=2)
+    assert np.all(here.status == STATUS["ok"]), here.message
+    for k in here.variables:
+        assert _same(pooled.variables[k], here.variables[k]), k
+
+
+def test_pinned_workers_take_distinct_cores():
+    """The pool's initializer puts its k-th worker on the k-th core (round robin)."""
+    import multiprocessing as mp
+    import os
+
+    from transient.sweep import _pin_worker
+
+    if not hasattr(os, "sched_setaffinity"):
+        pytest.skip("no CPU affinity on this system")
+    ctx = mp.get_context("spawn")
+    counter = ctx.Value("i", 0)
+    cores = sorted(os.sched_getaffinity(0))
+    before = os.sched_getaffinity(0)
+    try:
+        got = []
+        for _ in range(len(cores) + 1):
+            _pin_worker(counter, cores)
+            got.append(os.sched_getaffinity(0))
+        assert got == [{c} for c in cores] + [{cores[0]}]
+    finally:
+        os.sched_setaffinity(0, before)

@@ -28,7 +28,8 @@ together in one diffrax solve with `jax.vmap` of the step inside it
 (`transient.core.batched.run_batch_chunk`), each with its own step
 dt = cells_per_step dx R/|V| (points that finish first idle).
 
-Execution: in-process by default (steady: a pool of ``processes``); ``workers=N`` starts
+Execution: a pool of ``processes`` worker processes, each on its own core (default:
+steady, the cores; transient, 1: in this process); ``workers=N`` starts
 a local Dask cluster, ``scheduler="tcp://HOST:PORT"`` submits to a running one; a task
 is a batch of points, and the partition into tasks does not depend on where they run,
 so the results are bitwise identical.
@@ -649,13 +650,43 @@ def _in_process(tasks):
         yield _run_task(t)
 
 
+def _cores() -> int:
+    """The cores this process may run on (its affinity mask where the system has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _pin_worker(counter, cores) -> None:
+    """A pool worker's initializer: this process on one core of ``cores`` (the k-th
+    worker on cores[k mod len]), before JAX or BLAS start their threads. XLA sizes its
+    thread pool from the cores a process may use: one. Two threads of a batch's program
+    on two cores, and two such processes side by side, cost more than they gain
+    (measured, benchmarks/README.md: a 16-point chunk at 128 cells a window 14.4 ms on
+    2 threads, 12.7 ms on one core; two pinned workers 0.54 s for the 32-point
+    benchmark against 0.76 s unpinned)."""
+    with counter.get_lock():
+        k = counter.value
+        counter.value += 1
+    try:
+        os.sched_setaffinity(0, {cores[k % len(cores)]})
+    except OSError:  # a core withdrawn since: run where the system puts us
+        pass
+
+
 def _process_pool(tasks, processes: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
     # spawn: no fork of a process that may hold JAX's threads
-    with ProcessPoolExecutor(max_workers=processes, mp_context=mp.get_context("spawn")) as ex:
+    ctx = mp.get_context("spawn")
+    pin = {}
+    if hasattr(os, "sched_setaffinity"):  # Linux: each worker on its own core (`_pin_worker`)
+        pin = dict(initializer=_pin_worker,
+                   initargs=(ctx.Value("i", 0), sorted(os.sched_getaffinity(0))))
+    with ProcessPoolExecutor(max_workers=processes, mp_context=ctx, **pin) as ex:
         futs = [ex.submit(_run_task, t) for t in tasks]
         try:
             for fu in as_completed(futs):
@@ -664,7 +695,7 @@ def _process_pool(tasks, processes: int):
                 except BrokenProcessPool as exc:
                     # (a new user's script: spawn's children re-run the script's module)
                     raise RuntimeError(
-                        "run_sweep: the steady points' worker processes died: a script that "
+                        "run_sweep: the sweep's worker processes died: a script that "
                         "calls run_sweep must do so under `if __name__ == '__main__':` (its "
                         "workers are spawned and import the script), or pass processes=1 "
                         "(docs/sweep.md)") from exc
@@ -692,8 +723,9 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
 
     spec: a `SweepSpec` or a sweep file path. workers: start a local Dask cluster of N
     worker processes (one thread each); scheduler: "tcp://HOST:PORT" of a running Dask
-    scheduler; neither: in-process (steady points in a pool of ``processes`` processes,
-    default os.cpu_count(); 1: in this process). resume: keep the finished points of an
+    scheduler; neither: a pool of ``processes`` worker processes on this machine, each on
+    its own core, when there is more than one task (default: steady, the cores this
+    process may use; transient, 1); ``processes=1``: in this process. resume: keep the finished points of an
     existing file of the same sweep; overwrite: replace an existing file.
     A point that fails is recorded (status 2, message) and the sweep goes on.
     """
@@ -720,7 +752,10 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
         res.variables.update(old.variables)
         res.status, res.message = old.status, old.message
     pending = [int(i) for i in np.flatnonzero(res.status.ravel() == STATUS["pending"])]
-    n_par = workers or (1 if spec.mode == "transient" else (processes or os.cpu_count() or 1))
+    # transient: in this process unless ``processes`` asks for a pool (its workers' start,
+    # a JAX import and a program load each, costs ~2 s: the pool pays for long sweeps only,
+    # docs/sweep.md); steady: a pool of the cores
+    n_par = workers or processes or (1 if spec.mode == "transient" else _cores())
     tasks = _tasks(spec, pending, n_par)
     _write(out, res)
     if not tasks:
@@ -737,7 +772,7 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
                                        host="127.0.0.1", dashboard_address=None)
                 client = Client(cluster)
             stream = _dask(tasks, client)
-        elif spec.mode == "steady" and n_par > 1 and len(tasks) > 1:
+        elif n_par > 1 and len(tasks) > 1:
             stream = _process_pool(tasks, min(n_par, len(tasks)))
         else:
             stream = _in_process(tasks)
