@@ -124,7 +124,7 @@ def test_configure_xla_sets_the_cpu_options_before_the_backend_starts():
     assert not r["tree"]
     own = "--xla_cpu_enable_concurrency_optimized_scheduler=true"
     r = _python(_XLA_CASE.format(before=f"os.environ['XLA_FLAGS'] = {own!r}"), drop)
-    assert r["on"] and r["env1"].split() == [own, transient.XLA_CPU_FLAGS[1]] and not r["tree"]
+    assert r["on"] and r["env1"].split() == [own, *transient.XLA_CPU_FLAGS[1:]] and not r["tree"]
 
 
 def test_configure_xla_merges_a_users_list_of_disabled_passes():
@@ -136,7 +136,8 @@ def test_configure_xla_merges_a_users_list_of_disabled_passes():
     if not r["tested"]:
         pytest.skip("XLA's CPU options are not tested with this jaxlib")
     assert r["on"] and not r["tree"]
-    assert r["env1"].split() == [own + ",tree_reduction_rewriter", transient.XLA_CPU_FLAGS[0]]
+    assert r["env1"].split() == [own + ",tree_reduction_rewriter", transient.XLA_CPU_FLAGS[0],
+                                 *transient.XLA_CPU_FLAGS[2:]]
 
 
 def test_a_process_on_xla_defaults_starts_its_children_on_them():

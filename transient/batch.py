@@ -199,22 +199,21 @@ class _LocalGrid:
         if not s.any():
             return y
         self.start = self.start + s
+        # lane i's cell j takes the old cell j + s_i (zero beyond the end: virgin cells)
+        src = np.arange(self.n)[None, :] + s[:, None]
+        inside = (src >= 0) & (src < self.n)
+        src = np.clip(src, 0, self.n - 1)
 
         def move(a):
-            a = np.asarray(a)
             if a.ndim < 2 or a.shape[-1] != self.n:
-                return a
-            out = np.zeros_like(a)
-            for i, k in enumerate(s):
-                if k > 0:
-                    out[i, ..., :self.n - k] = a[i, ..., k:]
-                elif k < 0:
-                    out[i, ..., -k:] = a[i, ..., :self.n + k]
-                else:
-                    out[i] = a[i]
-            return out
+                return a            # not a grid field: left on the device as it is
+            a = np.asarray(a)
+            idx = src.reshape((src.shape[0],) + (1,) * (a.ndim - 2) + (self.n,))
+            ok = inside.reshape(idx.shape)
+            moved = np.where(ok, np.take_along_axis(a, np.broadcast_to(idx, a.shape), axis=-1), 0.0)
+            return jax.device_put(moved.astype(a.dtype))
 
-        return jax.device_put(jax.tree_util.tree_map(move, y))
+        return jax.tree_util.tree_map(move, y)
 
 
 def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
