@@ -252,3 +252,38 @@ def test_pinned_workers_take_distinct_cores():
         assert got == [{c} for c in cores] + [{cores[0]}]
     finally:
         os.sched_setaffinity(0, before)
+
+
+def test_cli_hints_at_the_pool_for_many_transient_batches(pair, monkeypatch, capsys):
+    """`viscoroll sweep` of a transient sweep with at least two batches a core, in this
+    process (no --processes), says how to use the other cores; not when asked for a pool,
+    not for a steady sweep (its pool is the default), not with --quiet."""
+    import argparse
+
+    import transient.sweep as sw
+    from transient.sweep_cli import _pool_hint
+
+    _, _, path = pair
+    spec = load_sweep(path)                     # 3 points, batches of 3: one batch
+    monkeypatch.setattr(sw, "_cores", lambda: 2)
+    ns = lambda **kw: argparse.Namespace(**{**dict(processes=None, workers=None, scheduler=None,
+                                                   quiet=False), **kw})
+    _pool_hint(spec, ns())
+    assert capsys.readouterr().err == ""        # one batch: nothing to spread
+    text = path.read_text().replace("batch_size = 3", "batch_size = 1")
+    (path.parent / "many.toml").write_text(text)
+    many = load_sweep(path.parent / "many.toml")  # 3 batches of 1 on 2 cores: not 2 a core
+    _pool_hint(many, ns())
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(sw, "_cores", lambda: 1)
+    _pool_hint(many, ns())
+    assert capsys.readouterr().err == ""        # one core: no pool to offer
+    text = text.replace("speed_m_per_s = [-0.03, 0.1, 0.3]", "speed_m_per_s = [-0.03, 0.1, 0.3, 0.4]")
+    (path.parent / "many.toml").write_text(text)
+    many = load_sweep(path.parent / "many.toml")  # 4 batches of 1 on 2 cores
+    monkeypatch.setattr(sw, "_cores", lambda: 2)
+    _pool_hint(many, ns())
+    assert "--processes 2" in capsys.readouterr().err
+    for kw in (dict(processes=1), dict(workers=2), dict(quiet=True)):
+        _pool_hint(many, ns(**kw))
+        assert capsys.readouterr().err == "", kw

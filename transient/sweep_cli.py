@@ -35,12 +35,27 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_sweep)
 
 
+def _pool_hint(spec, args) -> None:
+    """A transient sweep of several batches runs in this process unless --processes asks
+    for a pool (a worker's start costs ~2 s): say so where the machine has more cores."""
+    from .sweep import _cores
+
+    n_batches = -(-spec.n_points // spec.batch_size)
+    cores = _cores()
+    if (spec.mode == "transient" and args.processes is None and args.workers is None
+            and args.scheduler is None and cores > 1 and n_batches >= 2 * cores and not args.quiet):
+        print(f"sweep: {n_batches} batches of {spec.batch_size} points in this process; "
+              f"--processes {cores} runs them on {cores} cores, one worker a core (about "
+              f"{cores} times the rate, for ~2 s of start; docs/sweep.md)", file=sys.stderr)
+
+
 def _cmd_sweep(args) -> int:
     from .cli import prepare_output_file
     from .sweep import STATUS, load_sweep, run_sweep
 
     spec = load_sweep(args.sweep)
     prepare_output_file(args.out, "sweep file", "sweep.nc")
+    _pool_hint(spec, args)
     res = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                     processes=args.processes, resume=args.resume, overwrite=args.overwrite,
                     progress=not args.quiet)
