@@ -156,9 +156,12 @@ def _pooled(tasks):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    from transient.sweep import _pin_worker, _run_task
+    from transient.sweep import _core_groups, _init_worker, _run_task
 
     ctx = mp.get_context("spawn")
+    # the sweep's pool (`transient.sweep._process_pool`), kept open across the repeats
+    groups = (_core_groups(sorted(os.sched_getaffinity(0)), args.pool)
+              if hasattr(os, "sched_setaffinity") else None)
     here = [r for task in tasks for r in _run_task(task)]
 
     def run(ex):
@@ -166,8 +169,8 @@ def _pooled(tasks):
         return [r for f in futs for r in f.result()]
 
     t = time.perf_counter()
-    with ProcessPoolExecutor(args.pool, mp_context=ctx, initializer=_pin_worker,
-                             initargs=(ctx.Value("i", 0), sorted(os.sched_getaffinity(0)))) as ex:
+    with ProcessPoolExecutor(args.pool, mp_context=ctx, initializer=_init_worker,
+                             initargs=(ctx.Value("i", 0), groups, os.getpid())) as ex:
         got = run(ex)
         cold = time.perf_counter() - t
         for _ in range(2):  # every worker compiles its program (which worker takes which task varies)

@@ -259,3 +259,48 @@ def test_the_returned_products_are_the_operator_applied_to_the_result():
             scale = np.maximum(np.max(np.abs(ref), axis=1, keepdims=True), 1e-300)
             worst = max(worst, np.max(np.abs(Aq - ref) / scale))
     assert worst < 1e-13, worst
+
+
+def test_a_batch_of_solves_takes_each_lanes_own_branch():
+    """Vmapped over a batch with the lanes' axis named (`lanes=`, as
+    `transient.core.batched` runs the step), the solvers reduce their one-product branch
+    over the batch (`contact._product`); each lane must still take its own branch: the
+    results equal, bitwise, those of a per-lane `lax.cond` (vmapped with lanes=None,
+    which JAX runs as a select over both branches). Cold starts (the first iterations
+    clip and admit cells, so lanes need the fresh product at different iterations),
+    unloaded and negative-load lanes included. A stale product in the batched branch
+    (measured by an independent review) fails this."""
+    n, dx = 100, 0.002
+    A = log_kernel_matrix(n, dx, default_reference_length(n * dx)) + 0.01 * np.eye(n)
+    Aj = jnp.asarray(A)
+    x = (np.arange(n) - n / 2 + 0.5) * dx
+    rng = np.random.default_rng(5)
+    m = 24
+    H = 0.5 * (x - rng.uniform(-0.1, 0.1, (m, 1)) * x.max()) ** 2
+    W = rng.uniform(0.2, 1.0, m) * 1e-4
+    W[3], W[7] = 0.0, -1.0
+    mv = lambda p: p @ Aj
+
+    def same(a, b):
+        return all(np.array_equal(np.asarray(u), np.asarray(v)) for u, v in zip(a, b))
+
+    normal = lambda lanes: lambda h, w, p0: solve_normal_lcp(mv, A[0, 0], h, w, dx, p0, lanes=lanes)
+    P0 = np.zeros((m, n))
+    per_lane = jax.jit(jax.vmap(normal(None)))(H, W, P0)
+    batched = jax.jit(jax.vmap(normal("lanes"), axis_name="lanes"))(H, W, P0)
+    assert same(per_lane, batched)
+    its = np.asarray(batched.iterations)
+    assert len(set(its[W > 0].tolist())) > 1 and np.all(its[W <= 0] == 0)
+    b = 0.3 * np.asarray(batched.P)
+    R = 1e-3 * x / x.max() * A[0, 0] * np.maximum(b.max(axis=1, keepdims=True), 1e-12)
+    T = rng.uniform(-0.8, 0.8, m) * dx * b.sum(1)
+    for kind in ("force", "creepage"):
+        def box(lanes):
+            if kind == "force":
+                return lambda r, bb, t, q0: solve_tangential_box(mv, A[0, 0], r, bb, dx, q0, T=t, lanes=lanes)
+            return lambda r, bb, t, q0: solve_tangential_box(mv, A[0, 0], r, bb, dx, q0, c=1e2 * t,
+                                                             lanes=lanes)
+        a = jax.jit(jax.vmap(box(None)))(R, b, T, np.zeros((m, n)))
+        c = jax.jit(jax.vmap(box("lanes"), axis_name="lanes"))(R, b, T, np.zeros((m, n)))
+        assert same(a, c), kind
+        assert len(set(np.asarray(c.iterations).tolist())) > 1, kind

@@ -217,7 +217,7 @@ def test_plot_of_a_transient_sweep_draws_the_distance_to_steady(pair, tmp_path):
 
 def test_transient_pool_equals_in_process(pair, tmp_path):
     """Two batches in the default pool of worker processes, each pinned to its own core
-    (`transient.sweep._pin_worker`: XLA then runs the batch's program on one thread),
+    (`transient.sweep._init_worker`: XLA then runs the batch's program on one thread),
     give the in-process results, bitwise."""
     _, _, path = pair
     text = path.read_text().replace("batch_size = 3", "batch_size = 2")
@@ -231,27 +231,53 @@ def test_transient_pool_equals_in_process(pair, tmp_path):
         assert _same(pooled.variables[k], here.variables[k]), k
 
 
-def test_pinned_workers_take_distinct_cores():
-    """The pool's initializer puts its k-th worker on the k-th core (round robin)."""
-    import multiprocessing as mp
+def test_workers_get_disjoint_groups_of_cores():
+    """`_core_groups`: the cores split into disjoint groups of near-equal size, one a
+    worker; one core each, round robin, for more workers than cores."""
+    from transient.sweep import _core_groups
+
+    cores = [0, 1, 2, 3, 4, 5, 6]
+    assert _core_groups(cores, 7) == [[c] for c in cores]
+    assert _core_groups(cores, 9) == [[c] for c in cores]        # the initializer wraps round
+    assert _core_groups(cores, 3) == [[0, 1, 2], [3, 4], [5, 6]]
+    assert _core_groups(cores, 1) == [cores]
+
+
+def _child_probe(q, counter, groups, parent):
+    import ctypes
     import os
 
-    from transient.sweep import _pin_worker
+    from transient.sweep import _init_worker
+
+    _init_worker(counter, groups, parent)
+    sig = ctypes.c_int(0)
+    ctypes.CDLL(None).prctl(2, ctypes.byref(sig))   # PR_GET_PDEATHSIG
+    q.put((sorted(os.sched_getaffinity(0)), sig.value))
+
+
+def test_a_pool_worker_is_pinned_and_ends_with_the_sweep():
+    """The pool's initializer, in spawned processes as the pool starts them: the k-th
+    worker on the k-th group of cores, and SIGTERM when the sweep's process dies
+    (PR_SET_PDEATHSIG); VISCOROLL_PIN_WORKERS=off (groups None) leaves the mask."""
+    import multiprocessing as mp
+    import os
+    import signal
 
     if not hasattr(os, "sched_setaffinity"):
         pytest.skip("no CPU affinity on this system")
     ctx = mp.get_context("spawn")
-    counter = ctx.Value("i", 0)
-    cores = sorted(os.sched_getaffinity(0))
-    before = os.sched_getaffinity(0)
-    try:
-        got = []
-        for _ in range(len(cores) + 1):
-            _pin_worker(counter, cores)
-            got.append(os.sched_getaffinity(0))
-        assert got == [{c} for c in cores] + [{cores[0]}]
-    finally:
-        os.sched_setaffinity(0, before)
+    mask = sorted(os.sched_getaffinity(0))
+    counter, q = ctx.Value("i", 0), ctx.Queue()
+    groups = [[c] for c in mask]
+    got = []
+    for g in (groups, groups, None):
+        p = ctx.Process(target=_child_probe, args=(q, counter, g, os.getpid()))
+        p.start()
+        got.append(q.get(timeout=60))
+        p.join(timeout=60)
+    assert got[0] == ([mask[0]], signal.SIGTERM)
+    assert got[1] == ([mask[1 % len(mask)]], signal.SIGTERM)
+    assert got[2] == (mask, signal.SIGTERM)
 
 
 def test_cli_hints_at_the_pool_for_many_transient_batches(pair, monkeypatch, capsys):

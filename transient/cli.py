@@ -398,6 +398,11 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as exc:
         from steady.params import SolveError
 
+        from .sweep import WorkersDied
+
+        if isinstance(exc, WorkersDied):  # a sweep's pool lost a worker: one line, exit 1
+            print(f"viscoroll {args.command}: error: {exc}", file=sys.stderr)
+            return 1
         if not isinstance(exc, SolveError):
             raise
         # a steady solver beyond its range (valid inputs, absurd groups): one line, exit 2

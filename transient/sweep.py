@@ -658,50 +658,98 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _pin_worker(counter, cores) -> None:
-    """A pool worker's initializer: this process on one core of ``cores`` (the k-th
-    worker on cores[k mod len]), before JAX or BLAS start their threads. XLA sizes its
-    thread pool from the cores a process may use: one. Two threads of a batch's program
-    on two cores, and two such processes side by side, cost more than they gain
-    (measured, benchmarks/README.md: a 16-point chunk at 128 cells a window 14.4 ms on
-    2 threads, 12.7 ms on one core; two pinned workers 0.54 s for the 32-point
-    benchmark against 0.76 s unpinned)."""
+class WorkersDied(RuntimeError):
+    """A sweep's worker processes ended before their tasks did (killed, out of memory,
+    or a script without the ``__main__`` guard); the file keeps the finished points."""
+
+
+def _core_groups(cores: list, processes: int) -> list:
+    """The cores of each of ``processes`` workers: the mask split into disjoint groups
+    (sizes differing by at most one), or one core each, round robin, where there are
+    more workers than cores."""
+    if processes >= len(cores):
+        return [[c] for c in cores]
+    m, extra = divmod(len(cores), processes)
+    out, k = [], 0
+    for i in range(processes):
+        size = m + (1 if i < extra else 0)
+        out.append(cores[k:k + size])
+        k += size
+    return out
+
+
+def _init_worker(counter, groups, parent: int) -> None:
+    """A pool worker's initializer (Linux; the module is imported, JAX has not started):
+
+    - the k-th worker on the cores groups[k mod len] (`_core_groups`; none with
+      ``VISCOROLL_PIN_WORKERS=off``), so that XLA sizes its thread pool from them: a
+      worker a core on a machine with as many cores as workers. Two threads of a batch's
+      program on two cores, and two such processes side by side, cost more than they
+      gain (measured, benchmarks/README.md: a 16-point chunk at 128 cells a window 12.5
+      ms on 2 threads, 11.2 ms on one core; two pinned workers 0.54 s for the 32-point
+      benchmark, 0.76 s unpinned);
+    - the worker ends when the sweep's process does (``PR_SET_PDEATHSIG``): a killed
+      sweep left its workers running their batches, then idle, for good."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the sweep's process died before the call above
+        os._exit(1)
+    if groups is None:
+        return
     with counter.get_lock():
         k = counter.value
         counter.value += 1
     try:
-        os.sched_setaffinity(0, {cores[k % len(cores)]})
+        os.sched_setaffinity(0, set(groups[k % len(groups)]))
     except OSError:  # a core withdrawn since: run where the system puts us
         pass
 
 
 def _process_pool(tasks, processes: int):
+    """Run the tasks in a pool of ``processes`` spawned workers (`_init_worker`); yields
+    each task's rows as it finishes. Stopped early (Ctrl-C, an error, the caller closing
+    it), it ends the workers at once: their batches in flight are lost either way, and
+    waiting for them held a Ctrl-C'd sweep for a batch's length."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
     # spawn: no fork of a process that may hold JAX's threads
     ctx = mp.get_context("spawn")
-    pin = {}
-    if hasattr(os, "sched_setaffinity"):  # Linux: each worker on its own core (`_pin_worker`)
-        pin = dict(initializer=_pin_worker,
-                   initargs=(ctx.Value("i", 0), sorted(os.sched_getaffinity(0))))
-    with ProcessPoolExecutor(max_workers=processes, mp_context=ctx, **pin) as ex:
+    init = {}
+    if hasattr(os, "sched_setaffinity"):  # Linux
+        pin = os.environ.get("VISCOROLL_PIN_WORKERS", "").lower() not in ("off", "0", "false", "no")
+        groups = _core_groups(sorted(os.sched_getaffinity(0)), processes) if pin else None
+        init = dict(initializer=_init_worker, initargs=(ctx.Value("i", 0), groups, os.getpid()))
+    ex = ProcessPoolExecutor(max_workers=processes, mp_context=ctx, **init)
+    futs, finished = [], False
+    try:
         futs = [ex.submit(_run_task, t) for t in tasks]
-        try:
-            for fu in as_completed(futs):
-                try:
-                    yield fu.result()
-                except BrokenProcessPool as exc:
-                    # (a new user's script: spawn's children re-run the script's module)
-                    raise RuntimeError(
-                        "run_sweep: the sweep's worker processes died: a script that "
-                        "calls run_sweep must do so under `if __name__ == '__main__':` (its "
-                        "workers are spawned and import the script), or pass processes=1 "
-                        "(docs/sweep.md)") from exc
-        finally:
-            for fu in futs:
-                fu.cancel()
+        for fu in as_completed(futs):
+            try:
+                rows = fu.result()
+            except BrokenProcessPool as exc:
+                # (a new user's script: spawn's children re-run the script's module)
+                raise WorkersDied(
+                    "the sweep's worker processes died (killed, out of memory?, or a script "
+                    "that calls run_sweep without `if __name__ == '__main__':`: the workers "
+                    "are spawned and import it; processes=1 runs in this process); the file "
+                    "keeps the finished points: --resume (resume=True) runs the rest "
+                    "(docs/sweep.md)") from exc
+            yield rows
+        finished = True
+    finally:
+        for fu in futs:
+            fu.cancel()
+        if not finished:
+            for proc in list((getattr(ex, "_processes", None) or {}).values()):
+                proc.terminate()
+        ex.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask(tasks, client):
@@ -760,7 +808,7 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
     _write(out, res)
     if not tasks:
         return res
-    client = cluster = None
+    client = cluster = stream = None
     try:
         if scheduler is not None or workers is not None:
             from distributed import Client, LocalCluster
@@ -794,6 +842,8 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
         if progress:
             sys.stderr.write("\n")
     finally:
+        if stream is not None:
+            stream.close()   # a stopped pool ends its workers now (`_process_pool`)
         if client is not None:
             client.close()
         if cluster is not None:

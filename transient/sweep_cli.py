@@ -1,4 +1,5 @@
-"""`viscoroll sweep SWEEP.toml --out SWEEP.nc [--workers N | --scheduler ADDRESS] [--resume]`.
+"""`viscoroll sweep SWEEP.toml --out SWEEP.nc [--workers N | --scheduler ADDRESS]
+[--processes N] [--resume | --overwrite] [--quiet]`.
 
 The command line of `transient.sweep.run_sweep` (docs/sweep.md). Bad input (a
 `ValueError` naming the key) exits with status 2 through `transient.cli.main`.

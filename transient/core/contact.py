@@ -80,8 +80,9 @@ def _product(plain, cheap, fresh, lanes):
     iteration, a batched matrix-vector product instead of one matrix product: measured,
     a third of the batch's step at 128 cells). There the predicate is reduced over the
     lanes (`lax.psum`): the fresh products, one (B, n) x (n, n) product, only in the
-    iterations where some lane needs one; each lane takes its own branch's value, the
-    floats of the single solve."""
+    iterations where some lane needs one; each lane takes its own branch's value: the
+    floats of a per-lane cond, bitwise (tests/test_contact.py). (Against solves one by
+    one, the batch's matrix product may round differently, ~1e-14 relative.)"""
     if lanes is None:
         return jax.lax.cond(plain, cheap, fresh)
     need = jax.lax.psum(jnp.where(plain, 0, 1), lanes) > 0

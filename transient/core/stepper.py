@@ -596,7 +596,7 @@ def step(model: Model, t0, t1, y: State, lanes=None, energy: bool = True) -> Sta
     w = place_window(model, t0, t1, y)
     shift = lambda a: _shift(a, (w.xc1 - y.xc) / model.dx)
     Gq0 = _G(model, w.q0, lanes)  # the explicit part of the slip, the same in every sweep
-    GP0 = _G(model, w.P0, lanes)  # the energy terms' old gap
+    GP0 = _G(model, w.P0, lanes) if energy else None  # the energy terms' old gap
     c_prev = y.diag.c
 
     def solve_pair(q_est, P_warm, q_warm, c_warm):
