@@ -280,36 +280,27 @@ def test_a_pool_worker_is_pinned_and_ends_with_the_sweep():
     assert got[2] == (mask, signal.SIGTERM)
 
 
-def test_cli_hints_at_the_pool_for_many_transient_batches(pair, monkeypatch, capsys):
-    """`viscoroll sweep` of a transient sweep with at least two batches a core, in this
-    process (no --processes), says how to use the other cores; not when asked for a pool,
-    not for a steady sweep (its pool is the default), not with --quiet."""
-    import argparse
-
+def test_a_long_sweep_in_this_process_hints_at_the_pool(monkeypatch, capsys):
+    """A transient sweep in this process says, after its second batch, that --processes
+    N would run the rest on N cores, when the rest would take more than half a minute
+    (a pool's start costs ~2 s: a short sweep gains nothing, a new user's finding); not
+    on one core."""
     import transient.sweep as sw
-    from transient.sweep_cli import _pool_hint
 
-    _, _, path = pair
-    spec = load_sweep(path)                     # 3 points, batches of 3: one batch
     monkeypatch.setattr(sw, "_cores", lambda: 2)
-    ns = lambda **kw: argparse.Namespace(**{**dict(processes=None, workers=None, scheduler=None,
-                                                   quiet=False), **kw})
-    _pool_hint(spec, ns())
-    assert capsys.readouterr().err == ""        # one batch: nothing to spread
-    text = path.read_text().replace("batch_size = 3", "batch_size = 1")
-    (path.parent / "many.toml").write_text(text)
-    many = load_sweep(path.parent / "many.toml")  # 3 batches of 1 on 2 cores: not 2 a core
-    _pool_hint(many, ns())
+    sw._pool_hint(10, 1.0)                       # 10 s left: not worth a pool
     assert capsys.readouterr().err == ""
-    monkeypatch.setattr(sw, "_cores", lambda: 1)
-    _pool_hint(many, ns())
-    assert capsys.readouterr().err == ""        # one core: no pool to offer
-    text = text.replace("speed_m_per_s = [-0.03, 0.1, 0.3]", "speed_m_per_s = [-0.03, 0.1, 0.3, 0.4]")
-    (path.parent / "many.toml").write_text(text)
-    many = load_sweep(path.parent / "many.toml")  # 4 batches of 1 on 2 cores
-    monkeypatch.setattr(sw, "_cores", lambda: 2)
-    _pool_hint(many, ns())
+    sw._pool_hint(40, 1.0)
     assert "--processes 2" in capsys.readouterr().err
-    for kw in (dict(processes=1), dict(workers=2), dict(quiet=True)):
-        _pool_hint(many, ns(**kw))
-        assert capsys.readouterr().err == "", kw
+    monkeypatch.setattr(sw, "_cores", lambda: 1)
+    sw._pool_hint(400, 1.0)
+    assert capsys.readouterr().err == ""
+
+
+def test_processes_with_a_dask_cluster_is_refused(pair, tmp_path):
+    """--processes with --workers or --scheduler: one of them (a new user's --processes 2
+    --workers 2 ran on Dask, the option silently ignored)."""
+    _, _, path = pair
+    for kw in (dict(workers=2), dict(scheduler="tcp://127.0.0.1:1")):
+        with pytest.raises(ValueError, match="processes and workers/scheduler"):
+            run_sweep(load_sweep(path), tmp_path / "x.nc", processes=2, **kw)

@@ -427,12 +427,15 @@ _NO_TEARDOWN = frozenset({"steady", "run", "check"})
 
 def console() -> None:
     """The `viscoroll` console script: `main`, then exit with its status. After Ctrl-C
-    (status 130; a run file is closed by then) the process ends without the
-    interpreter's teardown, which can crash while XLA's compiler threads still run
+    (status 130; a run file is closed by then) a process that loaded JAX ends without
+    the interpreter's teardown, which can crash while XLA's compiler threads still run
     (seen when interrupting a run during its first chunk's compilation); so does it
     after the commands of _NO_TEARDOWN (stdout and stderr flushed first)."""
     status = main()
-    if status == 130 or (len(sys.argv) > 1 and sys.argv[1] in _NO_TEARDOWN):
+    # (a process that never loaded JAX, as a sweep whose pool ran the tasks, tears down as
+    # usual after Ctrl-C: multiprocessing's finalizers then release the pool's semaphores,
+    # which its resource tracker otherwise reported as "leaked")
+    if (status == 130 and "jax" in sys.modules) or (len(sys.argv) > 1 and sys.argv[1] in _NO_TEARDOWN):
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()

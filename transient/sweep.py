@@ -679,7 +679,8 @@ def _core_groups(cores: list, processes: int) -> list:
 
 
 def _init_worker(counter, groups, parent: int) -> None:
-    """A pool worker's initializer (Linux; the module is imported, JAX has not started):
+    """A pool worker's initializer (Linux; numpy and this module are imported, JAX has not
+    started):
 
     - the k-th worker on the cores groups[k mod len] (`_core_groups`; none with
       ``VISCOROLL_PIN_WORKERS=off``), so that XLA sizes its thread pool from them: a
@@ -689,10 +690,15 @@ def _init_worker(counter, groups, parent: int) -> None:
       ms on 2 threads, 11.2 ms on one core; two pinned workers 0.54 s for the 32-point
       benchmark, 0.76 s unpinned);
     - the worker ends when the sweep's process does (``PR_SET_PDEATHSIG``): a killed
-      sweep left its workers running their batches, then idle, for good."""
+      sweep left its workers running their batches, then idle, for good;
+    - Ctrl-C (SIGINT) ignored: the sweep's process ends its workers (a new user's
+      Ctrl-C left them hung between tasks, 5 times in 8)."""
     import ctypes
     import signal
 
+    # a terminal's Ctrl-C reaches the whole process group: the sweep's process ends the
+    # workers itself (`_process_pool`); interrupted on their own, they hung between tasks
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
@@ -750,6 +756,14 @@ def _process_pool(tasks, processes: int):
             for proc in list((getattr(ex, "_processes", None) or {}).values()):
                 proc.terminate()
         ex.shutdown(wait=True, cancel_futures=True)
+        # the counter's semaphore unlinked now, not at the interpreter's end: a Ctrl-C'd
+        # sweep's process ends without it (`transient.cli.console`), and multiprocessing's
+        # resource tracker then warned of a "leaked semaphore"
+        ex = init = None
+        if not finished:
+            import gc
+
+            gc.collect()   # (the executor's manager thread holds its queues in a cycle)
 
 
 def _dask(tasks, client):
@@ -761,6 +775,20 @@ def _dask(tasks, client):
             yield fu.result()
     finally:
         client.cancel(futs)
+
+
+def _pool_hint(batches_left: int, batch_s: float) -> None:
+    """A transient sweep in this process with batches left that would take more than
+    half a minute: say that ``--processes N`` runs them on the machine's N cores (a pool's
+    start costs ~2 s: not said for shorter sweeps, measured 2.2 s in-process against 2.3
+    s on two workers for a short one, by a new user)."""
+    cores = _cores()
+    left = batches_left * batch_s
+    if cores > 1 and left > 30.0:
+        sys.stderr.write(f"\nsweep: {batches_left} batches left, about {left:.0f} s in this "
+                         f"process; --processes {cores} runs the batches on {cores} cores, one "
+                         "worker a core (the sweep's rate about that many times; docs/sweep.md)\n")
+        sys.stderr.flush()
 
 
 def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
@@ -782,6 +810,9 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
     out = Path(out)
     if workers is not None and scheduler is not None:
         raise ValueError("workers and scheduler: give at most one (a local cluster or a running one)")
+    if processes is not None and (workers is not None or scheduler is not None):
+        raise ValueError("processes and workers/scheduler: give at most one (this machine's pool, "
+                         "or a Dask cluster)")
     if workers is not None:
         workers = int(check_number("--workers", workers, "processes", low=1, high=1024))
     if processes is not None:
@@ -821,12 +852,18 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
                 client = Client(cluster)
             stream = _dask(tasks, client)
         elif n_par > 1 and len(tasks) > 1:
-            stream = _process_pool(tasks, min(n_par, len(tasks)))
+            n_pool = min(n_par, len(tasks))
+            if progress and n_pool > _cores():
+                sys.stderr.write(f"sweep: warning: {n_pool} worker processes on {_cores()} cores: "
+                                 "they share the cores (--processes at most the cores is faster)\n")
+            stream = _process_pool(tasks, n_pool)
         else:
             stream = _in_process(tasks)
         t0 = _time.perf_counter()
         done = 0
-        for rows in stream:
+        hint = progress and spec.mode == "transient" and n_par == 1 and len(tasks) > 1
+        t1 = t0
+        for k_task, rows in enumerate(stream):
             for index, status, message, values in rows:
                 ix = np.unravel_index(index, spec.shape)
                 res.status[ix], res.message[ix] = status, message
@@ -839,6 +876,9 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
                 sys.stderr.write(f"\rsweep: {done}/{len(pending)} points ({nf} failed)  "
                                  f"elapsed {_time.perf_counter() - t0:.1f} s ")
                 sys.stderr.flush()
+            if hint and k_task == 1:   # the second batch's time: its program compiled
+                _pool_hint(len(tasks) - 2, _time.perf_counter() - t1)
+            t1 = _time.perf_counter()
         if progress:
             sys.stderr.write("\n")
     finally:

@@ -26,7 +26,7 @@ def register(subparsers) -> None:
     g.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N workers")
     g.add_argument("--scheduler", metavar="ADDRESS",
                    help="submit to a running Dask scheduler, e.g. tcp://HOST:8786")
-    p.add_argument("--processes", type=int, metavar="N",
+    g.add_argument("--processes", type=int, metavar="N",
                    help="worker processes of the local pool, each on its own core (default: "
                    "steady, the cores; transient, 1: this process only)")
     h = p.add_mutually_exclusive_group()
@@ -36,27 +36,12 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_sweep)
 
 
-def _pool_hint(spec, args) -> None:
-    """A transient sweep of several batches runs in this process unless --processes asks
-    for a pool (a worker's start costs ~2 s): say so where the machine has more cores."""
-    from .sweep import _cores
-
-    n_batches = -(-spec.n_points // spec.batch_size)
-    cores = _cores()
-    if (spec.mode == "transient" and args.processes is None and args.workers is None
-            and args.scheduler is None and cores > 1 and n_batches >= 2 * cores and not args.quiet):
-        print(f"sweep: {n_batches} batches of {spec.batch_size} points in this process; "
-              f"--processes {cores} runs them on {cores} cores, one worker a core (about "
-              f"{cores} times the rate, for ~2 s of start; docs/sweep.md)", file=sys.stderr)
-
-
 def _cmd_sweep(args) -> int:
     from .cli import prepare_output_file
     from .sweep import STATUS, load_sweep, run_sweep
 
     spec = load_sweep(args.sweep)
     prepare_output_file(args.out, "sweep file", "sweep.nc")
-    _pool_hint(spec, args)
     res = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                     processes=args.processes, resume=args.resume, overwrite=args.overwrite,
                     progress=not args.quiet)
