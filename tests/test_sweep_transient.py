@@ -304,3 +304,30 @@ def test_processes_with_a_dask_cluster_is_refused(pair, tmp_path):
     for kw in (dict(workers=2), dict(scheduler="tcp://127.0.0.1:1")):
         with pytest.raises(ValueError, match="processes and workers/scheduler"):
             run_sweep(load_sweep(path), tmp_path / "x.nc", processes=2, **kw)
+
+
+def test_sigterm_during_a_pool_stops_it_as_ctrl_c_does(pair, tmp_path, monkeypatch, capsys):
+    """SIGTERM (a batch scheduler's cancel, `timeout`) during a sweep's pool raises
+    `Terminated` in the main thread, which ends the workers as Ctrl-C does; the command
+    line then says "terminated", with the resume hint, and exits 143 (128 + 15)."""
+    import signal
+
+    import transient.sweep as sw
+    from transient.cli import main
+
+    before = signal.getsignal(signal.SIGTERM)
+    old = sw._on_sigterm_interrupt()
+    try:
+        with pytest.raises(sw.Terminated):
+            signal.raise_signal(signal.SIGTERM)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert signal.getsignal(signal.SIGTERM) == before
+
+    def stopped(*a, **k):
+        raise sw.Terminated()
+
+    monkeypatch.setattr(sw, "run_sweep", stopped)
+    _, _, path = pair
+    assert main(["sweep", str(path), "--out", str(tmp_path / "t.nc"), "--processes", "2"]) == 143
+    assert "viscoroll sweep: terminated" in capsys.readouterr().err

@@ -401,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
         from .sweep import WorkersDied
 
         if isinstance(exc, WorkersDied):  # a sweep's pool lost a worker: one line, exit 1
-            print(f"viscoroll {args.command}: error: {exc}", file=sys.stderr)
+            print(f"\nviscoroll {args.command}: error: {exc}", file=sys.stderr)
             return 1
         if not isinstance(exc, SolveError):
             raise
@@ -411,10 +411,17 @@ def main(argv: list[str] | None = None) -> int:
               "(2 V eta_n), C = h pi E*/(2 R lambda_n): docs/model.md section 3): check their "
               "values and SI units", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # Ctrl-C outside a run's steps (building, the closing check)
-        hint = _sweep_interrupted_hint(args) if args.command == "sweep" else ""
-        print(f"\nviscoroll {args.command}: interrupted{hint}", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C outside a run's steps (building, the closing check)
+        from .sweep import Terminated
+
+        try:
+            hint = _sweep_interrupted_hint(args) if args.command == "sweep" else ""
+        except KeyboardInterrupt:  # a second Ctrl-C: no hint
+            hint = ""
+        # SIGTERM during a sweep's pool (`transient.sweep.Terminated`): 128 + 15
+        what, status = ("terminated", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
+        print(f"\nviscoroll {args.command}: {what}{hint}", file=sys.stderr)
+        return status
 
 
 #: commands after which the process ends without the interpreter's teardown: nothing
@@ -427,7 +434,8 @@ _NO_TEARDOWN = frozenset({"steady", "run", "check"})
 
 def console() -> None:
     """The `viscoroll` console script: `main`, then exit with its status. After Ctrl-C
-    (status 130; a run file is closed by then) a process that loaded JAX ends without
+    (status 130, or 143 for a sweep's pool stopped by SIGTERM; a run file is closed by
+    then) a process that loaded JAX ends without
     the interpreter's teardown, which can crash while XLA's compiler threads still run
     (seen when interrupting a run during its first chunk's compilation); so does it
     after the commands of _NO_TEARDOWN (stdout and stderr flushed first)."""
@@ -435,7 +443,8 @@ def console() -> None:
     # (a process that never loaded JAX, as a sweep whose pool ran the tasks, tears down as
     # usual after Ctrl-C: multiprocessing's finalizers then release the pool's semaphores,
     # which its resource tracker otherwise reported as "leaked")
-    if (status == 130 and "jax" in sys.modules) or (len(sys.argv) > 1 and sys.argv[1] in _NO_TEARDOWN):
+    jax = "jax" in sys.modules or "jaxlib" in sys.modules
+    if (status in (130, 143) and jax) or (len(sys.argv) > 1 and sys.argv[1] in _NO_TEARDOWN):
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()

@@ -49,7 +49,9 @@ import hashlib
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time as _time
 import tomllib
 from dataclasses import dataclass, field
@@ -716,6 +718,23 @@ def _init_worker(counter, groups, parent: int) -> None:
         pass
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a pool (`timeout`, a batch scheduler's cancel, `docker stop`): the
+    same clean stop as Ctrl-C (`transient.cli` exits 143)."""
+
+
+def _on_sigterm_interrupt():
+    """In the main thread: SIGTERM raises `Terminated` from now on; returns the previous
+    handler (None elsewhere: handlers belong to the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    return signal.signal(signal.SIGTERM, handler)
+
+
 def _process_pool(tasks, processes: int):
     """Run the tasks in a pool of ``processes`` spawned workers (`_init_worker`); yields
     each task's rows as it finishes. Stopped early (Ctrl-C, an error, the caller closing
@@ -734,6 +753,7 @@ def _process_pool(tasks, processes: int):
         init = dict(initializer=_init_worker, initargs=(ctx.Value("i", 0), groups, os.getpid()))
     ex = ProcessPoolExecutor(max_workers=processes, mp_context=ctx, **init)
     futs, finished = [], False
+    term = _on_sigterm_interrupt()
     try:
         futs = [ex.submit(_run_task, t) for t in tasks]
         for fu in as_completed(futs):
@@ -750,20 +770,34 @@ def _process_pool(tasks, processes: int):
             yield rows
         finished = True
     finally:
-        for fu in futs:
-            fu.cancel()
-        if not finished:
-            for proc in list((getattr(ex, "_processes", None) or {}).values()):
-                proc.terminate()
-        ex.shutdown(wait=True, cancel_futures=True)
-        # the counter's semaphore unlinked now, not at the interpreter's end: a Ctrl-C'd
-        # sweep's process ends without it (`transient.cli.console`), and multiprocessing's
-        # resource tracker then warned of a "leaked semaphore"
-        ex = init = None
-        if not finished:
-            import gc
+        main = threading.current_thread() is threading.main_thread()
+        if not finished and main:  # a second Ctrl-C would break the teardown (~0.1 s)
+            old_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            if not finished:
+                # the workers ended first, the pending futures cancelled by shutdown:
+                # cancelled first, Python 3.11's manager thread could still set an
+                # exception on one (InvalidStateError, a thread's traceback: review)
+                stop = getattr(ex, "terminate_workers", None)   # Python 3.14
+                if stop is not None:
+                    stop()
+                else:
+                    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+                        proc.terminate()
+            ex.shutdown(wait=True, cancel_futures=True)
+            # the counter's semaphore released now, not at the interpreter's end
+            # (multiprocessing's resource tracker warned of a "leaked semaphore"
+            # where the process ended without its teardown)
+            ex = init = None
+            if not finished:
+                import gc
 
-            gc.collect()   # (the executor's manager thread holds its queues in a cycle)
+                gc.collect()   # (the executor's manager thread holds its queues in a cycle)
+        finally:
+            if not finished and main:
+                signal.signal(signal.SIGINT, old_int)
+            if term is not None:
+                signal.signal(signal.SIGTERM, term)
 
 
 def _dask(tasks, client):
@@ -800,8 +834,9 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
     spec: a `SweepSpec` or a sweep file path. workers: start a local Dask cluster of N
     worker processes (one thread each); scheduler: "tcp://HOST:PORT" of a running Dask
     scheduler; neither: a pool of ``processes`` worker processes on this machine, each on
-    its own core, when there is more than one task (default: steady, the cores this
-    process may use; transient, 1); ``processes=1``: in this process. resume: keep the finished points of an
+    its own core or share of the cores (`_core_groups`), when there is more than one task
+    (default: steady, the cores this process may use; transient, 1); ``processes=1``: in
+    this process. SIGTERM during a pool stops it as Ctrl-C does (`Terminated`). resume: keep the finished points of an
     existing file of the same sweep; overwrite: replace an existing file.
     A point that fails is recorded (status 2, message) and the sweep goes on.
     """
@@ -861,7 +896,8 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
             stream = _in_process(tasks)
         t0 = _time.perf_counter()
         done = 0
-        hint = progress and spec.mode == "transient" and n_par == 1 and len(tasks) > 1
+        hint = (progress and spec.mode == "transient" and processes is None and workers is None
+                and scheduler is None and len(tasks) > 1)
         t1 = t0
         for k_task, rows in enumerate(stream):
             for index, status, message, values in rows:

@@ -27,8 +27,8 @@ def register(subparsers) -> None:
     g.add_argument("--scheduler", metavar="ADDRESS",
                    help="submit to a running Dask scheduler, e.g. tcp://HOST:8786")
     g.add_argument("--processes", type=int, metavar="N",
-                   help="worker processes of the local pool, each on its own core (default: "
-                   "steady, the cores; transient, 1: this process only)")
+                   help="worker processes of the local pool, each on its own core or share of "
+                   "the cores (default: steady, the cores; transient, 1: this process only)")
     h = p.add_mutually_exclusive_group()
     h.add_argument("--resume", action="store_true", help="keep the finished points of --out")
     h.add_argument("--overwrite", action="store_true", help="replace an existing --out")
