@@ -391,7 +391,13 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     sliding = (np.abs(q_warm) >= (1.0 - 1e-9) * m.mu * P_warm) & (P_warm > 0) & (bound > 0)
     q_warm = np.where(sliding, np.sign(q_warm) * bound, q_warm)
     t_t = time.perf_counter()
-    if m.force_control:
+    target = (interp(m.Tc_tab, t1) if m.force_control else
+              0.5 * dt * (interp(m.Tc_tab, t0) + interp(m.Tc_tab, t1)))
+    if (not np.any(q0) and not np.any(et0) and not np.any(y.St[:, sl_]) and m.beta == 0
+            and target == 0):
+        # an identically zero problem: q = 0, c = 0, no iteration (as the JAX step)
+        q1, c_dt, it_t, err_t, Aq1 = np.zeros_like(P1), 0.0, 0, 0.0, np.zeros_like(P1)
+    elif m.force_control:
         T_req = interp(m.Tc_tab, t1)
         T1 = min(max(T_req, -m.mu * W1), m.mu * W1)
         q1, c_dt, it_t, err_t, Aq1 = solve_tangential_box(At, G[0, 0] + ct, r, bound, dx, q_warm, None,

@@ -436,3 +436,50 @@ def test_step_count_rounds_only_within_the_sizing_round_off():
         dt, n = time_step(num, 0.01, 0.05, 0.1, 100 * dt0 * (1 + rel))
         assert n == n_exp, (rel, n)
         assert dt / dt0 - 1 <= 1e-9 + 1e-15, (rel, dt / dt0 - 1)
+
+
+def test_an_identically_zero_stick_slip_problem_is_skipped_exactly():
+    """Free rolling of a layer with beta = 0 from rest: the stick/slip problem is
+    identically zero (no shear anywhere, zero control), its solution q = 0, c = 0, and the
+    step skips the solver (`stepper.tangential_solve`, 0 iterations). The skip must give
+    what the solver gives, to the bit, on such a step (here: the solver called on the
+    same inputs), and the whole run must keep q = 0 with the paper's free-rolling
+    friction unaffected; a step with shear in its layer must not be skipped."""
+    import jax
+    import jax.numpy as jnp
+
+    from transient.core import stepper as stp
+    from transient.model import build_model
+
+    from pathlib import Path
+
+    from transient.scenario import load_scenario
+
+    scn = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "start-up.toml")
+    model, disc = build_model(scn.with_overrides(cells_per_contact=16))
+    assert float(model.beta) == 0.0 and model.force_control
+    y = stp.initial_state(model)
+    dt = disc.dt_s
+    for i in range(40):   # into contact, rolling
+        y = jax.jit(stp.step)(model, jnp.asarray(i * dt), jnp.asarray((i + 1) * dt), y)
+    assert np.max(np.asarray(y.P)) > 0 and not np.any(np.asarray(y.q))
+    assert int(y.diag.iterations_tangential) == 0
+    t0, t1 = jnp.asarray(40 * dt), jnp.asarray(41 * dt)
+    w = stp.place_window(model, t0, t1, y)
+    nres, _, _ = stp.normal_solve(model, w, t1 - t0, y, w.q0, w.P0)
+    args = (model, w, t0, t1, y, nres.P, nres.AP, model.G @ w.q0, w.q0, 0.0, w.P0)
+    skipped, _, r, dB, _ = stp.tangential_solve(*args)
+    ct = model.shear.compliance(t1 - t0)
+    At = lambda v: model.G @ v + ct * v
+    solved, r2, dB2 = stp._tangential_box(model, w, t1 - t0, t1, At, ct, jnp.asarray(0.0),
+                                          stp._win_rows(model, w, y.St), nres.P, nres.AP,
+                                          model.G @ w.q0, w.q0, 0.0, w.P0, model.mu * nres.P, None)
+    assert int(skipped.iterations) == 0 and int(solved.iterations) >= 1
+    for a, b in ((skipped.q, solved.q), (skipped.c, solved.c), (skipped.Aq, solved.Aq), (r, r2)):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    # shear in the layer's window: solved, not skipped
+    y2 = y._replace(et=y.et + 1e-12 * (np.asarray(y.P) > 0))
+    w2 = stp.place_window(model, t0, t1, y2)
+    res2, *_ = stp.tangential_solve(model, w2, t0, t1, y2, nres.P, nres.AP, model.G @ w2.q0,
+                                    w2.q0, 0.0, w2.P0)
+    assert int(res2.iterations) >= 1

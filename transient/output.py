@@ -109,7 +109,8 @@ SERIES: dict[str, tuple[str, str, str]] = {
                                       "each step, contact-edge gaps): equals the residual to "
                                       "round-off (docs/transient.md)"),
     "iterations_normal": ("1", "i8", "iterations of the normal contact solve in the step"),
-    "iterations_tangential": ("1", "i8", "iterations of the stick/slip solve in the step"),
+    "iterations_tangential": ("1", "i8", "iterations of the stick/slip solve in the step (0: "
+                              "an identically zero problem, not solved)"),
 }
 
 FIELDS: dict[str, tuple[str, str, str]] = {

@@ -425,12 +425,48 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     dt = t1 - t0
     interp = lambda tab, t: _table(t, model.t_tab, tab)
     ct = model.shear.compliance(dt)
-    zoff = model.shear.offset(dt, _win_rows(model, w, y.St), w.et0)
     At = lambda v: _G(model, v, lanes) + ct * v
+    bound = model.mu * P1
+    # the control: the force at t1 (force control) or the rigid slip over the step
+    target = (interp(model.Tc_tab, t1) if model.force_control else
+              0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1)))
+    St_w = _win_rows(model, w, y.St)
+    # An identically zero problem: no shear in the window's layer or on its cells
+    # (q^n = u3^n = 0, every shear branch at rest), beta = 0 (no normal-to-tangential
+    # coupling) and a zero control. Then r = 0 and the unique solution is q = 0, c = 0
+    # (A_t is positive definite), which the solver reaches from its zero warm start in one
+    # step: free rolling of a layer with beta = 0, the whole run. Skipped (0 iterations):
+    # in a batch the stick/slip solve of such points was a quarter of the step (measured,
+    # benchmarks/README.md); the same floats otherwise.
+    quiet = ((jnp.max(jnp.abs(w.q0)) == 0) & (jnp.max(jnp.abs(w.et0)) == 0)
+             & (jnp.max(jnp.abs(St_w)) == 0) & (model.beta == 0) & (target == 0))
+
+    def solve():
+        return _tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm,
+                               c_warm, P_warm, bound, lanes)
+
+    def zero():   # the solve's values for this problem (in the solve's dtypes), no iteration
+        (res, r, dB) = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype),
+                                              jax.eval_shape(solve))
+        return res._replace(converged=jnp.ones_like(res.converged)), r, dB
+
+    if lanes is None:
+        tres, r, dB = jax.lax.cond(quiet, zero, solve)
+    else:   # as `contact._product`: a per-lane cond would run both branches
+        tres, r, dB = jax.lax.cond(jax.lax.psum(jnp.where(quiet, 0, 1), lanes) > 0,
+                                   lambda: jax.tree_util.tree_map(
+                                       lambda a, b: jnp.where(quiet, a, b), zero(), solve()),
+                                   zero)
+    return tres, At, r, dB, bound
+
+
+def _tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm, c_warm,
+                    P_warm, bound, lanes):
+    """`tangential_solve`'s solve: (TangentialResult, r, dB)."""
+    zoff = model.shear.offset(dt, St_w, w.et0)
     diag_t = model.G[0, 0] + ct
     dB = beta_operator(P1 - w.P0, model.dx)
     r = Gq0 + (w.et0 - zoff) - model.beta * dB
-    bound = model.mu * P1
     # the warm start's sliding cells on the new bound: the previous step's slip zone,
     # moved with the contact, slides on (|q| = mu P there). Shifted, they sit a little
     # inside or outside the new bound, and inside they joined the free set: 101 free
@@ -439,7 +475,7 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     sliding = (jnp.abs(q_warm) >= (1.0 - 1e-9) * model.mu * P_warm) & (P_warm > 0) & (bound > 0)
     q_warm = jnp.where(sliding, jnp.sign(q_warm) * bound, q_warm)
     if model.force_control:
-        T1 = interp(model.Tc_tab, t1)
+        T1 = target
         tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm,
                                     T=jnp.clip(T1, -model.mu * w.W1, model.mu * w.W1),
                                     c0=c_warm, tol=model.tol, max_iter=model.max_iter, lanes=lanes)
@@ -458,10 +494,9 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
         tres = tres._replace(q=jnp.where(full, q_full, tres.q), c=jnp.where(full, c_full, tres.c),
                              converged=tres.converged | full, Aq=jnp.where(full, Aq_full, tres.Aq))
     else:
-        c_given = 0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1))
-        tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm, c=c_given,
+        tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm, c=target,
                                     tol=model.tol, max_iter=model.max_iter, lanes=lanes)
-    return tres, At, r, dB, bound
+    return tres, r, dB
 
 
 class LayerUpdate(NamedTuple):
