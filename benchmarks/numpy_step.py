@@ -395,8 +395,10 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
               0.5 * dt * (interp(m.Tc_tab, t0) + interp(m.Tc_tab, t1)))
     if (not np.any(q0) and not np.any(et0) and not np.any(y.St[:, sl_]) and m.beta == 0
             and target == 0):
-        # an identically zero problem: q = 0, c = 0, no iteration (as the JAX step)
-        q1, c_dt, it_t, err_t, Aq1 = np.zeros_like(P1), 0.0, 0, 0.0, np.zeros_like(P1)
+        # an identically zero problem: q = 0, c = 0, no iteration (as the JAX step; under
+        # force control with no cell in contact the solver's warm multiplier stays)
+        c_dt = c_prev * dt if (m.force_control and not np.any(bound > 0)) else 0.0
+        q1, it_t, err_t, Aq1 = np.zeros_like(P1), 0, 0.0, np.zeros_like(P1)
     elif m.force_control:
         T_req = interp(m.Tc_tab, t1)
         T1 = min(max(T_req, -m.mu * W1), m.mu * W1)

@@ -442,17 +442,18 @@ def test_an_identically_zero_stick_slip_problem_is_skipped_exactly():
     """Free rolling of a layer with beta = 0 from rest: the stick/slip problem is
     identically zero (no shear anywhere, zero control), its solution q = 0, c = 0, and the
     step skips the solver (`stepper.tangential_solve`, 0 iterations). The skip must give
-    what the solver gives, to the bit, on such a step (here: the solver called on the
-    same inputs), and the whole run must keep q = 0 with the paper's free-rolling
-    friction unaffected; a step with shear in its layer must not be skipped."""
+    what the solver gives, to the bit, on such a step (the solver called on the same
+    inputs): in contact; off the base under force control, where the solver keeps its
+    warm multiplier (the cylinder's last slip: an independent review found the skip
+    setting it to 0); and vmapped over lanes of which some are skipped and some not.
+    A step with shear in its layer must not be skipped."""
+    from pathlib import Path
+
     import jax
     import jax.numpy as jnp
 
     from transient.core import stepper as stp
     from transient.model import build_model
-
-    from pathlib import Path
-
     from transient.scenario import load_scenario
 
     scn = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "start-up.toml")
@@ -465,21 +466,42 @@ def test_an_identically_zero_stick_slip_problem_is_skipped_exactly():
     assert np.max(np.asarray(y.P)) > 0 and not np.any(np.asarray(y.q))
     assert int(y.diag.iterations_tangential) == 0
     t0, t1 = jnp.asarray(40 * dt), jnp.asarray(41 * dt)
-    w = stp.place_window(model, t0, t1, y)
-    nres, _, _ = stp.normal_solve(model, w, t1 - t0, y, w.q0, w.P0)
-    args = (model, w, t0, t1, y, nres.P, nres.AP, model.G @ w.q0, w.q0, 0.0, w.P0)
-    skipped, _, r, dB, _ = stp.tangential_solve(*args)
     ct = model.shear.compliance(t1 - t0)
     At = lambda v: model.G @ v + ct * v
-    solved, r2, dB2 = stp._tangential_box(model, w, t1 - t0, t1, At, ct, jnp.asarray(0.0),
-                                          stp._win_rows(model, w, y.St), nres.P, nres.AP,
-                                          model.G @ w.q0, w.q0, 0.0, w.P0, model.mu * nres.P, None)
-    assert int(skipped.iterations) == 0 and int(solved.iterations) >= 1
-    for a, b in ((skipped.q, solved.q), (skipped.c, solved.c), (skipped.Aq, solved.Aq), (r, r2)):
-        assert np.array_equal(np.asarray(a), np.asarray(b))
+
+    def both(yy, P1, AP1, c_warm, lanes=None):
+        w = stp.place_window(model, t0, t1, yy)
+        Gq0 = model.G @ w.q0
+        skip = stp.tangential_solve(model, w, t0, t1, yy, P1, AP1, Gq0, w.q0, c_warm, w.P0,
+                                    lanes=lanes)
+        dB = stp.beta_operator(P1 - w.P0, model.dx)
+        solve = stp._tangential_box(model, w, t1 - t0, t1, At, ct, jnp.asarray(0.0),
+                                    stp._win_rows(model, w, yy.St), P1, AP1, Gq0, w.q0, c_warm,
+                                    w.P0, model.mu * P1, dB, None)
+        return skip, solve
+
+    w = stp.place_window(model, t0, t1, y)
+    nres, _, _ = stp.normal_solve(model, w, t1 - t0, y, w.q0, w.P0)
+    z = jnp.zeros_like(nres.P)
+    for P1, AP1, c_warm in ((nres.P, nres.AP, 0.0), (z, z, 0.37)):   # in contact; off the base
+        (skipped, _, r, dB, _), (solved, r2) = both(y, P1, AP1, jnp.asarray(c_warm))
+        assert int(skipped.iterations) == 0 and int(solved.iterations) >= 1
+        for a, b in ((skipped.q, solved.q), (skipped.c, solved.c), (skipped.Aq, solved.Aq), (r, r2)):
+            assert np.array_equal(np.asarray(a), np.asarray(b)), c_warm
+        assert np.array_equal(np.asarray(dB), np.asarray(stp.beta_operator(P1 - w.P0, model.dx)))
+    assert float(skipped.c) == 0.37
     # shear in the layer's window: solved, not skipped
     y2 = y._replace(et=y.et + 1e-12 * (np.asarray(y.P) > 0))
-    w2 = stp.place_window(model, t0, t1, y2)
-    res2, *_ = stp.tangential_solve(model, w2, t0, t1, y2, nres.P, nres.AP, model.G @ w2.q0,
-                                    w2.q0, 0.0, w2.P0)
+    (res2, *_), _ = both(y2, nres.P, nres.AP, jnp.asarray(0.0))
     assert int(res2.iterations) >= 1
+    # a batch of the two: each lane its own result (the vmapped solve's products may
+    # round differently from the single one: compared to 1e-12)
+    ys = jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), y, y2)
+    Ps, APs = jnp.stack([nres.P, nres.P]), jnp.stack([nres.AP, nres.AP])
+    batch = jax.vmap(lambda yy, P1, AP1: both(yy, P1, AP1, jnp.asarray(0.0), lanes="lanes")[0][0],
+                     axis_name="lanes")(ys, Ps, APs)
+    one = [both(yy, nres.P, nres.AP, jnp.asarray(0.0))[0][0] for yy in (y, y2)]
+    assert [int(k) for k in batch.iterations] == [0, int(one[1].iterations)]
+    for k in range(2):
+        np.testing.assert_allclose(np.asarray(batch.q[k]), np.asarray(one[k].q), rtol=1e-12,
+                                   atol=1e-12 * float(np.max(np.abs(np.asarray(one[1].q)))))

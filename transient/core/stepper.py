@@ -435,37 +435,43 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     # (q^n = u3^n = 0, every shear branch at rest), beta = 0 (no normal-to-tangential
     # coupling) and a zero control. Then r = 0 and the unique solution is q = 0, c = 0
     # (A_t is positive definite), which the solver reaches from its zero warm start in one
-    # step: free rolling of a layer with beta = 0, the whole run. Skipped (0 iterations):
-    # in a batch the stick/slip solve of such points was a quarter of the step (measured,
-    # benchmarks/README.md); the same floats otherwise.
+    # step: free rolling of a layer with beta = 0, the whole run. Skipped (0 iterations,
+    # `zero`): in a batch the stick/slip solve of such points was a quarter of the step
+    # (measured, benchmarks/README.md); the solver's values, not its iteration.
     quiet = ((jnp.max(jnp.abs(w.q0)) == 0) & (jnp.max(jnp.abs(w.et0)) == 0)
              & (jnp.max(jnp.abs(St_w)) == 0) & (model.beta == 0) & (target == 0))
+    dB = beta_operator(P1 - w.P0, model.dx)
 
     def solve():
         return _tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm,
-                               c_warm, P_warm, bound, lanes)
+                               c_warm, P_warm, bound, dB, lanes)
 
-    def zero():   # the solve's values for this problem (in the solve's dtypes), no iteration
-        (res, r, dB) = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype),
-                                              jax.eval_shape(solve))
-        return res._replace(converged=jnp.ones_like(res.converged)), r, dB
+    def zero():
+        """The solver's values for this problem, in its dtypes, with no iteration: q = 0,
+        A_t q = 0, r = 0; c = 0, but under force control with no cell in contact (no
+        free cell) the solver keeps its warm multiplier c_warm (the last step's c: a
+        cylinder off the base keeps its spin), and so does this (an independent review)."""
+        res, r = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), jax.eval_shape(solve))
+        c = res.c
+        if model.force_control:
+            c = jnp.where(jnp.any(bound > 0), c, jnp.asarray(c_warm, c.dtype))
+        return res._replace(c=c, converged=jnp.ones_like(res.converged)), r
 
     if lanes is None:
-        tres, r, dB = jax.lax.cond(quiet, zero, solve)
+        tres, r = jax.lax.cond(quiet, zero, solve)
     else:   # as `contact._product`: a per-lane cond would run both branches
-        tres, r, dB = jax.lax.cond(jax.lax.psum(jnp.where(quiet, 0, 1), lanes) > 0,
-                                   lambda: jax.tree_util.tree_map(
-                                       lambda a, b: jnp.where(quiet, a, b), zero(), solve()),
-                                   zero)
+        tres, r = jax.lax.cond(jax.lax.psum(jnp.where(quiet, 0, 1), lanes) > 0,
+                               lambda: jax.tree_util.tree_map(
+                                   lambda a, b: jnp.where(quiet, a, b), zero(), solve()),
+                               zero)
     return tres, At, r, dB, bound
 
 
 def _tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm, c_warm,
-                    P_warm, bound, lanes):
-    """`tangential_solve`'s solve: (TangentialResult, r, dB)."""
+                    P_warm, bound, dB, lanes):
+    """`tangential_solve`'s solve: (TangentialResult, r)."""
     zoff = model.shear.offset(dt, St_w, w.et0)
     diag_t = model.G[0, 0] + ct
-    dB = beta_operator(P1 - w.P0, model.dx)
     r = Gq0 + (w.et0 - zoff) - model.beta * dB
     # the warm start's sliding cells on the new bound: the previous step's slip zone,
     # moved with the contact, slides on (|q| = mu P there). Shifted, they sit a little
@@ -496,7 +502,7 @@ def _tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm
     else:
         tres = solve_tangential_box(At, diag_t, r, bound, model.dx, q_warm, c=target,
                                     tol=model.tol, max_iter=model.max_iter, lanes=lanes)
-    return tres, r, dB
+    return tres, r
 
 
 class LayerUpdate(NamedTuple):
