@@ -488,7 +488,7 @@ def test_an_identically_zero_stick_slip_problem_is_skipped_exactly():
         assert int(skipped.iterations) == 0 and int(solved.iterations) >= 1
         for a, b in ((skipped.q, solved.q), (skipped.c, solved.c), (skipped.Aq, solved.Aq), (r, r2)):
             assert np.array_equal(np.asarray(a), np.asarray(b)), c_warm
-        assert np.array_equal(np.asarray(dB), np.asarray(stp.beta_operator(P1 - w.P0, model.dx)))
+        assert not np.any(np.asarray(dB))   # used only times beta = 0 on such a step
     assert float(skipped.c) == 0.37
     # shear in the layer's window: solved, not skipped
     y2 = y._replace(et=y.et + 1e-12 * (np.asarray(y.P) > 0))

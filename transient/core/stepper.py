@@ -421,7 +421,8 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     S = c dt - A_t q^{n+1} + r with A_t = G + c_t I (c_t: the shear layer's step
     compliance) and r = G q^n + (u3^n - z_t) - beta B (P^{n+1} - P^n), u3^n/R = et^n
     and z_t the shear history offset. lanes: as `step`. Returns (TangentialResult, A_t,
-    r, dB, bound)."""
+    r, dB, bound); dB is 0 on a step whose problem is identically zero (`zero`: it is
+    used only multiplied by beta = 0 there)."""
     dt = t1 - t0
     interp = lambda tab, t: _table(t, model.t_tab, tab)
     ct = model.shear.compliance(dt)
@@ -440,30 +441,34 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     # (measured, benchmarks/README.md); the solver's values, not its iteration.
     quiet = ((jnp.max(jnp.abs(w.q0)) == 0) & (jnp.max(jnp.abs(w.et0)) == 0)
              & (jnp.max(jnp.abs(St_w)) == 0) & (model.beta == 0) & (target == 0))
-    dB = beta_operator(P1 - w.P0, model.dx)
 
     def solve():
-        return _tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm,
-                               c_warm, P_warm, bound, dB, lanes)
+        dB = beta_operator(P1 - w.P0, model.dx)
+        return (*_tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm,
+                                 c_warm, P_warm, bound, dB, lanes), dB)
 
     def zero():
         """The solver's values for this problem, in its dtypes, with no iteration: q = 0,
         A_t q = 0, r = 0; c = 0, but under force control with no cell in contact (no
         free cell) the solver keeps its warm multiplier c_warm (the last step's c: a
-        cylinder off the base keeps its spin), and so does this (an independent review)."""
-        res, r = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), jax.eval_shape(solve))
+        cylinder off the base keeps its spin), and so does this (an independent review).
+        dB is returned as 0, not B (P1 - P0): every use of it is multiplied by beta = 0
+        (r, and the energy's beta q.B dP with q = 0), and its cumulative sum was 5-10 %
+        of a batch's step."""
+        res, r, dB = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype),
+                                            jax.eval_shape(solve))
         c = res.c
         if model.force_control:
             c = jnp.where(jnp.any(bound > 0), c, jnp.asarray(c_warm, c.dtype))
-        return res._replace(c=c, converged=jnp.ones_like(res.converged)), r
+        return res._replace(c=c, converged=jnp.ones_like(res.converged)), r, dB
 
     if lanes is None:
-        tres, r = jax.lax.cond(quiet, zero, solve)
+        tres, r, dB = jax.lax.cond(quiet, zero, solve)
     else:   # as `contact._product`: a per-lane cond would run both branches
-        tres, r = jax.lax.cond(jax.lax.psum(jnp.where(quiet, 0, 1), lanes) > 0,
-                               lambda: jax.tree_util.tree_map(
-                                   lambda a, b: jnp.where(quiet, a, b), zero(), solve()),
-                               zero)
+        tres, r, dB = jax.lax.cond(jax.lax.psum(jnp.where(quiet, 0, 1), lanes) > 0,
+                                   lambda: jax.tree_util.tree_map(
+                                       lambda a, b: jnp.where(quiet, a, b), zero(), solve()),
+                                   zero)
     return tres, At, r, dB, bound
 
 
