@@ -153,15 +153,8 @@ def transient():
 def _pooled(tasks):
     """(cold wall [s], warm wall [s] (median of --repeats), bitwise equal to in-process) of
     the tasks in a pool of --pool pinned worker processes, all submitted at once."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from transient.sweep import _pool_executor, _run_task
 
-    from transient.sweep import _core_groups, _init_worker, _run_task
-
-    ctx = mp.get_context("spawn")
-    # the sweep's pool (`transient.sweep._process_pool`), kept open across the repeats
-    groups = (_core_groups(sorted(os.sched_getaffinity(0)), args.pool)
-              if hasattr(os, "sched_setaffinity") else None)
     here = [r for task in tasks for r in _run_task(task)]
 
     def run(ex):
@@ -169,8 +162,7 @@ def _pooled(tasks):
         return [r for f in futs for r in f.result()]
 
     t = time.perf_counter()
-    with ProcessPoolExecutor(args.pool, mp_context=ctx, initializer=_init_worker,
-                             initargs=(ctx.Value("i", 0), groups, os.getpid())) as ex:
+    with _pool_executor(args.pool) as ex:   # the sweep's pool, kept open across the repeats
         got = run(ex)
         cold = time.perf_counter() - t
         for _ in range(2):  # every worker compiles its program (which worker takes which task varies)

@@ -174,20 +174,26 @@ def _kkt_box(A, q, c, b, r):
     return v.max() / np.abs(r).max()
 
 
+def _cold_cases(m, layer=0.0):
+    """m parabolic profiles with random offsets and loads on 100 cells, the dense log
+    kernel (plus ``layer`` times I); returns (n, dx, A, x, H, W, rng)."""
+    n, dx = 100, 0.002
+    A = log_kernel_matrix(n, dx, default_reference_length(n * dx)) + layer * np.eye(n)
+    x = (np.arange(n) - n / 2 + 0.5) * dx
+    rng = np.random.default_rng(5)
+    H = 0.5 * (x - rng.uniform(-0.1, 0.1, (m, 1)) * x.max()) ** 2
+    W = rng.uniform(0.2, 1.0, m) * 1e-4
+    return n, dx, A, x, H, W, rng
+
+
 def test_force_controlled_box_solves_stop_only_at_the_solution():
     """Warm-started force-controlled solves on the bare log kernel (100 cells, Carter's
     operator): each returns the cold solve's traction and meets the optimality
     conditions. The conjugation used to carry on over a free set a clip had changed:
     the next step was ~1e-13 long and read as convergence, in 49 of 400 of these solves
     2.2 % of mu p off the solution (found by an independent review)."""
-    n, dx = 100, 0.002
-    A = log_kernel_matrix(n, dx, default_reference_length(n * dx))
+    n, dx, A, x, H, W, rng = _cold_cases(m := 400)
     Aj = jnp.asarray(A)
-    x = (np.arange(n) - n / 2 + 0.5) * dx
-    rng = np.random.default_rng(5)
-    m = 400
-    H = 0.5 * (x - rng.uniform(-0.1, 0.1, (m, 1)) * x.max()) ** 2
-    W = rng.uniform(0.2, 1.0, m) * 1e-4
     normal = jax.jit(jax.vmap(lambda h, w, p0: solve_normal_lcp(lambda p: Aj @ p, A[0, 0], h, w, dx, p0)))
     P = np.asarray(normal(H, W, jnp.zeros((m, n))).P)
     b = 0.3 * P
@@ -264,20 +270,14 @@ def test_the_returned_products_are_the_operator_applied_to_the_result():
 def test_a_batch_of_solves_takes_each_lanes_own_branch():
     """Vmapped over a batch with the lanes' axis named (`lanes=`, as
     `transient.core.batched` runs the step), the solvers reduce their one-product branch
-    over the batch (`contact._product`); each lane must still take its own branch: the
+    over the batch (`contact.cheap_or_costly`); each lane must still take its own branch: the
     results equal, bitwise, those of a per-lane `lax.cond` (vmapped with lanes=None,
     which JAX runs as a select over both branches). Cold starts (the first iterations
     clip and admit cells, so lanes need the fresh product at different iterations),
     unloaded and negative-load lanes included. A stale product in the batched branch
     (measured by an independent review) fails this."""
-    n, dx = 100, 0.002
-    A = log_kernel_matrix(n, dx, default_reference_length(n * dx)) + 0.01 * np.eye(n)
+    n, dx, A, x, H, W, rng = _cold_cases(m := 24, layer=0.01)
     Aj = jnp.asarray(A)
-    x = (np.arange(n) - n / 2 + 0.5) * dx
-    rng = np.random.default_rng(5)
-    m = 24
-    H = 0.5 * (x - rng.uniform(-0.1, 0.1, (m, 1)) * x.max()) ** 2
-    W = rng.uniform(0.2, 1.0, m) * 1e-4
     W[3], W[7] = 0.0, -1.0
     mv = lambda p: p @ Aj
 

@@ -412,14 +412,14 @@ def main(argv: list[str] | None = None) -> int:
               "values and SI units", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:  # Ctrl-C outside a run's steps (building, the closing check)
-        from .sweep import Terminated
-
+        sweep = sys.modules.get("transient.sweep")   # (loaded where a pool can raise it)
         try:
             hint = _sweep_interrupted_hint(args) if args.command == "sweep" else ""
         except KeyboardInterrupt:  # a second Ctrl-C: no hint
             hint = ""
         # SIGTERM during a sweep's pool (`transient.sweep.Terminated`): 128 + 15
-        what, status = ("terminated", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
+        term = sweep is not None and isinstance(exc, sweep.Terminated)
+        what, status = ("terminated", 143) if term else ("interrupted", 130)
         print(f"\nviscoroll {args.command}: {what}{hint}", file=sys.stderr)
         return status
 

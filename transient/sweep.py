@@ -735,23 +735,30 @@ def _on_sigterm_interrupt():
     return signal.signal(signal.SIGTERM, handler)
 
 
-def _process_pool(tasks, processes: int):
-    """Run the tasks in a pool of ``processes`` spawned workers (`_init_worker`); yields
-    each task's rows as it finishes. Stopped early (Ctrl-C, an error, the caller closing
-    it), it ends the workers at once: their batches in flight are lost either way, and
-    waiting for them held a Ctrl-C'd sweep for a batch's length."""
+def _pool_executor(processes: int):
+    """The sweep's pool: a `ProcessPoolExecutor` of ``processes`` spawned workers (no fork
+    of a process that may hold JAX's threads), each set up by `_init_worker` on Linux."""
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
+    from concurrent.futures import ProcessPoolExecutor
 
-    # spawn: no fork of a process that may hold JAX's threads
     ctx = mp.get_context("spawn")
     init = {}
     if hasattr(os, "sched_setaffinity"):  # Linux
         pin = os.environ.get("VISCOROLL_PIN_WORKERS", "").lower() not in ("off", "0", "false", "no")
         groups = _core_groups(sorted(os.sched_getaffinity(0)), processes) if pin else None
         init = dict(initializer=_init_worker, initargs=(ctx.Value("i", 0), groups, os.getpid()))
-    ex = ProcessPoolExecutor(max_workers=processes, mp_context=ctx, **init)
+    return ProcessPoolExecutor(max_workers=processes, mp_context=ctx, **init)
+
+
+def _process_pool(tasks, processes: int):
+    """Run the tasks in a pool of ``processes`` spawned workers (`_init_worker`); yields
+    each task's rows as it finishes. Stopped early (Ctrl-C, an error, the caller closing
+    it), it ends the workers at once: their batches in flight are lost either way, and
+    waiting for them held a Ctrl-C'd sweep for a batch's length."""
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    ex = _pool_executor(processes)
     futs, finished = [], False
     term = _on_sigterm_interrupt()
     try:
@@ -788,7 +795,7 @@ def _process_pool(tasks, processes: int):
             # the counter's semaphore released now, not at the interpreter's end
             # (multiprocessing's resource tracker warned of a "leaked semaphore"
             # where the process ended without its teardown)
-            ex = init = None
+            ex = None
             if not finished:
                 import gc
 

@@ -35,7 +35,7 @@ from .stepper import Failure, State, step
 __all__ = ["BatchStep", "run_batch_chunk"]
 
 # the vmap's axis name: the solvers reduce their one-product branch over it
-# (`transient.core.contact._product`)
+# (`transient.core.contact.cheap_or_costly`)
 LANES = "lanes"
 
 

@@ -37,7 +37,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-__all__ = ["NormalResult", "TangentialResult", "solve_normal_lcp", "solve_tangential_box"]
+__all__ = ["NormalResult", "TangentialResult", "solve_normal_lcp", "solve_tangential_box",
+           "cheap_or_costly"]
 
 
 class NormalResult(NamedTuple):
@@ -69,24 +70,25 @@ class TangentialResult(NamedTuple):
     Aq: jax.Array = None
 
 
-def _product(plain, cheap, fresh, lanes):
-    """The operator's product with the new iterate: ``cheap()`` (by linearity from the
-    products in hand) where the step was plain, else ``fresh()`` (one product more).
+def cheap_or_costly(pred, cheap, costly, lanes=None):
+    """``cheap()`` where pred holds, else ``costly()`` (callables of no argument returning
+    the same pytree), computing the costly branch only where it is needed.
 
-    lanes: None for a single solve (a `lax.cond`: the product only where needed). Under
-    `jax.vmap(..., axis_name=lanes)` (a batch of solves, `transient.core.batched`) a
-    per-lane cond would become a select that computes both branches with every operand
-    broadcast to the batch, the shared kernel matrix G included ((B, n, n) each
-    iteration, a batched matrix-vector product instead of one matrix product: measured,
-    a third of the batch's step at 128 cells). There the predicate is reduced over the
-    lanes (`lax.psum`): the fresh products, one (B, n) x (n, n) product, only in the
-    iterations where some lane needs one; each lane takes its own branch's value: the
-    floats of a per-lane cond, bitwise (tests/test_contact.py). (Against solves one by
-    one, the batch's matrix product may round differently, ~1e-14 relative.)"""
+    lanes: None for a single evaluation (a `lax.cond`). Under `jax.vmap(...,
+    axis_name=lanes)` (a batch, `transient.core.batched`) a per-lane cond would become a
+    select that computes both branches with every operand broadcast to the batch, the
+    shared kernel matrix G included (for the solvers' extra product below: (B, n, n) each
+    iteration, a batched matrix-vector product instead of one matrix product, measured a
+    third of the batch's step at 128 cells). There pred is reduced over the lanes
+    (`lax.psum`): the costly branch, computed for the whole batch, only where some lane
+    needs it; each lane takes its own branch's value, the floats of a per-lane cond,
+    bitwise (tests/test_contact.py). (Against evaluations one by one, a batch's matrix
+    products may round differently, ~1e-14 relative.)"""
     if lanes is None:
-        return jax.lax.cond(plain, cheap, fresh)
-    need = jax.lax.psum(jnp.where(plain, 0, 1), lanes) > 0
-    return jax.lax.cond(need, lambda: jnp.where(plain, cheap(), fresh()), cheap)
+        return jax.lax.cond(pred, cheap, costly)
+    need = jax.lax.psum(jnp.where(pred, 0, 1), lanes) > 0
+    pick = lambda: jax.tree_util.tree_map(lambda a, b: jnp.where(pred, a, b), cheap(), costly())
+    return jax.lax.cond(need, pick, cheap)
 
 
 def _masked_mean(x, mask):
@@ -110,7 +112,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500, lan
 
     matvec: P (n,) -> A P (n,); diag: A's (constant) diagonal; h (n,); W: load (scaled, = dx sum P); dx: cell width;
     P0 (n,): warm start (any; made feasible here); lanes: the `jax.vmap` axis name when
-    called in a batch of solves (`_product`), else None. Returns `NormalResult`.
+    called in a batch of solves (`cheap_or_costly`), else None. Returns `NormalResult`.
     W <= 0 returns P = 0.
     """
     n = h.shape[0]
@@ -163,7 +165,7 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500, lan
         # A Pn = scale (A P - alpha A t); else one product more. The converging steps
         # are plain: one product per iteration instead of two
         plain = ~(collapsed | any_ol | jnp.any(Pc < 0.0))
-        APn = _product(plain, lambda: scale * (AP - alpha * At), lambda: matvec(Pn), lanes)
+        APn = cheap_or_costly(plain, lambda: scale * (AP - alpha * At), lambda: matvec(Pn), lanes)
         err = dx * jnp.sum(jnp.abs(Pn - P)) / jnp.where(Wpos > 0, Wpos, 1.0)
         err = jnp.where(broke, jnp.inf, err)
         # the conjugation restarts after any step that was not plain (a clip, an
@@ -264,7 +266,7 @@ def solve_tangential_box(matvec, diag, r, bound, dx, q0, *, c=None, T=None, c0=0
         # A qn: after a plain conjugate step (nothing clipped or released, the force's
         # shift at round-off) A q - alpha A t, from the products in hand (as
         # `solve_normal_lcp`: one product per iteration); else one product more
-        Aqn = _product(plain, lambda: Aq - alpha * At, lambda: matvec(qn), lanes)
+        Aqn = cheap_or_costly(plain, lambda: Aq - alpha * At, lambda: matvec(qn), lanes)
         err = dx * jnp.sum(jnp.abs(qn - q)) / scale
         err = jnp.where(broke, jnp.inf, err)
         # restart after a clip or a release, as in `solve_normal_lcp`

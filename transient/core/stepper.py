@@ -59,7 +59,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .contact import solve_normal_lcp, solve_tangential_box
+from .contact import cheap_or_costly, solve_normal_lcp, solve_tangential_box
 from .kernels import beta_operator
 from .model import Model
 
@@ -462,13 +462,7 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
             c = jnp.where(jnp.any(bound > 0), c, jnp.asarray(c_warm, c.dtype))
         return res._replace(c=c, converged=jnp.ones_like(res.converged)), r, dB
 
-    if lanes is None:
-        tres, r, dB = jax.lax.cond(quiet, zero, solve)
-    else:   # as `contact._product`: a per-lane cond would run both branches
-        tres, r, dB = jax.lax.cond(jax.lax.psum(jnp.where(quiet, 0, 1), lanes) > 0,
-                                   lambda: jax.tree_util.tree_map(
-                                       lambda a, b: jnp.where(quiet, a, b), zero(), solve()),
-                                   zero)
+    tres, r, dB = cheap_or_costly(quiet, zero, solve, lanes)
     return tres, At, r, dB, bound
 
 
