@@ -334,7 +334,7 @@ def _interval(mask, value, xw, dx, ell):
 
 
 def _table(t, tt, vv):
-    """As `transient.core.stepper._table`: piecewise-linear table, constant outside."""
+    """As `transient.core.stepper._controls`: piecewise-linear table, constant outside."""
     i = min(max(int(np.sum(t >= tt)) - 1, 0), tt.shape[0] - 2)
     w = min(max((t - tt[i]) / (tt[i + 1] - tt[i]), 0.0), 1.0)
     return float(vv[i] + w * (vv[i + 1] - vv[i]))

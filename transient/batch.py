@@ -31,6 +31,7 @@ widths, after which D, L, mu_R stay within 1% (L: 0.01 absolute) of
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -187,33 +188,47 @@ class _LocalGrid:
         """x0 of each lane's local grid (lanes,), scaled: the grid's cells kept."""
         return self.x0 + self.dx * self.start
 
-    def follow(self, y):
-        """The state with each lane's local grid moved after its window (class docstring)."""
-        import jax
-
-        xc = np.asarray(y.xc)
-        mid = 0.5 * (np.asarray(y.diag.contact_left) + np.asarray(y.diag.contact_right))
+    def follow(self, y, xc, mid):
+        """The state with each lane's local grid moved after its window (class
+        docstring); xc, mid (lanes,): the cylinder's position and its contact's centre
+        offset at the chunk's end, scaled (from the chunk's series, on the host)."""
         i0 = np.round((xc + mid - self.origins()) / self.dx).astype(np.int64) - self.n_win // 2
         target = np.where(self.sign > 0, self.back, self.n - self.n_win - self.back)
         s = np.where(self.sign * (i0 - target) > 0, i0 - target, 0)   # only forward
         if not s.any():
             return y
         self.start = self.start + s
-        # lane i's cell j takes the old cell j + s_i (zero beyond the end: virgin cells)
-        src = np.arange(self.n)[None, :] + s[:, None]
-        inside = (src >= 0) & (src < self.n)
-        src = np.clip(src, 0, self.n - 1)
+        return _moved(y, np.asarray(s, np.int32), self.n)
+
+
+def _moved(y, s, n: int):
+    """y with each lane's grid fields (leaves (lanes, ..., n)) moved by s (lanes,) cells:
+    lane i's cell j takes the old cell j + s_i, zero beyond the end (virgin cells); one
+    compiled gather on the device for the whole state (`_moved_program`), not a host
+    round trip per field."""
+    return _moved_program()(y, s, n)
+
+
+@functools.cache
+def _moved_program():
+    import jax
+    import jax.numpy as jnp
+
+    def moved(y, s, n):
+        src = jnp.arange(n, dtype=jnp.int32)[None, :] + s[:, None]
+        inside = (src >= 0) & (src < n)
+        src = jnp.clip(src, 0, n - 1)
 
         def move(a):
-            if a.ndim < 2 or a.shape[-1] != self.n:
-                return a            # not a grid field: left on the device as it is
-            a = np.asarray(a)
-            idx = src.reshape((src.shape[0],) + (1,) * (a.ndim - 2) + (self.n,))
-            ok = inside.reshape(idx.shape)
-            moved = np.where(ok, np.take_along_axis(a, np.broadcast_to(idx, a.shape), axis=-1), 0.0)
-            return jax.device_put(moved.astype(a.dtype))
+            if a.ndim < 2 or a.shape[-1] != n:
+                return a            # not a grid field
+            shape = (a.shape[0],) + (1,) * (a.ndim - 2) + (n,)
+            got = jnp.take_along_axis(a, jnp.broadcast_to(src.reshape(shape), a.shape), axis=-1)
+            return jnp.where(inside.reshape(shape), got, jnp.zeros((), a.dtype))
 
         return jax.tree_util.tree_map(move, y)
+
+    return jax.jit(moved, static_argnums=2)
 
 
 def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
@@ -281,43 +296,45 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     t_stop = np.concatenate([steps * dts, np.full(n_lanes - B, -np.inf)])
     dt_j = jax.device_put(np.asarray(dts_l, f8))
     cols = ("W", "V", "c", "T", "moment", "contact_left", "contact_right", "v3_max")
-    rows = [{k: [] for k in cols + ("xc",)} for _ in range(B)]
+    # the chunks' rows (lanes, chunk) of each column, the lanes' own rows cut at the end
+    # (a lane's rows are a prefix of every chunk: those before its t_stop)
+    rows = {k: [] for k in cols + ("xc",)}
     fail = [None] * B
     done = 0
+    lanes = np.arange(B)
     while done < n_max:
         t0 = jax.device_put(np.asarray(done * dts_l, f8))
         y, raw = run_batch_chunk(mb, G, y, t0, dt_j,
                                  jax.device_put(np.asarray(t_stop, f8)), chunk)
-        diag = jax.tree_util.tree_map(np.asarray, raw["diag"])  # Diagnostics of (lanes, chunk)
-        xc = np.asarray(raw["xc"])
-        for i in range(B):
-            if fail[i] is not None:
-                continue
-            k = int(np.clip(steps[i] - done, 0, chunk))
-            d = jax.tree_util.tree_map(lambda a: a[i, :k], diag)
-            bad = d.failed != Failure.NONE
-            nonfinite = ~np.all([np.isfinite(getattr(d, c)) for c in cols], axis=0)
-            stop = bad | nonfinite
-            good = int(np.argmax(stop)) if stop.any() else k
-            for c in cols:
-                rows[i][c].append(getattr(d, c)[:good])
-            rows[i]["xc"].append(xc[i, :good])
-            if stop.any():
-                code = Failure(int(d.failed[good]))
-                msg = (code.message if code != Failure.NONE else
-                       "a non-finite value (NaN or inf) in the step's results")
-                fail[i] = f"step {done + good + 1} at t = {(done + good + 1) * dts[i]:.6g} s: {msg}"
-                t_stop[i] = -np.inf  # a failed point stops (its later steps are discarded)
+        d = {c: np.asarray(getattr(raw["diag"], c))[:B] for c in cols + ("failed",)}
+        d["xc"] = np.asarray(raw["xc"])[:B]
+        # each lane's stop within the chunk: a failure code or a non-finite value in its
+        # rows before its end (all lanes at once)
+        k = np.clip(steps - done, 0, chunk)
+        mine = (np.arange(chunk)[None, :] < k[:, None]) & np.array([f is None for f in fail])[:, None]
+        bad = (d["failed"] != Failure.NONE) | ~np.all([np.isfinite(d[c]) for c in cols], axis=0)
+        stop = bad & mine
+        for i in lanes[stop.any(axis=1)]:
+            good = int(np.argmax(stop[i]))
+            code = Failure(int(d["failed"][i, good]))
+            msg = (code.message if code != Failure.NONE else
+                   "a non-finite value (NaN or inf) in the step's results")
+            fail[i] = f"step {done + good + 1} at t = {(done + good + 1) * dts[i]:.6g} s: {msg}"
+            t_stop[i] = -np.inf  # a failed point stops (its later steps are discarded)
+        for c in rows:
+            rows[c].append(d[c])
         done += chunk
         if loc is not None and done < n_max:
-            y = loc.follow(y)
+            mid = 0.5 * (np.asarray(y.diag.contact_left) + np.asarray(y.diag.contact_right))
+            y = loc.follow(y, np.asarray(y.xc), mid)
             mb = dataclasses.replace(mb, x0=jax.device_put(np.asarray(loc.origins(), np.float64)))
+    rows = {c: np.concatenate(v, axis=1) for c, v in rows.items()}
     P_end = np.asarray(y.P)
     for i, (index, scn, info, op) in enumerate(live):
         if fail[i] is not None:
             out.append((index, STATUS["failed"], fail[i], _nan_values("transient")))
             continue
-        r = {k: np.concatenate(v) for k, v in rows[i].items()}
+        r = {c: v[i, :steps[i]] for c, v in rows.items()}
         try:
             vals = _end_state(scn, info, op, r, P_end[i], _despike, _measure, _within)
             vals["n_steps"] = float(steps[i])

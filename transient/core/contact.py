@@ -121,7 +121,9 @@ def solve_normal_lcp(matvec, diag, h, W, dx, P0, *, tol=1e-10, max_iter=500, lan
     # the deepest point.
     P0 = jnp.maximum(P0, 0.0)
     s0 = dx * jnp.sum(P0)
-    deepest = jnp.zeros(n).at[jnp.argmin(h)].set(1.0 / dx)
+    # (a select, not .at[].set: under vmap that is a scatter, which XLA runs as a loop
+    # over the lanes, a tenth of a batch's step for a start used only from nothing)
+    deepest = jnp.where(jnp.arange(n) == jnp.argmin(h), 1.0 / dx, 0.0)
     P0 = jnp.where(s0 > 0, P0 * (Wpos / jnp.where(s0 > 0, s0, 1.0)), deepest * Wpos)
 
     def body(state):

@@ -324,12 +324,17 @@ def _interval(mask, value, xw, dx, ell):
     return jnp.where(has, left, 0.0), jnp.where(has, right, 0.0), nrun
 
 
-def _table(t, tt, vv):
-    """Piecewise-linear control table vv(tt) at time t, constant outside (small tables:
-    cheaper to compile than jnp.interp)."""
-    i = jnp.clip(jnp.sum(t >= tt) - 1, 0, tt.shape[0] - 2)
-    w = jnp.clip((t - tt[i]) / (tt[i + 1] - tt[i]), 0.0, 1.0)
-    return vv[i] + w * (vv[i + 1] - vv[i])
+def _controls(model: Model, t0, t1):
+    """The piecewise-linear control tables V_tab, W_tab, Tc_tab (constant outside
+    t_tab) at t0 and t1: (3, 2). One lookup for all six values (small tables: cheaper
+    to compile than jnp.interp; one index and two gathers instead of six lookups, each
+    of whose gathers was a kernel of its own in a batch)."""
+    ts = jnp.stack([t0, t1])
+    tt = model.t_tab
+    i = jnp.clip(jnp.sum(ts[:, None] >= tt[None, :], axis=1) - 1, 0, tt.shape[0] - 2)
+    w = jnp.clip((ts - tt[i]) / (tt[i + 1] - tt[i]), 0.0, 1.0)
+    vv = jnp.stack([model.V_tab, model.W_tab, model.Tc_tab])
+    return vv[:, i] + w * (vv[:, i + 1] - vv[:, i])
 
 
 def _shift(a, s):
@@ -362,6 +367,8 @@ class Window(NamedTuple):
     V1: jax.Array
     W0: jax.Array
     W1: jax.Array
+    Tc0: jax.Array
+    Tc1: jax.Array
     P0: jax.Array
     q0: jax.Array
     en0: jax.Array
@@ -374,15 +381,14 @@ def place_window(model: Model, t0, t1, y: State) -> Window:
     centre by L D when rolling), or on the cylinder before contact."""
     dt = t1 - t0
     n, dx = model.n_win, model.dx
-    interp = lambda tab, t: _table(t, model.t_tab, tab)
-    V0, V1 = interp(model.V_tab, t0), interp(model.V_tab, t1)
+    (V0, V1), (W0, W1), (Tc0, Tc1) = _controls(model, t0, t1)
     xc1 = y.xc + 0.5 * dt * (V0 + V1)
     mid = 0.5 * (y.diag.contact_left + y.diag.contact_right)
     i0 = jnp.round((xc1 + mid - model.x0) / dx).astype(jnp.int32) - n // 2
     i0c = jnp.clip(i0, 0, model.n_grid - n)
     win = lambda a: jax.lax.dynamic_slice(a, (i0c,), (n,))
     return Window(i0=i0, i0c=i0c, xw=model.x0 + dx * (i0c + jnp.arange(n, dtype=jnp.int32)).astype(jnp.float64), xc1=xc1, V1=V1,
-                  W0=interp(model.W_tab, t0), W1=interp(model.W_tab, t1),
+                  W0=W0, W1=W1, Tc0=Tc0, Tc1=Tc1,
                   P0=win(y.P), q0=win(y.q), en0=win(y.en), et0=win(y.et))
 
 
@@ -407,8 +413,10 @@ def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm, lanes=Non
     zoff = model.normal.offset(dt, _win_rows(model, w, y.Sn), w.en0)
     h = 0.5 * (w.xw - w.xc1) ** 2 + zoff
     An = lambda p: _G(model, p, lanes) + cn * p
-    cpl = model.beta if model.coupled else 0.0
-    nres = solve_normal_lcp(An, model.G[0, 0] + cn, h - cpl * beta_operator(q_est, model.dx),
+    # (decoupled: no term at all, not 0 times B q_est: XLA keeps a product by 0.0, and
+    # B's cumulative sum is a kernel of its own)
+    hq = h - model.beta * beta_operator(q_est, model.dx) if model.coupled else h
+    nres = solve_normal_lcp(An, model.G[0, 0] + cn, hq,
                             w.W1, model.dx, P_warm, tol=model.tol, max_iter=model.max_iter,
                             lanes=lanes)
     return nres, An, h
@@ -424,13 +432,11 @@ def tangential_solve(model: Model, w: Window, t0, t1, y: State, P1, AP1, Gq0, q_
     r, dB, bound); dB is 0 on a step whose problem is identically zero (`zero`: it is
     used only multiplied by beta = 0 there)."""
     dt = t1 - t0
-    interp = lambda tab, t: _table(t, model.t_tab, tab)
     ct = model.shear.compliance(dt)
     At = lambda v: _G(model, v, lanes) + ct * v
     bound = model.mu * P1
     # the control: the force at t1 (force control) or the rigid slip over the step
-    target = (interp(model.Tc_tab, t1) if model.force_control else
-              0.5 * dt * (interp(model.Tc_tab, t0) + interp(model.Tc_tab, t1)))
+    target = w.Tc1 if model.force_control else 0.5 * dt * (w.Tc0 + w.Tc1)
     St_w = _win_rows(model, w, y.St)
     # An identically zero problem: no shear in the window's layer or on its cells
     # (q^n = u3^n = 0, every shear branch at rest), beta = 0 (no normal-to-tangential
@@ -608,7 +614,7 @@ def diagnostics(model: Model, w: Window, t1, dt, nres, tres, P1, q1, en1w, c_dt,
     W1, V1 = w.W1, w.V1
     # V and the slip velocity c R both at t1 (slip control: the table's value there, not
     # the step mean c_dt/dt, which made a locked cylinder's omega R = -a dt/2)
-    c1 = c_dt / dt if model.force_control else _table(t1, model.t_tab, model.Tc_tab)
+    c1 = c_dt / dt if model.force_control else w.Tc1
     return Diagnostics(
         W=W1, V=V1, c=c1, T=T_act, moment=moment, gamma=gamma1,
         contact_left=jnp.where(sums[2] > 0, cl - xc1, 0.0),
@@ -635,7 +641,11 @@ def step(model: Model, t0, t1, y: State, lanes=None, energy: bool = True) -> Sta
     dt = t1 - t0
     w = place_window(model, t0, t1, y)
     shift = lambda a: _shift(a, (w.xc1 - y.xc) / model.dx)
-    Gq0 = _G(model, w.q0, lanes)  # the explicit part of the slip, the same in every sweep
+    # the explicit part of the slip, the same in every sweep; G 0 = 0 without the product
+    # where the window holds no shear (free rolling with beta = 0: every step; bitwise
+    # the product's zeros), which in a batch was a tenth of the step's products
+    Gq0 = cheap_or_costly(jnp.max(jnp.abs(w.q0)) == 0, lambda: jnp.zeros_like(w.q0),
+                          lambda: _G(model, w.q0, lanes), lanes)
     GP0 = _G(model, w.P0, lanes) if energy else None  # the energy terms' old gap
     c_prev = y.diag.c
 
