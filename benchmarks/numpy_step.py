@@ -134,7 +134,7 @@ def numpy_model(model) -> SimpleNamespace:
     if model.coupled:
         raise ValueError("numpy_step: numerics.coupling = 'coupled' is not transcribed (decoupled only)")
     names = ("G", "t_tab", "W_tab", "V_tab", "Tc_tab")
-    scal = ("dx", "x0", "beta", "mu")
+    scal = ("G_scale", "dx", "x0", "beta", "mu")
     static = ("n_grid", "n_win", "force_control", "tol", "max_iter")
     d = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in names}
     d.update({k: float(getattr(model, k)) for k in scal})
@@ -354,7 +354,7 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     in numpy. Returns (State, timings dict [s])."""
     tic = time.perf_counter()
     dt = t1 - t0
-    n, dx, G = m.n_win, m.dx, m.G
+    n, dx, G = m.n_win, m.dx, m.G_scale * m.G
     ln, ls = m.normal, m.shear
     interp = lambda tab, t: _table(t, m.t_tab, tab)
     # place_window

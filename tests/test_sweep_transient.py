@@ -124,19 +124,22 @@ def test_point_protocol_is_the_convergence_studys(values):
 
 
 def test_a_batch_of_one_has_the_grid_of_build_model():
-    """One home of the grid: `batch_models` lays its shared grid out with build_model's
-    own rules (`transient.model.grid_layout`, `time_step`), so a batch of one point is
-    on the point's own `Grid`, bit for bit; two points share the finer cell and the
-    wider window and travel."""
+    """One home of the grid: `batch_models` lays its grid out with build_model's own
+    rules (`transient.model.grid_layout`, `time_step`), so a batch of one point is on
+    the point's own `Grid`, bit for bit; two points of different contacts keep their
+    own cells and steps (those of their runs alone), share the wider window in cells,
+    and one kernel, scaled: each point's G_scale G is its own log kernel."""
     from transient.batch import GRID_BUCKET, _point_scenario, _round_up, _window_bucket, batch_models
     from transient.compiled import window_bucket
-    from transient.model import build_model, grid_layout
+    from transient.core.kernels import log_kernel_matrix
+    from transient.model import build_model, grid_layout, reference_length
     from transient.scenario import parse_scenario
 
     scn = parse_scenario(LAYER.format(mu=0.3))
     pts = [_point_scenario(scn, dict(speed_m_per_s=V, normal_load_N_per_m=w), 3.0, 0.5)[0]
            for V, w in ((0.1, 9e4), (-0.05, 3e4))]
     grids = [build_model(p)[1] for p in pts]
+    raws = []
     for p, g in zip(pts, grids):
         (m,), dts, steps, G = batch_models([p])
         # the point's own grid as laid out, widened to the batch's buckets (the window's
@@ -144,18 +147,25 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
         # rounded up); build_model widens the same layout to the run's shape buckets
         _, win, x0, raw = grid_layout(p.numerics, g.a_est, g.a_max,
                                       np.asarray(p.position_range_m, float) / g.radius_m)
+        raws.append(win)
         assert g.n_win == window_bucket(win) and g.x0 == x0 - ((g.n_win - win) // 2) * g.dx
         extra = _window_bucket(win) - win
-        assert float(m.dx) == g.dx and m.n_win == win + extra
+        assert float(m.dx) == g.dx and m.n_win == win + extra and float(m.G_scale) == 1.0
         assert float(m.x0) == x0 - (extra // 2) * g.dx
         assert g.n_grid >= raw + g.n_win - win and m.n_grid == _round_up(raw + extra, GRID_BUCKET)
         assert (dts[0], steps[0]) == (g.dt_s, g.n_steps)
     models, dts, steps, G = batch_models(pts)
-    m = models[0]
-    assert float(m.dx) == min(g.dx for g in grids) and m.n_win >= max(g.n_win for g in grids)
-    x_end = float(m.x0) + (m.n_grid - 1) * float(m.dx)
-    for g in grids:
-        assert float(m.x0) <= g.x0 and x_end >= g.x0 + (g.n_grid - 1) * g.dx - 1e-12
+    assert grids[0].dx != grids[1].dx                        # the test compares different cells
+    assert models[0].n_win == _window_bucket(max(raws))
+    for p, m, g, dt, n in zip(pts, models, grids, dts, steps):
+        assert float(m.dx) == g.dx and (dt, n) == (g.dt_s, g.n_steps)
+        # the window never reaches the grid's ends over the point's travel
+        lo, hi = np.asarray(p.position_range_m, float) / g.radius_m
+        x_end = float(m.x0) + (m.n_grid - 1) * float(m.dx)
+        assert float(m.x0) < lo - 0.5 * m.n_win * g.dx and x_end > hi + 0.5 * m.n_win * g.dx
+        own = log_kernel_matrix(m.n_win, g.dx, reference_length(p.numerics, g.radius_m, max(raws), g.dx))
+        np.testing.assert_allclose(float(m.G_scale) * G, own, rtol=0, atol=1e-14 * np.abs(own).max())
+    assert float(models[0].G_scale) == 1.0 and float(models[1].G_scale) != 1.0
 
 
 def test_the_reference_solve_sizes_the_batch_grid():

@@ -1,16 +1,19 @@
-"""Batched transient runs: many operating points on one grid, one compiled program.
+"""Batched transient runs: many operating points on one grid of cells, one compiled program.
 
 `run_batch` runs the convergence study's protocol (the tables of
 `transient.study.convergence_scenario`: virgin layer, load ramp, rolling at constant
 speed) for a batch of points with `transient.core.batched.run_batch_chunk`: the step of a
 single run (`transient.core.stepper.step`) vmapped over the points inside one diffrax
-solve. The points share the grid (scaled units, docs/model.md section 4): the cell
-dx = 2 min(a_est)/cells_per_contact (the finest contact of the batch meets
-numerics.cells_per_contact), the window from the largest contact, the grid from the union
-of the travels; each point keeps its own parameters (layer rates, friction, beta, control
-tables: leaves of `transient.model.Model`) and its own step dt_i = cells_per_step dx
-R_i/|V_i|. All run the same number of lockstep steps (the largest point's); a point's
-steps after its end time are skipped. A point that fails (a failure code, a non-finite
+solve. The points share the grid's cell counts (scaled units, docs/model.md section 4):
+the window from the widest of the points' windows in cells, the grid from the longest of
+their travels in cells (`batch_models`); each point keeps its own cell, dx_i =
+2 a_est_i/cells_per_contact, and its own step dt_i = cells_per_step dx_i R_i/|V_i|, those
+of its run alone, so that a batch is the same discretisation as its points run one by one
+(tests/test_batch.py: equal to the solvers' tolerance, step counts included); and its own
+parameters (layer rates, friction, beta, control tables: leaves of
+`transient.model.Model`). One log kernel serves all, scaled to each point's cell
+(`Model.G_scale`). All run the same number of lockstep steps (the largest point's); a
+point's steps after its end time are skipped. A point that fails (a failure code, a non-finite
 value) stops at the failing step and is reported; the others go on.
 
 Shapes, so that the batches of a sweep share one compiled program: the window is
@@ -104,18 +107,28 @@ def _window_bucket(n: int) -> int:
 
 
 def batch_models(scenarios: list, half_widths: list | None = None):
-    """Per-point `Model`s on one shared grid (module docstring), and per-point (dt [s],
+    """Per-point `Model`s on one grid of cells (module docstring), and per-point (dt [s],
     n_steps). Returns (models, dts, n_steps, G) with G the shared kernel (n_win, n_win)
-    or None when the points' reference lengths differ (then each model keeps its own).
-    half_widths: per point, its steady contact half-width over R where the caller has
-    solved it (`build_model`'s half_width: no second solve of the same problem), or None.
+    or None when the points' kernels are not multiples of one (then each model keeps
+    its own). half_widths: per point, its steady contact half-width over R where the
+    caller has solved it (`build_model`'s half_width: no second solve of the same
+    problem), or None.
 
-    The window is widened to its bucket (`_window_bucket`; the extra cells split over
-    both ends, the grid extended by as many cells before x0, the cell centres kept) and
-    the grid padded at its end to a multiple of GRID_BUCKET, so that the batches of a
-    sweep share a compiled program; the reference length stays the unwidened window's.
-    Extra window cells lie outside the contact (P = 0 there): the solution is the same
-    to the solvers' tolerance; extra grid cells at the end are never reached."""
+    Each point's cell is its own (dx_i = 2 a_est_i/cells_per_contact, its run's alone)
+    and its grid its own (its travel, in its cells); the batch shares the cell counts:
+    the window from the widest of the points' windows (in cells), widened to its bucket
+    (`_window_bucket`; the extra cells split over both ends, the grid extended by as
+    many cells before x0, the cell centres kept), and the grid from the longest, padded
+    at its end to a multiple of GRID_BUCKET, so that the batches of a sweep share a
+    compiled program. Extra window cells lie outside the contact (P = 0 there): the
+    solution is the same to the solvers' tolerance; extra grid cells at the end are
+    never reached. The log kernel of cells dx with reference length ell is
+    G(dx, ell) = dx (G1 + ln(ell/dx) J) (G1 that of unit cells and ell, J the matrix
+    of ones; `transient.core.kernels`), so with the default ell (4 windows: ell/dx the
+    same for every point, the unwidened common window's) every point's G is
+    (dx_i/dx_0) G(dx_0, ell_0): one shared G, `Model.G_scale`. A reference_length_m
+    set by the user fixes ell instead: the points then share the finest cell (one dx;
+    one G where their ell agree)."""
     from .core.kernels import log_kernel_matrix
     from .model import build_model, grid_layout, reference_length, time_step, widen_window
 
@@ -126,24 +139,36 @@ def batch_models(scenarios: list, half_widths: list | None = None):
     a_est = np.array([g.a_est for _, g in built])  # the points' grids, over R
     a_max = np.array([g.a_max for _, g in built])
     rng = np.array([s.position_range_m for s in scenarios]) / R[:, None]
-    dx, n_win, x0, n_grid = grid_layout(num, a_est, a_max, rng)  # shared by the points
-    ells = [reference_length(num, r, n_win, dx) for r in R]
+    own = num.reference_length_m is None   # each point on cells of its own width
+    if own:
+        n_raw = max(grid_layout(num, a, b, r)[1] for a, b, r in zip(a_est, a_max, rng))
+        lay = [grid_layout(num, a, b, r, min_window=n_raw) for a, b, r in zip(a_est, a_max, rng)]
+    else:
+        lay = [grid_layout(num, a_est, a_max, rng)] * len(scenarios)   # one grid
+        n_raw = lay[0][1]
     # the buckets (docstring): the window widened, half the extra cells before the start
-    n_win, x0, n_grid = widen_window(n_win, x0, n_grid, dx, _window_bucket(n_win))
-    n_grid = _round_up(n_grid, GRID_BUCKET)
-    shared = all(e == ells[0] for e in ells)
-    G = log_kernel_matrix(n_win, dx, ells[0]) if shared else None
+    n_win = _window_bucket(n_raw)
+    dxs = [dx for dx, _, _, _ in lay]
+    wide = [widen_window(n_raw, x0, ng, dx, n_win) for dx, _, x0, ng in lay]
+    n_grid = _round_up(max(ng for _, _, ng in wide), GRID_BUCKET)
+    # the reference length stays the unwidened window's, as a run's alone
+    ells = [reference_length(num, r, n_raw, dx) for r, dx in zip(R, dxs)]
+    if own:
+        shared, scales = True, [dx / dxs[0] for dx in dxs]
+    else:
+        shared, scales = all(e == ells[0] for e in ells), [1.0] * len(scenarios)
+    G = log_kernel_matrix(n_win, dxs[0], ells[0]) if shared else None
     models, dts, steps = [], [], []
-    for (m, _), s, ell, r in zip(built, scenarios, ells, R):
+    for (m, _), s, ell, r, dx, (_, x0, _), k in zip(built, scenarios, ells, R, dxs, wide, scales):
         V_peak = float(np.abs(np.asarray(s.velocity_m_per_s)).max())
         dt, n = time_step(num, dx, r, V_peak, float(s.time_s[-1]))
         dts.append(dt)
         steps.append(n)
         Gi = np.zeros(()) if shared else log_kernel_matrix(n_win, dx, ell)
-        # the point's own model (its layer laws, tables, friction) on the shared grid
+        # the point's own model (its layer laws, tables, friction) on the batch's cells
         models.append(dataclasses.replace(
-            m, G=Gi, dx=np.asarray(dx, np.float64), x0=np.asarray(x0, np.float64),
-            n_grid=n_grid, n_win=n_win))
+            m, G=Gi, G_scale=np.asarray(k, np.float64), dx=np.asarray(dx, np.float64),
+            x0=np.asarray(x0, np.float64), n_grid=n_grid, n_win=n_win))
     return models, np.array(dts), np.array(steps), G
 
 
@@ -170,17 +195,20 @@ class _LocalGrid:
         self.start, self.sign = start, sign
 
     @classmethod
-    def fit(cls, model, chunk: int, sign, dts, rates):
-        """The local grids for lanes of `model`'s grid (None when no smaller than the
-        grid): sign (lanes,) of the speed, dts [s] and rates |V|/R [1/s] (lanes,)."""
-        n_win, dx, x0 = model.n_win, float(model.dx), float(model.x0)
+    def fit(cls, models, chunk: int, sign, dts, rates):
+        """The local grids for the lanes' `models` (one per lane, on the batch's cells:
+        `batch_models`; None when no smaller than the grid): sign (lanes,) of the speed,
+        dts [s] and rates |V|/R [1/s] (lanes,). Each lane's cells are its own (dx, x0)."""
+        n_win, n_grid = models[0].n_win, models[0].n_grid
+        dx = np.array([float(m.dx) for m in models])
+        x0 = np.array([float(m.x0) for m in models])
         chunk = min(chunk, LOCAL_CHUNK)
-        travel = int(math.ceil(float(np.max(rates * dts)) * chunk / dx))  # cells per chunk
+        travel = int(math.ceil(float(np.max(rates * dts / dx)) * chunk))  # cells per chunk
         back = n_win // 2
         n = _round_up(back + n_win + n_win // 2 + travel + 4, GRID_BUCKET)
-        if n >= model.n_grid:
+        if n >= n_grid:
             return None
-        i_x = int(round(-x0 / dx))  # the cylinder's start x = 0
+        i_x = np.round(-x0 / dx).astype(np.int64)  # the cylinder's start x = 0
         start = np.where(sign > 0, i_x - n_win // 2 - back, i_x + n_win // 2 + back - n)
         return cls(n, back, x0, dx, n_win, start.astype(np.int64), sign)
 
@@ -274,7 +302,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     sign = np.array([1.0 if info["V"] > 0 else -1.0 for _, _, info, _ in live]
                     + [1.0] * (n_lanes - B))
     dts_l = np.concatenate([dts, np.full(n_lanes - B, dts[0])])
-    loc = _LocalGrid.fit(models[0], chunk, sign, dts_l,
+    loc = _LocalGrid.fit(models, chunk, sign, dts_l,
                          np.array([abs(info["V"]) / s.problem.radius_m for _, s, info, _ in live]
                                   + [0.0] * (n_lanes - B)))
     if loc is not None:  # each lane on its own sliding part of the grid (`_LocalGrid`)

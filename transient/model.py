@@ -10,7 +10,7 @@ x_j = x0 + j dx. The active window is n_win consecutive cells around the cylinde
 its operators are the same Toeplitz matrices at every position. `Grid` is the one
 home of these numbers and of the time step (with SI views); `grid_layout`,
 `widen_window`, `time_step` and `reference_length` are the rules that choose them (also
-for a batch of points sharing one grid, `transient.batch`).
+for a batch of points sharing one grid's cell counts, `transient.batch`).
 """
 
 from __future__ import annotations
@@ -200,11 +200,13 @@ class Grid:
 Discretisation = Grid
 
 
-def grid_layout(numerics, a_est, a_max, position_range) -> tuple[float, int, float, int]:
+def grid_layout(numerics, a_est, a_max, position_range,
+                min_window: int = 0) -> tuple[float, int, float, int]:
     """(dx, n_win, x0, n_grid) of the grid (scaled, over R; docs/model.md section 4) for
     one point or several sharing it (`transient.batch`): a_est, a_max: the estimated
     contact half-widths over R (scalars or (n,)); position_range: the travel's
-    (min, max) of X_c over R, (2,) or (n, 2).
+    (min, max) of X_c over R, (2,) or (n, 2); min_window: at least this many window
+    cells (a batch's common window, `transient.batch.batch_models`).
 
     The cell dx = 2 min(a_est)/cells_per_contact; the window n_win (even) spans
     window_contact_widths x the largest contact 2 max(a_max); the grid covers every
@@ -214,7 +216,7 @@ def grid_layout(numerics, a_est, a_max, position_range) -> tuple[float, int, flo
     rng = np.atleast_2d(position_range)
     dx = 2 * float(a_est.min()) / numerics.cells_per_contact
     n_win = int(math.ceil(numerics.window_contact_widths * 2 * float(a_max.max()) / dx))
-    n_win += n_win % 2
+    n_win = max(n_win + n_win % 2, int(min_window) + int(min_window) % 2)
     margin = numerics.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
     x0 = float(np.min(rng[:, 0] - margin))
     n_grid = int(math.ceil(float(np.max(rng[:, 1] + margin) - x0) / dx)) + 1
@@ -329,7 +331,7 @@ def build_model(scenario: Scenario, *, elastic: bool = True,
     laws = problem.scaled_layer() or (None, None)
     model = Model(
         # host (numpy) arrays: every eager JAX operation would cost a compilation
-        G=np.asarray(G, np.float64),
+        G=np.asarray(G, np.float64), G_scale=np.asarray(1.0, np.float64),
         t_tab=t - t[0], W_tab=Wt, V_tab=Vt / R,
         Tc_tab=np.asarray(Tc, np.float64), coupled=numerics.coupling == "coupled",
         normal=LayerLaw.from_scaled(laws[0], numerics.dashpot_rule),

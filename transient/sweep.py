@@ -22,11 +22,11 @@ convergence study's protocol (`transient.study.convergence_scenario`: virgin lay
 ramp over ``ramp_widths`` contact widths, then ``widths`` more at the point's speed) and
 reports its end state (the mean over the last steps, as `transient.check`) and the
 rolled distance after which D, L, mu_R stay within 1% of steady (as
-`transient.study.convergence`). The points of one batch share one grid (the finest cell
-and the largest window and travel of the batch) and one compiled program, and run
+`transient.study.convergence`). The points of one batch share one grid of cells (the
+largest window and travel of the batch, in cells) and one compiled program, and run
 together in one diffrax solve with `jax.vmap` of the step inside it
-(`transient.core.batched.run_batch_chunk`), each with its own step
-dt = cells_per_step dx R/|V| (points that finish first idle).
+(`transient.core.batched.run_batch_chunk`), each with its own cell and step
+dt = cells_per_step dx R/|V|, those of its run alone (points that finish first idle).
 
 Execution: a pool of ``processes`` worker processes, each on its own core (default:
 steady, the cores; transient, 1: in this process); ``workers=N`` starts

@@ -398,11 +398,17 @@ def _win_rows(model: Model, w: Window, a):
 
 
 def _G(model: Model, p, lanes=None):
-    """G p (n_win,): the log kernel's product (G symmetric: `kernels.log_kernel_matrix`).
+    """G_scale G p (n_win,): the log kernel's product (G symmetric:
+    `kernels.log_kernel_matrix`; G_scale: `Model`, 1 for a single run, exact).
     Vmapped (lanes: `step`) as p G, so that the batch's product is (B, n) x (n, n) as
     laid out; G p under vmap is G P^T, transposed back (measured: 6 % of a batch's
     step in the transposes). The same sums; the order of the additions may differ."""
-    return model.G @ p if lanes is None else p @ model.G
+    return model.G_scale * (model.G @ p if lanes is None else p @ model.G)
+
+
+def _G_diagonal(model: Model):
+    """The (constant) diagonal of G_scale G."""
+    return model.G_scale * model.G[0, 0]
 
 
 def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm, lanes=None):
@@ -416,7 +422,7 @@ def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm, lanes=Non
     # (decoupled: no term at all, not 0 times B q_est: XLA keeps a product by 0.0, and
     # B's cumulative sum is a kernel of its own)
     hq = h - model.beta * beta_operator(q_est, model.dx) if model.coupled else h
-    nres = solve_normal_lcp(An, model.G[0, 0] + cn, hq,
+    nres = solve_normal_lcp(An, _G_diagonal(model) + cn, hq,
                             w.W1, model.dx, P_warm, tol=model.tol, max_iter=model.max_iter,
                             lanes=lanes)
     return nres, An, h
@@ -476,7 +482,7 @@ def _tangential_box(model, w, dt, t1, At, ct, target, St_w, P1, AP1, Gq0, q_warm
                     P_warm, bound, dB, lanes):
     """`tangential_solve`'s solve: (TangentialResult, r)."""
     zoff = model.shear.offset(dt, St_w, w.et0)
-    diag_t = model.G[0, 0] + ct
+    diag_t = _G_diagonal(model) + ct
     r = Gq0 + (w.et0 - zoff) - model.beta * dB
     # the warm start's sliding cells on the new bound: the previous step's slip zone,
     # moved with the contact, slides on (|q| = mu P there). Shifted, they sit a little
