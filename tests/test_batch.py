@@ -33,7 +33,6 @@ def test_batched_points_equal_their_runs_alone(batched):
     solvers' tolerance: end-state D, Q, the moment (mu_R) and the iteration-dependent
     stick/slip split, although the lanes' while-loops ran to the batch's largest count."""
     from transient.batch import _point_scenario
-    from transient.runner import simulate
 
     scn, out = batched
     assert _local_grid_used(scn)
