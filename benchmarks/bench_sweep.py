@@ -1,6 +1,6 @@
 """Timing of sweeps (transient.sweep): prints tables; nothing is asserted.
 
-    python benchmarks/bench_sweep.py [--points 32] [--widths 4] [--cells-per-contact 16]
+    python benchmarks/bench_sweep.py [--points 32] [--widths 15] [--cells-per-contact 64]
         [--batch-size 16] [--repeats 3] [--pool 2] [--steady-points 1000] [--skip-transient]
         [--skip-steady] [--cache]
 
@@ -41,8 +41,10 @@ from pathlib import Path
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--points", type=int, default=32)
-ap.add_argument("--widths", type=float, default=4.0)
-ap.add_argument("--cells-per-contact", type=int, default=16)
+ap.add_argument("--widths", type=float, default=15.0,
+                help="contact widths rolled after the ramp (the sweep's default, 15)")
+ap.add_argument("--cells-per-contact", type=int, default=64,
+                help="cells per contact (the start-up scenario's, 64; 16: a quick run)")
 ap.add_argument("--batch-size", type=int, default=16, help="points per vmapped batch (the sweep default)")
 ap.add_argument("--repeats", type=int, default=3, help="warm repetitions (medians)")
 ap.add_argument("--steady-points", type=int, default=1000)

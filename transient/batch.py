@@ -172,8 +172,9 @@ def batch_models(scenarios: list, half_widths: list | None = None):
     return models, np.array(dts), np.array(steps), G
 
 
-# lockstep steps per call on sliding local grids (the local grid holds a chunk's travel)
-LOCAL_CHUNK = 64
+# lockstep steps per call on sliding local grids (the local grid holds a chunk's travel; 128:
+# half the calls of 64 and their host work, 2-3 % of a batch, for 64 cells more a lane)
+LOCAL_CHUNK = 128
 
 
 class _LocalGrid:
