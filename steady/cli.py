@@ -169,28 +169,13 @@ def _run_steady(args) -> int:
 def _warn_limits(D: float, h_over_R: float | None = None, delta_max: float | None = None,
                  L: float = 0.0) -> None:
     """Warn (stderr, after the results: an error above stays the only line) where the
-    solution leaves the model's assumptions (`steady.params`: A_OVER_R_MAX, H_OVER_A_MAX,
-    STRAIN_MAX; the same limits `viscoroll run` warns of). D = (a+b)/(2R), L its shift:
-    the farther edge lies D (1 + |L|) R from the centre; h_over_R: the layer's thickness
-    over R; delta_max: the largest penetration v3/R."""
+    solution leaves the model's assumptions (`steady.params.limit_warnings`, the same
+    limits `viscoroll run` warns of)."""
     import sys
 
-    from .params import A_OVER_R_MAX, H_OVER_A_MAX, STRAIN_MAX
+    from .params import limit_warnings
 
-    out = []
-    edge = D * (1.0 + abs(L))   # the farther contact edge over R (a new user: b/R = 0.14, D 0.07)
-    if edge > A_OVER_R_MAX:
-        out.append(f"contact not small against the radius: its farther edge lies at "
-                   f"D (1 + |L|) = {edge:.3g} R (D = (a+b)/(2R) = {D:.3g}, L = {L:.3g}) > "
-                   f"{A_OVER_R_MAX:g} R: beyond the small-contact (half-plane, f = x^2/2R) "
-                   "assumption of the model")
-    if h_over_R and D > 0 and h_over_R / D > H_OVER_A_MAX:
-        out.append(f"layer not thin against the contact (the Winkler layer model, eq. 1.7, "
-                   f"needs h << a): h/a = {h_over_R / D:.3g} > {H_OVER_A_MAX:g}")
-    if h_over_R and delta_max is not None and delta_max / h_over_R > STRAIN_MAX:
-        out.append(f"layer penetration beyond small strain: v3/h = {delta_max / h_over_R:.3g} > "
-                   f"{STRAIN_MAX:g}; the linear layer law assumes small strains")
-    for line in out:
+    for line in limit_warnings(D, h_over_R, delta_max, L):
         print(f"viscoroll steady: warning: {line}", file=sys.stderr)
 
 

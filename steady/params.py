@@ -40,6 +40,7 @@ __all__ = [
     "A_OVER_R_MAX",
     "H_OVER_A_MAX",
     "STRAIN_MAX",
+    "limit_warnings",
 ]
 
 
@@ -86,6 +87,31 @@ def check_groups(problem, groups: dict) -> None:
 A_OVER_R_MAX = 0.1   # line contact: the contact half-width a small against the radius R
 H_OVER_A_MAX = 0.5   # thin (Winkler) layer, eq. 1.7: the thickness h small against a
 STRAIN_MAX = 0.1     # small-strain layer: its penetration v3 small against h
+
+
+def limit_warnings(D: float, h_over_R: float | None = None, delta_max: float | None = None,
+                   L: float = 0.0) -> list[str]:
+    """Where a solution leaves the model's assumptions (A_OVER_R_MAX, H_OVER_A_MAX,
+    STRAIN_MAX above), one line each with its numbers; [] inside them. D = (a+b)/(2R),
+    L its shift: the farther edge lies D (1 + |L|) R from the centre; h_over_R: the
+    layer's thickness over R (None: no layer); delta_max: the largest penetration v3/R.
+    `viscoroll steady` prints them, a sweep records them with each point
+    (`transient.sweep`); `viscoroll run` checks the same limits before a run
+    (`transient.validity`)."""
+    out = []
+    edge = D * (1.0 + abs(L))   # the farther contact edge over R (a new user: b/R = 0.14, D 0.07)
+    if edge > A_OVER_R_MAX:
+        out.append(f"contact not small against the radius: its farther edge lies at "
+                   f"D (1 + |L|) = {edge:.3g} R (D = (a+b)/(2R) = {D:.3g}, L = {L:.3g}) > "
+                   f"{A_OVER_R_MAX:g} R: beyond the small-contact (half-plane, f = x^2/2R) "
+                   "assumption of the model")
+    if h_over_R and D > 0 and h_over_R / D > H_OVER_A_MAX:
+        out.append(f"layer not thin against the contact (the Winkler layer model, eq. 1.7, "
+                   f"needs h << a): h/a = {h_over_R / D:.3g} > {H_OVER_A_MAX:g}")
+    if h_over_R and delta_max is not None and delta_max / h_over_R > STRAIN_MAX:
+        out.append(f"layer penetration beyond small strain: v3/h = {delta_max / h_over_R:.3g} > "
+                   f"{STRAIN_MAX:g}; the linear layer law assumes small strains")
+    return out
 
 
 def check_number(

@@ -172,6 +172,29 @@ def test_steady_speed_sweep_equals_point_by_point(speed_sweep):
         assert res.variables["delta_max"][i] == sol.delta_max
 
 
+def test_ok_points_outside_the_model_limits_say_so(speed_sweep, tmp_path):
+    """An ok point whose penetration is beyond small strain (v3/h > STRAIN_MAX: the slow
+    points of this layer) carries the warning in its message, kept in the file; the
+    others an empty one; `viscoroll sweep` counts them at the end."""
+    from steady.params import STRAIN_MAX
+
+    path, out, res = speed_sweep
+    p = parse_sweep(path.read_text(), base_dir=path.parent).scenario.problem
+    strain = res.variables["delta_max"] / (p.layer.thickness_m / p.radius_m)
+    assert strain.max() > STRAIN_MAX > strain.min()        # both kinds in the sweep
+    assert np.all(res.status == STATUS["ok"])
+    for m, e in zip(res.message, strain):
+        assert ("layer penetration beyond small strain" in m) == (e > STRAIN_MAX), (m, e)
+        assert (m == "") == (e <= STRAIN_MAX)              # nothing else is outside here
+    assert list(read_sweep(out).message) == list(res.message)
+    small = _files(tmp_path, LAYER.format(mu=0.0), 'mode = "steady"\n[axes]\n'
+                   "speed_m_per_s = [0.003, 0.01, 1.0]\n")
+    r = _cli("sweep", str(small), "--out", str(tmp_path / "s.nc"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "warning: 2 ok points: layer penetration beyond small strain" in r.stderr, r.stderr
+    assert "failed:" not in r.stderr
+
+
 def test_sweep_file_opens_in_xarray(speed_sweep):
     xr = pytest.importorskip("xarray")
     _, out, res = speed_sweep

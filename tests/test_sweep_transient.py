@@ -54,6 +54,10 @@ def test_transient_end_states_agree_with_steady(pair):
     for q in ("D", "L", "mu_R"):
         d = t[f"widths_to_1pct_{q}"]
         assert np.all((d >= 0) & (d < 4.0)), (q, d)
+    # both say where the model's assumptions end (`point_warnings`): the slow point's
+    # penetration is beyond small strain (v3/h = 0.21), the others' within (0.08, 0.05)
+    beyond = lambda res: ["layer penetration beyond small strain" in m for m in res.message]
+    assert beyond(tr) == beyond(st) == [True, False, False], (tr.message, st.message)
 
 
 @pytest.mark.slow

@@ -279,7 +279,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     from .core.batched import run_batch_chunk
     from .core.stepper import Failure, initial_state
     from .study import _despike, _measure, _within
-    from .sweep import STATUS, _nan_values
+    from .sweep import STATUS, _nan_values, point_warnings
 
     out, live = [], []
     for index, values in points:
@@ -367,7 +367,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
         try:
             vals = _end_state(scn, info, op, r, P_end[i], _despike, _measure, _within)
             vals["n_steps"] = float(steps[i])
-            out.append((index, STATUS["ok"], "", vals))
+            out.append((index, STATUS["ok"], point_warnings(scn.problem, vals), vals))
         except (ValueError, ArithmeticError) as exc:
             out.append((index, STATUS["failed"], f"{type(exc).__name__}: {exc}", _nan_values("transient")))
     return sorted(out)

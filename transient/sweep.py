@@ -38,7 +38,7 @@ Output (`SWEEP_VARIABLES`): one netCDF-4-compatible HDF5 file (written with h5py
 dimension scales, like the run files; `xarray.open_dataset(path, engine="h5netcdf")`
 opens it), one dimension per axis named by its key, every variable with ``units``,
 ``long_name`` and ``description``, ``status`` (0 pending, 1 ok, 2 failed) and ``message``
-per point. The file is rewritten under a temporary name and renamed after every
+per point (a failure's, or an ok point's model-validity warnings: `point_warnings`). The file is rewritten under a temporary name and renamed after every
 finished task: a killed sweep leaves a valid file that has every point finished before
 the last task in flight; ``resume=True`` skips the finished (ok or failed) points.
 """
@@ -73,6 +73,7 @@ __all__ = [
     "with_dotted",
     "run_sweep",
     "read_sweep",
+    "point_warnings",
 ]
 
 MODES = ("steady", "transient")
@@ -469,6 +470,18 @@ def _nan_values(mode: str) -> dict:
     return {k: math.nan for k in SWEEP_VARIABLES[mode]}
 
 
+def point_warnings(problem, values: dict) -> str:
+    """An ok point's message: where its D, L, Delta_max (`values`, the sweep's variables)
+    leave the model's assumptions (`steady.params.limit_warnings`, what `viscoroll
+    steady` warns of), 'warning: ...' lines joined by ' | '; '' inside them."""
+    from steady.params import limit_warnings
+
+    lay = problem.layer
+    h = None if lay is None else lay.thickness_m / problem.radius_m
+    return " | ".join(f"warning: {w}" for w in limit_warnings(values["D"], h, values["delta_max"],
+                                                              values["L"]))
+
+
 def _steady_task(task: dict) -> list:
     """Worker: the steady points of one task -> [(index, status, message, values)]."""
     from steady.operating import operating_point
@@ -482,7 +495,8 @@ def _steady_task(task: dict) -> list:
             if dk not in cache:
                 cache[dk] = with_dotted(task["scenario"], dotted).problem
             op = operating_point(cache[dk], V, w, **({key: cv} if key else {}))
-            out.append((index, STATUS["ok"], "", _steady_values(op)))
+            vals = _steady_values(op)
+            out.append((index, STATUS["ok"], point_warnings(cache[dk], vals), vals))
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
             out.append((index, STATUS["failed"], f"{type(exc).__name__}: {exc}", _nan_values("steady")))
     return out
@@ -581,8 +595,10 @@ def _write(path: Path, res: SweepResult) -> None:
         d.attrs["flag_values"] = np.array([0, 1, 2], np.int8)
         d.attrs["flag_meanings"] = "pending ok failed"
         put("message", np.asarray([str(m) for m in res.message.ravel()], dtype=object)
-            .reshape(res.status.shape).astype(h5py.string_dtype("utf-8")), "", "failure message",
-            "why the point failed (empty when ok or pending)")
+            .reshape(res.status.shape).astype(h5py.string_dtype("utf-8")), "", "point message",
+            "failed: why; ok: where the point leaves the model's assumptions (contact not small "
+            "against R, layer not thin, penetration beyond small strain: 'warning: ...' lines "
+            "joined by ' | ', steady.params.limit_warnings), empty when inside them; pending: empty")
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)

@@ -48,6 +48,17 @@ def _cmd_sweep(args) -> int:
     n_ok = int((res.status == STATUS["ok"]).sum())
     n_fail = int((res.status == STATUS["failed"]).sum())
     print(f"{args.out}: {res.status.size} points, {n_ok} ok, {n_fail} failed")
-    for m in sorted({str(m) for m in res.message.ravel() if m})[:5]:
+    failed = res.status.ravel() == STATUS["failed"]
+    for m in sorted({str(m) for m, f in zip(res.message.ravel(), failed) if f and m})[:5]:
         print(f"  failed: {m}", file=sys.stderr)
+    # ok points outside the model's assumptions (`transient.sweep.point_warnings`): each kind
+    # once, with its count
+    kinds = {}
+    for m, f in zip(res.message.ravel(), failed):
+        for w in (str(m).split(" | ") if m and not f else ()):
+            kind = w.removeprefix("warning: ").split(":")[0]
+            kinds[kind] = kinds.get(kind, 0) + 1
+    for kind, n in sorted(kinds.items(), key=lambda kv: -kv[1]):
+        print(f"  warning: {n} ok point{'s' * (n != 1)}: {kind} (the variable message gives the "
+              "numbers)", file=sys.stderr)
     return 0
