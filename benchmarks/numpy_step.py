@@ -134,11 +134,12 @@ def numpy_model(model) -> SimpleNamespace:
     if model.coupled:
         raise ValueError("numpy_step: numerics.coupling = 'coupled' is not transcribed (decoupled only)")
     names = ("G", "t_tab", "W_tab", "V_tab", "Tc_tab")
-    scal = ("G_scale", "dx", "x0", "beta", "mu")
+    scal = ("dx", "x0", "beta", "mu")
     static = ("n_grid", "n_win", "force_control", "tol", "max_iter")
     d = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in names}
     d.update({k: float(getattr(model, k)) for k in scal})
     d.update({k: getattr(model, k) for k in static})
+    d["G_scale"], d["G_shift"] = model.G_scale, model.G_shift
     d.update(normal=NumpyLaw(model.normal), shear=NumpyLaw(model.shear))
     return SimpleNamespace(**d)
 
@@ -354,7 +355,9 @@ def step(m: SimpleNamespace, t0: float, t1: float, y: State):
     in numpy. Returns (State, timings dict [s])."""
     tic = time.perf_counter()
     dt = t1 - t0
-    n, dx, G = m.n_win, m.dx, m.G_scale * m.G
+    n, dx, G = m.n_win, m.dx, m.G
+    if m.G_scale is not None or m.G_shift is not None:
+        raise ValueError("numpy_step: a batch lane's kernel (G_scale, G_shift) is not transcribed")
     ln, ls = m.normal, m.shear
     interp = lambda tab, t: _table(t, m.t_tab, tab)
     # place_window

@@ -1,7 +1,9 @@
 """A vmapped batch (transient.batch, transient.core.batched) against its points run
 alone: points of one contact size (the same grid) whose solvers need different
-iteration counts, a batch padded with inert lanes, each lane on its sliding local grid
-(`transient.batch._LocalGrid`) against `simulate` on the whole grid."""
+iteration counts, a batch padded with inert lanes; points of different contacts (each on
+cells of its own width), of both speed signs, with the default and a fixed reference
+length, each lane on its sliding local grid (`transient.batch._LocalGrid`, moved between
+short chunks) against `simulate` on the whole grid."""
 
 from __future__ import annotations
 
@@ -70,19 +72,27 @@ def _alone(prot):
 DIFFERENT = ((0.02, 9e4, 0.0), (0.1, 5e4, 1e-3), (-0.3, 9e4, -5e-4))
 
 
-def test_points_of_different_contacts_equal_their_runs_alone():
+@pytest.mark.parametrize("ell", [None, 0.05])
+def test_points_of_different_contacts_equal_their_runs_alone(ell):
     """A batch of points whose contacts (so cells and steps) differ equals `simulate` of
     each point alone to the solvers' tolerance, step count included: one by one and
-    batched are the same discretisation (`batch_models`: per-point cells, one kernel
-    scaled to each). The contacts differ (the test compares different grids)."""
-    from transient.batch import _point_scenario, run_batch
+    batched are the same discretisation (`batch_models`: per-point cells and reference
+    lengths, one kernel scaled to each: G_scale, and G_shift where ell/dx differ, as with
+    a reference_length_m of 0.05 m). Chunks of 16 steps: every lane's local grid follows
+    its window several times. The contacts differ (the test compares different grids)."""
+    from transient.batch import _point_scenario, batch_models, run_batch
     from transient.model import build_model
     from transient.scenario import parse_scenario
 
-    scn = parse_scenario(LAYER.format(mu=0.3))
+    text = LAYER.format(mu=0.3)
+    if ell is not None:
+        text = text.replace("cells_per_contact = 16", f"cells_per_contact = 16\nreference_length_m = {ell}")
+    scn = parse_scenario(text)
     pts = [(i, dict(speed_m_per_s=v, normal_load_N_per_m=w, creepage=c))
            for i, (v, w, c) in enumerate(DIFFERENT)]
-    out = run_batch(scn, pts, widths=2.0, ramp_widths=0.5)
+    models = batch_models([_point_scenario(scn, v, 2.0, 0.5)[0] for _, v in pts])[0]
+    assert (models[0].G_shift is None) == (ell is None)   # the shift only for a fixed ell
+    out = run_batch(scn, pts, widths=2.0, ramp_widths=0.5, chunk_steps=16)
     dxs = []
     for (i, status, msg, vals), (_, values) in zip(out, pts):
         assert status == STATUS["ok"], msg

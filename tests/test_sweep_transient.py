@@ -132,11 +132,12 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
     rules (`transient.model.grid_layout`, `time_step`), so a batch of one point is on
     the point's own `Grid`, bit for bit; two points of different contacts keep their
     own cells and steps (those of their runs alone), share the wider window in cells,
-    and one kernel, scaled: each point's G_scale G is its own log kernel."""
+    and one kernel, scaled: each point's G_scale G (+ G_shift J) is the log kernel of its
+    run alone (its cell and reference length) on the batch's window."""
     from transient.batch import GRID_BUCKET, _point_scenario, _round_up, _window_bucket, batch_models
     from transient.compiled import window_bucket
     from transient.core.kernels import log_kernel_matrix
-    from transient.model import build_model, grid_layout, reference_length
+    from transient.model import build_model, grid_layout
     from transient.scenario import parse_scenario
 
     scn = parse_scenario(LAYER.format(mu=0.3))
@@ -154,7 +155,9 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
         raws.append(win)
         assert g.n_win == window_bucket(win) and g.x0 == x0 - ((g.n_win - win) // 2) * g.dx
         extra = _window_bucket(win) - win
-        assert float(m.dx) == g.dx and m.n_win == win + extra and float(m.G_scale) == 1.0
+        assert float(m.dx) == g.dx and m.n_win == win + extra
+        assert m.G_scale is None and m.G_shift is None            # G as it is
+        np.testing.assert_array_equal(G, log_kernel_matrix(m.n_win, g.dx, g.reference_length))
         assert float(m.x0) == x0 - (extra // 2) * g.dx
         assert g.n_grid >= raw + g.n_win - win and m.n_grid == _round_up(raw + extra, GRID_BUCKET)
         assert (dts[0], steps[0]) == (g.dt_s, g.n_steps)
@@ -167,8 +170,10 @@ def test_a_batch_of_one_has_the_grid_of_build_model():
         lo, hi = np.asarray(p.position_range_m, float) / g.radius_m
         x_end = float(m.x0) + (m.n_grid - 1) * float(m.dx)
         assert float(m.x0) < lo - 0.5 * m.n_win * g.dx and x_end > hi + 0.5 * m.n_win * g.dx
-        own = log_kernel_matrix(m.n_win, g.dx, reference_length(p.numerics, g.radius_m, max(raws), g.dx))
-        np.testing.assert_allclose(float(m.G_scale) * G, own, rtol=0, atol=1e-14 * np.abs(own).max())
+        own = log_kernel_matrix(m.n_win, g.dx, g.reference_length)   # the run's own ell
+        shift = 0.0 if m.G_shift is None else float(m.G_shift)
+        np.testing.assert_allclose(float(m.G_scale) * G + shift, own, rtol=0,
+                                   atol=1e-14 * np.abs(own).max())
     assert float(models[0].G_scale) == 1.0 and float(models[1].G_scale) != 1.0
 
 

@@ -11,8 +11,8 @@ their travels in cells (`batch_models`); each point keeps its own cell, dx_i =
 of its run alone, so that a batch is the same discretisation as its points run one by one
 (tests/test_batch.py: equal to the solvers' tolerance, step counts included); and its own
 parameters (layer rates, friction, beta, control tables: leaves of
-`transient.model.Model`). One log kernel serves all, scaled to each point's cell
-(`Model.G_scale`). All run the same number of lockstep steps (the largest point's); a
+`transient.model.Model`). One log kernel serves all, scaled to each point's cell and
+reference length (`Model.G_scale`, `G_shift`). All run the same number of lockstep steps (the largest point's); a
 point's steps after its end time are skipped. A point that fails (a failure code, a non-finite
 value) stops at the failing step and is reported; the others go on.
 
@@ -108,27 +108,25 @@ def _window_bucket(n: int) -> int:
 
 def batch_models(scenarios: list, half_widths: list | None = None):
     """Per-point `Model`s on one grid of cells (module docstring), and per-point (dt [s],
-    n_steps). Returns (models, dts, n_steps, G) with G the shared kernel (n_win, n_win)
-    or None when the points' kernels are not multiples of one (then each model keeps
-    its own). half_widths: per point, its steady contact half-width over R where the
-    caller has solved it (`build_model`'s half_width: no second solve of the same
-    problem), or None.
+    n_steps). Returns (models, dts, n_steps, G) with G the kernel (n_win, n_win) that
+    every point applies scaled (`Model.G_scale`, `G_shift`). half_widths: per point, its
+    steady contact half-width over R where the caller has solved it (`build_model`'s
+    half_width: no second solve of the same problem), or None.
 
-    Each point's cell is its own (dx_i = 2 a_est_i/cells_per_contact, its run's alone)
-    and its grid its own (its travel, in its cells); the batch shares the cell counts:
-    the window from the widest of the points' windows (in cells), widened to its bucket
-    (`_window_bucket`; the extra cells split over both ends, the grid extended by as
-    many cells before x0, the cell centres kept), and the grid from the longest, padded
-    at its end to a multiple of GRID_BUCKET, so that the batches of a sweep share a
-    compiled program. Extra window cells lie outside the contact (P = 0 there): the
-    solution is the same to the solvers' tolerance; extra grid cells at the end are
-    never reached. The log kernel of cells dx with reference length ell is
-    G(dx, ell) = dx (G1 + ln(ell/dx) J) (G1 that of unit cells and ell, J the matrix
-    of ones; `transient.core.kernels`), so with the default ell (4 windows: ell/dx the
-    same for every point, the unwidened common window's) every point's G is
-    (dx_i/dx_0) G(dx_0, ell_0): one shared G, `Model.G_scale`. A reference_length_m
-    set by the user fixes ell instead: the points then share the finest cell (one dx;
-    one G where their ell agree)."""
+    Each point keeps its own cell (dx_i = 2 a_est_i/cells_per_contact), grid (its
+    travel, in its cells), step and reference length ell_i (from its own window): those
+    of its run alone. The batch shares the cell counts: the window from the widest of
+    the points' windows (in cells), widened to its bucket (`_window_bucket`; the extra
+    cells split over both ends, the grid extended by as many cells before x0, the cell
+    centres kept), and the grid from the longest, padded at its end to a multiple of
+    GRID_BUCKET, so that the batches of a sweep share a compiled program. Extra window
+    cells lie outside the contact (P = 0 there): the solution is the same to the
+    solvers' tolerance; extra grid cells at the end are never reached. The log kernel
+    of cells dx with reference length ell is G(dx, ell) = dx (G1 + ln(ell/dx) J) (G1
+    that of unit cells and ell, J the matrix of ones; `transient.core.kernels`), so
+    every point's is G(dx_i, ell_i) = s_i G(dx_0, ell_0) + c_i J with s_i = dx_i/dx_0
+    and c_i = dx_i ln(r_i/r_0), r = ell/dx: one shared G. Both are None (G as it is)
+    where every point has s_i = 1, c_i = 0 (the same cells and ell)."""
     from .core.kernels import log_kernel_matrix
     from .model import build_model, grid_layout, reference_length, time_step, widen_window
 
@@ -139,36 +137,33 @@ def batch_models(scenarios: list, half_widths: list | None = None):
     a_est = np.array([g.a_est for _, g in built])  # the points' grids, over R
     a_max = np.array([g.a_max for _, g in built])
     rng = np.array([s.position_range_m for s in scenarios]) / R[:, None]
-    own = num.reference_length_m is None   # each point on cells of its own width
-    if own:
-        n_raw = max(grid_layout(num, a, b, r)[1] for a, b, r in zip(a_est, a_max, rng))
-        lay = [grid_layout(num, a, b, r, min_window=n_raw) for a, b, r in zip(a_est, a_max, rng)]
-    else:
-        lay = [grid_layout(num, a_est, a_max, rng)] * len(scenarios)   # one grid
-        n_raw = lay[0][1]
+    # each point's own window (its run's), then the batch's: the widest, in cells
+    raws = [grid_layout(num, a, b, r)[1] for a, b, r in zip(a_est, a_max, rng)]
+    n_raw = max(raws)
+    lay = [grid_layout(num, a, b, r, min_window=n_raw) for a, b, r in zip(a_est, a_max, rng)]
     # the buckets (docstring): the window widened, half the extra cells before the start
     n_win = _window_bucket(n_raw)
     dxs = [dx for dx, _, _, _ in lay]
     wide = [widen_window(n_raw, x0, ng, dx, n_win) for dx, _, x0, ng in lay]
     n_grid = _round_up(max(ng for _, _, ng in wide), GRID_BUCKET)
-    # the reference length stays the unwidened window's, as a run's alone
-    ells = [reference_length(num, r, n_raw, dx) for r, dx in zip(R, dxs)]
-    if own:
-        shared, scales = True, [dx / dxs[0] for dx in dxs]
-    else:
-        shared, scales = all(e == ells[0] for e in ells), [1.0] * len(scenarios)
-    G = log_kernel_matrix(n_win, dxs[0], ells[0]) if shared else None
+    # the reference length of each point's run alone: from its own unwidened window
+    ells = [reference_length(num, r, raw, dx) for r, raw, dx in zip(R, raws, dxs)]
+    G = log_kernel_matrix(n_win, dxs[0], ells[0])
+    scale = [dx / dxs[0] for dx in dxs]
+    shift = [dx * (math.log(e / dx) - math.log(ells[0] / dxs[0])) for e, dx in zip(ells, dxs)]
+    same = (all(k == 1.0 for k in scale), all(c == 0.0 for c in shift))
     models, dts, steps = [], [], []
-    for (m, _), s, ell, r, dx, (_, x0, _), k in zip(built, scenarios, ells, R, dxs, wide, scales):
+    for (m, _), s, r, dx, (_, x0, _), k, c in zip(built, scenarios, R, dxs, wide, scale, shift):
         V_peak = float(np.abs(np.asarray(s.velocity_m_per_s)).max())
         dt, n = time_step(num, dx, r, V_peak, float(s.time_s[-1]))
         dts.append(dt)
         steps.append(n)
-        Gi = np.zeros(()) if shared else log_kernel_matrix(n_win, dx, ell)
         # the point's own model (its layer laws, tables, friction) on the batch's cells
         models.append(dataclasses.replace(
-            m, G=Gi, G_scale=np.asarray(k, np.float64), dx=np.asarray(dx, np.float64),
-            x0=np.asarray(x0, np.float64), n_grid=n_grid, n_win=n_win))
+            m, G=np.zeros(()), G_scale=None if same[0] else np.asarray(k, np.float64),
+            G_shift=None if same[1] else np.asarray(c, np.float64),
+            dx=np.asarray(dx, np.float64), x0=np.asarray(x0, np.float64), n_grid=n_grid,
+            n_win=n_win))
     return models, np.array(dts), np.array(steps), G
 
 
@@ -220,10 +215,13 @@ class _LocalGrid:
     def follow(self, y, xc, mid):
         """The state with each lane's local grid moved after its window (class
         docstring); xc, mid (lanes,): the cylinder's position and its contact's centre
-        offset at the chunk's end, scaled (from the chunk's series, on the host)."""
-        i0 = np.round((xc + mid - self.origins()) / self.dx).astype(np.int64) - self.n_win // 2
+        offset at the chunk's end, scaled (the end state's, on the host). A lane whose
+        position is not finite (a failed point's) stays where it is."""
+        at = (xc + mid - self.origins()) / self.dx
+        ok = np.isfinite(at)
+        i0 = np.round(np.where(ok, at, 0.0)).astype(np.int64) - self.n_win // 2
         target = np.where(self.sign > 0, self.back, self.n - self.n_win - self.back)
-        s = np.where(self.sign * (i0 - target) > 0, i0 - target, 0)   # only forward
+        s = np.where(ok & (self.sign * (i0 - target) > 0), i0 - target, 0)   # only forward
         if not s.any():
             return y
         self.start = self.start + s

@@ -215,7 +215,11 @@ def grid_layout(numerics, a_est, a_max, position_range,
     a_est, a_max = np.atleast_1d(a_est), np.atleast_1d(a_max)
     rng = np.atleast_2d(position_range)
     dx = 2 * float(a_est.min()) / numerics.cells_per_contact
-    n_win = int(math.ceil(numerics.window_contact_widths * 2 * float(a_max.max()) / dx))
+    # a cell count within 1e-9 (relative) of a whole number is that number (as `time_step`'s
+    # step count): a contact of a_max = a_est spans exactly window_contact_widths
+    # cells_per_contact cells, which the division's round-off made 2 cells more (98 instead
+    # of 96 for some 6 % of contacts, measured), and the next window bucket up
+    n_win = int(math.ceil(numerics.window_contact_widths * 2 * float(a_max.max()) / dx * (1.0 - 1e-9)))
     n_win = max(n_win + n_win % 2, int(min_window) + int(min_window) % 2)
     margin = numerics.grid_margin_contact_widths * 2 * a_max + 0.5 * n_win * dx
     x0 = float(np.min(rng[:, 0] - margin))
@@ -331,7 +335,7 @@ def build_model(scenario: Scenario, *, elastic: bool = True,
     laws = problem.scaled_layer() or (None, None)
     model = Model(
         # host (numpy) arrays: every eager JAX operation would cost a compilation
-        G=np.asarray(G, np.float64), G_scale=np.asarray(1.0, np.float64),
+        G=np.asarray(G, np.float64), G_scale=None, G_shift=None,
         t_tab=t - t[0], W_tab=Wt, V_tab=Vt / R,
         Tc_tab=np.asarray(Tc, np.float64), coupled=numerics.coupling == "coupled",
         normal=LayerLaw.from_scaled(laws[0], numerics.dashpot_rule),

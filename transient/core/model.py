@@ -30,12 +30,13 @@ def _static(**kw):
 class Model:
     """Everything the time step needs (scaled units; see module docstring).
 
-    Arrays: G (n_win, n_win) log kernel, applied as G_scale G (G_scale = 1 for a single
-    run; a batch's lanes of different cell widths share the G of one lane, scaled:
-    `transient.batch.batch_models`);
+    Arrays: G (n_win, n_win) log kernel, applied as G_scale G + G_shift J (J the matrix
+    of ones) where a batch sets them (its lanes of different cells and reference lengths
+    share the G of one lane: `transient.batch.batch_models`; None for a single run:
+    G as it is);
     tables t_tab (k,) [s], W_tab (k,) scaled load, V_tab (k,) V/R [1/s],
     Tc_tab (k,) scaled tangential force or slip velocity over R [1/s].
-    Scalars: G_scale, dx, x0 (grid origin), beta, mu.
+    Scalars: G_scale, G_shift (or None), dx, x0 (grid origin), beta, mu.
     Layer: normal, shear (`transient.core.layer.LayerLaw`: the scaled Prony constants as
     arrays, the branch count a static shape, the integration rule static).
     Static: coupled (shear acts on the pressure), n_grid, n_win, force_control, tol,
@@ -47,7 +48,8 @@ class Model:
     """
 
     G: jax.Array
-    G_scale: float
+    G_scale: float | None
+    G_shift: float | None
     t_tab: jax.Array
     W_tab: jax.Array
     V_tab: jax.Array

@@ -398,17 +398,23 @@ def _win_rows(model: Model, w: Window, a):
 
 
 def _G(model: Model, p, lanes=None):
-    """G_scale G p (n_win,): the log kernel's product (G symmetric:
-    `kernels.log_kernel_matrix`; G_scale: `Model`, 1 for a single run, exact).
-    Vmapped (lanes: `step`) as p G, so that the batch's product is (B, n) x (n, n) as
-    laid out; G p under vmap is G P^T, transposed back (measured: 6 % of a batch's
-    step in the transposes). The same sums; the order of the additions may differ."""
-    return model.G_scale * (model.G @ p if lanes is None else p @ model.G)
+    """G p (n_win,): the log kernel's product (G symmetric: `kernels.log_kernel_matrix`),
+    as G_scale G p + G_shift sum(p) where a batch sets them (`Model`; a single run's are
+    None: G p as it is, not times 1, which changed XLA's fusion of the product and so
+    its last bits). Vmapped (lanes: `step`) as p G, so that the batch's product is
+    (B, n) x (n, n) as laid out; G p under vmap is G P^T, transposed back (measured: 6 %
+    of a batch's step in the transposes). The same sums; the order of the additions may
+    differ."""
+    Gp = model.G @ p if lanes is None else p @ model.G
+    if model.G_scale is not None:
+        Gp = model.G_scale * Gp
+    return Gp if model.G_shift is None else Gp + model.G_shift * jnp.sum(p)
 
 
 def _G_diagonal(model: Model):
-    """The (constant) diagonal of G_scale G."""
-    return model.G_scale * model.G[0, 0]
+    """The (constant) diagonal of the kernel `_G` applies."""
+    d = model.G[0, 0] if model.G_scale is None else model.G_scale * model.G[0, 0]
+    return d if model.G_shift is None else d + model.G_shift
 
 
 def normal_solve(model: Model, w: Window, dt, y: State, q_est, P_warm, lanes=None):
