@@ -25,7 +25,8 @@ work on the layer's cells does not grow with the rolled distance.
 
 End state (as `transient.check`): the mean over the last max(8, 1/cells_per_step) steps
 of the edges, moment, T and slip velocity, mirrored into the paper's frame for V < 0;
-Delta_max from the step's max v3/R; pmax from the last pressure. Approach (as
+Delta_max the mean of the step's max v3/R over those steps (`check` reads it from the
+last field snapshot); pmax from the last pressure. Approach (as
 `transient.study.convergence`): the rolled distance since full load, in steady contact
 widths, after which D, L, mu_R stay within 1% (L: 0.01 absolute) of
 `steady.operating.operating_point`.

@@ -2,8 +2,9 @@
 
 One axis: each variable against it (log x for a speed axis with one sign, as the
 rolling-friction curve mu_R(V) is drawn; traction T/(mu w) against creepage for a creepage
-axis); with a transient sweep the steady values are drawn dashed over the end states,
-and the distances rolled to within 1 % of steady (widths_to_1pct_D, _L, _mu_R) on one
+axis; mu_R, Delta_max, D on a log scale where they span a decade); with a transient
+sweep the steady values are drawn as a wide light line under the end states (their
+largest deviation in the legend), and the distances rolled to within 1 % of steady (widths_to_1pct_D, _L, _mu_R) on one
 plot. Two or more axes: a map (pcolormesh) of each of D, mu_R, T/(mu w) and, transient,
 widths_to_1pct_mu_R over the first two, the other axes at their first value (a positive
 quantity over more than a decade on a log colour scale). Variables that are zero or NaN
@@ -39,10 +40,10 @@ def is_sweep_file(path) -> bool:
 
 
 def _label(key: str, units: str) -> str:
-    """An axis label: the variable's key and unit; no unit for a number ("1"); a stress
-    in MPa (`_scale`)."""
+    """An axis label: the variable's key and unit ("[1]" for a number, as the approach
+    plot's); a stress in MPa (`_scale`)."""
     if units == "1":
-        return key
+        return f"{key} [1]"
     return f"{key.removesuffix('_Pa')} [MPa]" if units == "Pa" else f"{key} [{units}]"
 
 
@@ -170,13 +171,22 @@ def plot_sweep_file(path, out) -> list[Path]:
             f = _scale(meta[name][0])
             y = var[name] * f
             xs = np.abs(x) if logx else x
-            ax.plot(xs, y, "o-", label="transient end state" if res.mode == "transient" else "steady")
+            label = "transient end state" if res.mode == "transient" else "steady"
             if f"{name}_steady" in var:
-                ax.plot(xs, var[f"{name}_steady"] * f, "k--", label="steady")
+                # the steady curve under the end states, wide and light: the two agree to a
+                # percent, and a dashed line drawn over them was hidden (a new user)
+                ys = var[f"{name}_steady"] * f
+                ax.plot(xs, ys, "-", color="0.6", lw=4, alpha=0.6, label="steady (moving frame)")
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    dev = np.nanmax(np.abs(y / ys - 1)) if np.any(np.isfinite(y / ys)) else np.nan
+                if np.isfinite(dev):
+                    label += f" (largest deviation {100 * dev:.2g} %)"
+            ax.plot(xs, y, "o-", ms=4, lw=1, label=label)
             if logx:
                 ax.set_xscale("log")
-                if name == "mu_R" and np.all(np.nan_to_num(y) > 0):
-                    ax.set_yscale("log")
+            pos = y[np.isfinite(y)]
+            if name in ("mu_R", "delta_max", "D") and pos.size and np.all(pos > 0) and pos.max() >= 10 * pos.min():
+                ax.set_yscale("log")   # over a decade or more (Delta_max: 50 times, squashed)
             ax.set_xlabel(_axis_label(key, absolute=logx))
             ax.set_ylabel(_label(name, meta[name][0]))
             ax.set_title(f"{meta[name][1]} against {_axis_name(key)}")
