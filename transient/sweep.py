@@ -92,7 +92,7 @@ _TOP_KEYS = ("scenario", "mode", "operating_point", "axes", "transient", "points
 
 # name: (units, long_name, description); all modes
 _COMMON = {
-    "D": ("1", "contact half-width", "D = (a + b)/(2R), paper's frame (docs/model.md section 3)"),
+    "D": ("1", "contact half-length (a+b)/(2R)", "D = (a + b)/(2R), paper's frame (docs/model.md section 3)"),
     "L": ("1", "contact shift", "L = (b - a)/(a + b): the contact centre's shift towards the "
           "leading edge, in half-widths"),
     "delta_max": ("1", "layer penetration", "Delta_max = max v3/R over the contact, v3 = C R P + z_n"),
@@ -110,12 +110,12 @@ _COMMON = {
                  "force control)"),
 }
 _TRANSIENT = {
-    "widths_to_1pct_D": ("contact widths", "approach of D", "rolled distance since full load "
-                         "(steady contact widths 2a) after which D stays within 1% of steady; "
-                         "NaN: never"),
-    "widths_to_1pct_L": ("contact widths", "approach of L", "as widths_to_1pct_D for L "
+    "widths_to_1pct_D": ("contact widths", "distance rolled to within 1 % of steady D",
+                         "rolled distance since full load (steady contact widths 2a) after which "
+                         "D stays within 1% of steady (0: within it from full load on); NaN: never"),
+    "widths_to_1pct_L": ("contact widths", "distance rolled to within 0.01 of steady L", "as widths_to_1pct_D for L "
                          "(absolute deviation 0.01)"),
-    "widths_to_1pct_mu_R": ("contact widths", "approach of mu_R", "as widths_to_1pct_D for mu_R"),
+    "widths_to_1pct_mu_R": ("contact widths", "distance rolled to within 1 % of steady mu_R", "as widths_to_1pct_D for mu_R"),
     "D_steady": ("1", "steady D", "D of the steady solution at the point"),
     "L_steady": ("1", "steady L", "L of the steady solution at the point"),
     "delta_max_steady": ("1", "steady Delta_max", "Delta_max of the steady solution at the point"),
