@@ -189,6 +189,32 @@ def test_resume_refusals(tmp_path, capsys, case):
     assert (out.read_bytes() if out.exists() else None) == before
 
 
+def test_resume_on_another_grid_layout_is_refused(tmp_path, capsys):
+    """A checkpoint on cells other than this version's layout of the scenario (the same
+    cell count, 4 cells apart: fig2.toml's file from before the window's rounding,
+    found by an independent review) is refused, one line, exit 2, the file kept; it
+    resumed silently on shifted cells (mu_R off by 8.6 %)."""
+    import h5py
+
+    text = _dump(_doc())
+    out = tmp_path / "r.h5"
+    assert _run(tmp_path, text, "--out", str(out), "--quiet") == 0
+    capsys.readouterr()
+    with h5py.File(out, "r+") as f:     # as a run stopped after its last checkpoint
+        f.attrs["complete"] = False
+    good = out.read_bytes()
+    with h5py.File(out, "r+") as f:
+        x = f["x_m"][()]
+        f["x_m"][...] = x - 4 * (x[1] - x[0])
+    before = out.read_bytes()
+    assert _run(tmp_path, text, "--out", str(out), "--resume", "--quiet") == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "cell centres x_m differs" in err and "--overwrite" in err, err
+    assert out.read_bytes() == before
+    out.write_bytes(good)                # the same layout: resumed (the check can pass)
+    assert _run(tmp_path, text, "--out", str(out), "--resume", "--quiet") == 0, capsys.readouterr().err
+
+
 def test_out_that_is_the_scenario_itself_is_refused(tmp_path, capsys):
     """`viscoroll run s.toml --out s.toml --overwrite` would replace the scenario with
     the run file (a new-user finding): exit 2, one line, the scenario kept."""

@@ -60,6 +60,35 @@ def test_transient_end_states_agree_with_steady(pair):
     assert beyond(tr) == beyond(st) == [True, False, False], (tr.message, st.message)
 
 
+def test_points_of_different_windows_share_one_kernel():
+    """Points whose windows differ in cells (one rests under load first: its contact
+    creeps wider before it rolls) keep their runs' reference lengths, 4 windows each:
+    ell/dx differs, and the shared G applies as G_scale G + G_shift J, each lane's the
+    log kernel of its run alone (its cell and ell) on the batch's window."""
+    from transient.batch import _point_scenario, batch_models
+    from transient.core.kernels import log_kernel_matrix
+    from transient.model import build_model
+    from transient.scenario import parse_scenario
+
+    scn = parse_scenario(LAYER.format(mu=0.3))
+    rolling = _point_scenario(scn, dict(speed_m_per_s=0.1, normal_load_N_per_m=9e4), 3.0, 0.5)[0]
+    resting = parse_scenario(LAYER.format(mu=0.3).replace(
+        "time_s                   = [0.0, 0.01, 0.05]", "time_s = [0.0, 0.01, 0.03, 0.05]").replace(
+        "normal_load_N_per_m      = [0.0, 90623.0, 90623.0]", "normal_load_N_per_m = [0.0, 9e4, 9e4, 9e4]").replace(
+        "velocity_m_per_s         = [0.1, 0.1, 0.1]", "velocity_m_per_s = [0.0, 0.0, 0.1, 0.1]").replace(
+        "tangential_force_N_per_m = [0.0, 0.0, 0.0]", "tangential_force_N_per_m = [0.0, 0.0, 0.0, 0.0]"))
+    pts = [rolling, resting]
+    grids = [build_model(p)[1] for p in pts]
+    assert grids[0].reference_length / grids[0].dx != pytest.approx(grids[1].reference_length / grids[1].dx)
+    models, _, _, G = batch_models(pts)
+    assert models[1].G_shift is not None and float(models[1].G_shift) != 0.0
+    for m, g in zip(models, grids):
+        own = log_kernel_matrix(m.n_win, g.dx, g.reference_length)
+        scale = 1.0 if m.G_scale is None else float(m.G_scale)    # None: the same cells
+        np.testing.assert_allclose(scale * G + float(m.G_shift), own, rtol=0,
+                                   atol=1e-14 * np.abs(own).max())
+
+
 @pytest.mark.slow
 def test_batch_of_one_equals_simulate(tmp_path):
     """A batch of one point is the convergence protocol run by `simulate` (same grid)."""

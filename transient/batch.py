@@ -128,7 +128,7 @@ def batch_models(scenarios: list, half_widths: list | None = None):
     every point's is G(dx_i, ell_i) = s_i G(dx_0, ell_0) + c_i J with s_i = dx_i/dx_0
     and c_i = dx_i ln(r_i/r_0), r = ell/dx: one shared G. Both are None (G as it is)
     where every point has s_i = 1, c_i = 0 (the same cells and ell)."""
-    from .core.kernels import log_kernel_matrix
+    from .core.kernels import default_reference_length, log_kernel_matrix
     from .model import build_model, grid_layout, reference_length, time_step, widen_window
 
     hw = half_widths or [None] * len(scenarios)
@@ -151,7 +151,11 @@ def batch_models(scenarios: list, half_widths: list | None = None):
     ells = [reference_length(num, r, raw, dx) for r, raw, dx in zip(R, raws, dxs)]
     G = log_kernel_matrix(n_win, dxs[0], ells[0])
     scale = [dx / dxs[0] for dx in dxs]
-    shift = [dx * (math.log(e / dx) - math.log(ells[0] / dxs[0])) for e, dx in zip(ells, dxs)]
+    # r = ell/dx: with the default reference length, a function of the window's cell count
+    # alone (`default_reference_length` of it in cells: equal counts give equal r exactly)
+    r = ([default_reference_length(float(raw)) for raw in raws] if num.reference_length_m is None
+         else [e / dx for e, dx in zip(ells, dxs)])
+    shift = [dx * (math.log(ri) - math.log(r[0])) for ri, dx in zip(r, dxs)]
     same = (all(k == 1.0 for k in scale), all(c == 0.0 for c in shift))
     models, dts, steps = [], [], []
     for (m, _), s, r, dx, (_, x0, _), k, c in zip(built, scenarios, R, dxs, wide, scale, shift):

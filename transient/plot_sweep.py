@@ -137,6 +137,16 @@ def _informative(v) -> bool:
     return f.size > 0 and bool(np.any(f != 0.0))
 
 
+def _roundoff_of_zero(v, steady) -> bool:
+    """Whether a transient curve is the round-off of a zero: its steady values all zero
+    to 1e-12 and its own below 1e-9 (L and mu_R of a bare contact: 1e-9 and 5e-13 drawn
+    as curves, an independent review)."""
+    if steady is None:
+        return False
+    s, f = np.asarray(steady)[np.isfinite(steady)], np.asarray(v)[np.isfinite(v)]
+    return bool(s.size and np.all(np.abs(s) <= 1e-12) and np.all(np.abs(f) <= 1e-9))
+
+
 def plot_sweep_file(path, out) -> list[Path]:
     """Write the PNGs of a sweep file into folder ``out`` (created); returns their paths."""
     import matplotlib
@@ -165,7 +175,8 @@ def plot_sweep_file(path, out) -> list[Path]:
     if len(keys) == 1:
         key, x = res.axes[0]
         logx = _log_axis(key, x)
-        names = [n for n in _CURVES if n in var and n != key and _informative(var[n])]
+        names = [n for n in _CURVES if n in var and n != key and _informative(var[n])
+                 and not _roundoff_of_zero(var[n], var.get(f"{n}_steady"))]
         for name in names:
             fig, ax = plt.subplots(figsize=(6.5, 4.2))
             f = _scale(meta[name][0])
@@ -177,10 +188,13 @@ def plot_sweep_file(path, out) -> list[Path]:
                 # percent, and a dashed line drawn over them was hidden (a new user)
                 ys = var[f"{name}_steady"] * f
                 ax.plot(xs, ys, "-", color="0.6", lw=4, alpha=0.6, label="steady (moving frame)")
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    dev = np.nanmax(np.abs(y / ys - 1)) if np.any(np.isfinite(y / ys)) else np.nan
-                if np.isfinite(dev):
-                    label += f" (largest deviation {100 * dev:.2g} %)"
+                # the largest deviation against the curve's size (a point-wise ratio is
+                # meaningless where the steady value is near zero: L of a bare contact)
+                both = np.isfinite(y) & np.isfinite(ys)
+                size = np.max(np.abs(ys[both])) if both.any() else 0.0
+                if size > 0:
+                    dev = np.max(np.abs(y[both] - ys[both])) / size
+                    label += f" (largest deviation {100 * dev:.2g} % of its largest value)"
             ax.plot(xs, y, "o-", ms=4, lw=1, label=label)
             if logx:
                 ax.set_xscale("log")

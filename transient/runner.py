@@ -504,16 +504,19 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
     model, disc = built if built is not None else build_model(scenario)
     start = None
     if resume:
-        writer, state, step, t = RunWriter.resume(
-            path, scenario_text=_stored_text_if_same(path, scenario))
+        text = _stored_text_if_same(path, scenario)
+        differs = _grid_differs(path, disc)   # before the writer opens (and locks) the file
+        writer, state, step, t = RunWriter.resume(path, scenario_text=text)
         n_file = int(np.shape(state["P"])[-1])
-        if n_file != model.n_grid:  # e.g. a file of a version before the grid's buckets
+        if n_file != model.n_grid or differs:  # e.g. a file of a version with other grid rules
             writer.close(complete=False)
+            what = (f"a grid of {n_file} cells, and this version lays the scenario on "
+                    f"{model.n_grid} cells" if n_file != model.n_grid else
+                    f"a grid whose {differs} differs from this version's layout of the scenario")
             raise ValueError(
-                f"{path}: its checkpoint is on a grid of {n_file} cells, and this version "
-                f"lays the scenario on {model.n_grid} cells (the file was written by "
-                f"viscoroll {_writer_version(path)}); it cannot be resumed here: start "
-                "again with --overwrite")
+                f"{path}: its checkpoint is on {what} (the file was written by viscoroll "
+                f"{_writer_version(path)}); it cannot be resumed here: start again with "
+                "--overwrite")
         start = (state, step)
         if on_resume is not None:
             on_resume(int(step), float(t))
@@ -547,6 +550,30 @@ def run_to_file(scenario: Scenario, path, *, resume: bool = False, overwrite: bo
         except ValueError as exc:
             done.check_note = str(exc)
     return done
+
+
+def _grid_differs(path, disc) -> str:
+    """'' when the run file's grid (cell centres x_m, window, reference length, step) is
+    the one `build_model` lays out now, else the name of what differs. A checkpoint on
+    another layout (a version whose rules differ: fig2.toml's window 104 -> 96 cells,
+    the grid 4 cells apart on the same count) would resume on shifted cells, silently
+    wrong (an independent review: mu_R off by 8.6 %)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            x = f["x_m"][()] if "x_m" in f else None
+            a = dict(f.attrs)
+    except OSError:
+        return ""   # RunWriter.resume says what is wrong with the file
+    if x is None or x.shape != disc.x_m.shape or not np.allclose(x, disc.x_m, rtol=0,
+                                                                 atol=1e-9 * disc.dx_m):
+        return "cell centres x_m"
+    for key, now in (("n_window", disc.n_win), ("reference_length_m", disc.reference_length_m),
+                     ("dt_s", disc.dt_s), ("n_steps", disc.n_steps)):
+        if key in a and not np.isclose(float(a[key]), float(now), rtol=1e-12, atol=0):
+            return f"{key} ({float(a[key]):.12g}, now {float(now):.12g})"
+    return ""
 
 
 def _writer_version(path) -> str:

@@ -933,7 +933,8 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
             if progress:
                 nf = int(np.sum(res.status == STATUS["failed"]))
                 before = res.status.size - len(pending)   # finished before a --resume
-                was = f"; {before} of {res.status.size} were done before" if before else ""
+                was = (f" in all; {before} of {res.status.size} were done before" if before
+                       else "")
                 sys.stderr.write(f"\rsweep: {done}/{len(pending)} points ({nf} failed{was})  "
                                  f"elapsed {_time.perf_counter() - t0:.1f} s ")
                 sys.stderr.flush()

@@ -15,10 +15,11 @@ t_stop_i (within half a step) and it has not failed (`Diagnostics.failed` != 0 f
 it at the failing step's state, as `run_chunk`'s event stops it); a lockstep step with no
 live point is skipped (`lax.cond` on an unbatched predicate: no work).
 
-Shared kernel: points whose kernels are multiples of one share G (n_win, n_win), each
-applying G_scale G (`transient.batch.batch_models`: cells of different widths, the
-reference length a fixed number of cells); then every normal and tangential CG
-iteration's products of the batch are one (B, n_win) x (n_win, n_win) matrix product.
+Shared kernel: the points share G (n_win, n_win), each applying G_scale G + G_shift J
+(`transient.core.model.Model`; `transient.batch.batch_models`: cells of different widths
+and reference lengths); then every normal and tangential CG iteration's products of the
+batch are one (B, n_win) x (n_win, n_win) matrix product. (G None: each model holds its
+own, a batched matrix-vector product each.)
 """
 
 from __future__ import annotations
