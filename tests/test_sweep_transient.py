@@ -263,6 +263,29 @@ def test_plot_of_a_transient_sweep_draws_the_distance_to_steady(pair, tmp_path):
     assert np.all(np.isfinite(tr.variables["widths_to_1pct_mu_R"]))
 
 
+def test_a_transient_file_of_the_shared_cell_layout_is_not_resumed(pair, tmp_path):
+    """A transient sweep file without this version's layout attribute (written when a
+    batch shared the finest contact's cell) is refused by --resume, which would mix two
+    discretisations (1e-4 apart); the file is kept."""
+    import shutil
+
+    import h5py
+
+    _, _, path = pair
+    out = tmp_path / "old.nc"
+    shutil.copy(path.parent.parent / "t.nc", out)
+    with h5py.File(out, "r+") as f:
+        assert int(f.attrs["transient_layout"]) == 2
+        del f.attrs["transient_layout"]
+        s = f["status"][()]
+        s[0] = STATUS["pending"]
+        f["status"][...] = s
+    before = out.read_bytes()
+    with pytest.raises(ValueError, match="shared the finest contact's cell"):
+        run_sweep(load_sweep(path), out, resume=True)
+    assert out.read_bytes() == before
+
+
 def test_transient_pool_equals_in_process(pair, tmp_path):
     """Two batches in the default pool of worker processes, each pinned to its own core
     (`transient.sweep._init_worker`: XLA then runs the batch's program on one thread),

@@ -125,6 +125,11 @@ _TRANSIENT = {
 }
 SWEEP_VARIABLES = {"steady": dict(_COMMON), "transient": {**_COMMON, **_TRANSIENT}}
 STATUS = {"pending": 0, "ok": 1, "failed": 2}
+# how a transient batch lays its points out (the file attribute transient_layout): 2, each
+# point on cells of its own width, its run's alone (`transient.batch.batch_models`); files
+# without it shared the finest cell. A resume does not mix the two (their points differ by
+# up to 1e-4 where the contacts differ).
+TRANSIENT_LAYOUT = 2
 
 
 # --- the sweep file ---------------------------------------------------------------------
@@ -631,6 +636,7 @@ def _empty(spec: SweepSpec) -> SweepResult:
                  axes=json.dumps([k for k, _ in spec.axes]), fingerprint=spec.fingerprint(),
                  sweep_toml=spec.text, scenario_toml=spec.scenario.to_toml(),
                  operating_point=json.dumps(spec.operating), viscoroll_version=__version__,
+                 **(dict(transient_layout=TRANSIENT_LAYOUT) if spec.mode == "transient" else {}),
                  Conventions="CF-1.8",
                  references="Contact of elastic bodies with thin visco-elastic coatings under "
                  "conditions of rolling or sliding friction (the journal paper); docs/model.md")
@@ -886,6 +892,12 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out: str | os.PathLike, *,
         if old.attrs.get("fingerprint") != res.attrs["fingerprint"]:
             raise ValueError(f"--resume: {out} holds another sweep (different scenario, axes, "
                              "operating point or options); use a new --out or --overwrite")
+        if spec.mode == "transient" and int(old.attrs.get("transient_layout", 1)) != TRANSIENT_LAYOUT:
+            raise ValueError(f"--resume: {out} was written by viscoroll "
+                             f"{old.attrs.get('viscoroll_version', '?')}, whose batches shared "
+                             "the finest contact's cell; this version gives each point its own "
+                             "(its points would not match the file's): use a new --out or "
+                             "--overwrite")
         res.variables.update(old.variables)
         res.status, res.message = old.status, old.message
     pending = [int(i) for i in np.flatnonzero(res.status.ravel() == STATUS["pending"])]
