@@ -292,7 +292,11 @@ class Prony:
                            low_open=True, allow_inf=True)
         if math.isinf(eta):
             return cls(equilibrium_modulus_Pa=lam, name=name)
-        return cls(moduli_Pa=(lam,), relaxation_times_s=(eta / lam,), name=name)
+        tau = eta / lam
+        if not (0.0 < tau < math.inf):   # each valid, their ratio under- or overflows
+            raise ValueError(f"{name}.viscosity_Pa_s / modulus_Pa = {eta:g} Pa s / {lam:g} Pa: "
+                             f"the relaxation time is {tau:g} s in floating point, outside (0, inf)")
+        return cls(moduli_Pa=(lam,), relaxation_times_s=(tau,), name=name)
 
     @property
     def n_branches(self) -> int:

@@ -140,6 +140,19 @@ def test_each_bad_key_is_named(section, key, value, pattern):
     assert re.search(pattern, problems[0]), problems[0]
 
 
+@pytest.mark.parametrize("lam, eta, tau", [(1e9, 5e-324, "0"), (5e-324, 1e7, "inf")])
+def test_a_branch_whose_relaxation_time_under_or_overflows_is_a_problem(lam, eta, tau):
+    """A [layer] with the shorthand keys on the general path (temperature_C): a modulus
+    and a viscosity each valid whose ratio eta/lambda is 0 or inf in floating point is
+    one named problem (hypothesis found it raising a bare ValueError)."""
+    doc = _doc()
+    doc["layer"].update(normal_modulus_Pa=lam, normal_viscosity_Pa_s=eta, temperature_C=20.0)
+    problems = _problems(_dump(doc))
+    hit = [p for p in problems if "relaxation time" in p]
+    assert len(hit) == 1 and hit[0].startswith("layer.normal.viscosity_Pa_s / modulus_Pa = "), problems
+    assert f"the relaxation time is {tau} s" in hit[0], hit[0]
+
+
 def test_all_problems_are_collected():
     doc = _doc()
     doc["cylinder"]["radius_m"] = 0.0

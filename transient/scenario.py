@@ -400,7 +400,10 @@ def _layer(table: dict, problems: list[str]):
             eta = _num(f"layer.{short[1]}", _as_number(table[short[1]], inf_string_ok=True),
                        "Pa s", problems, low=0.0, low_open=True, allow_inf=True)
             if lam is not None and eta is not None:
-                laws[d] = Prony.maxwell(lam, eta, name=f"layer.{d}")
+                try:
+                    laws[d] = Prony.maxwell(lam, eta, name=f"layer.{d}")
+                except ValueError as exc:   # a ratio that under- or overflows (hypothesis)
+                    problems.append(str(exc))
         else:
             problems.append(f"layer.{d}: missing; give a [layer.{d}] table (equilibrium_modulus_Pa, "
                             f"moduli_Pa, relaxation_times_s, viscosity_Pa_s) or both "
