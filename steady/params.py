@@ -109,8 +109,11 @@ def limit_warnings(D: float, h_over_R: float | None = None, delta_max: float | N
         out.append(f"layer not thin against the contact (the Winkler layer model, eq. 1.7, "
                    f"needs h << a): h/a = {h_over_R / D:.3g} > {H_OVER_A_MAX:g}")
     if h_over_R and delta_max is not None and delta_max / h_over_R > STRAIN_MAX:
-        out.append(f"layer penetration beyond small strain: v3/h = {delta_max / h_over_R:.3g} > "
-                   f"{STRAIN_MAX:g}; the linear layer law assumes small strains")
+        strain = delta_max / h_over_R
+        out.append(f"layer penetration beyond small strain: v3/h = {strain:.3g} > "
+                   f"{STRAIN_MAX:g}; the linear layer law assumes small strains"
+                   + ("; v3 > h: the layer would be compressed by more than its thickness, "
+                      "the model does not hold there" if strain > 1.0 else ""))
     return out
 
 

@@ -109,8 +109,12 @@ def _log_labels(ax) -> None:
         lo, hi = sorted(axis.get_view_interval())
         if not (lo > 0 and np.log10(hi / lo) < 2.5):
             continue
+        # fewer multiples the wider the axis (1, 2, 3, 5 over 1.9 decades of loads,
+        # labelled "2e+04 3e+04 5e+04", ran together on a map: a new user)
+        decades = np.log10(hi / lo)
+        mults = (1, 2, 3, 5) if decades < 1.0 else (1, 2, 5) if decades < 1.5 else (1, 3)
         ticks = [m * 10.0 ** k for k in range(int(np.floor(np.log10(lo))), int(np.ceil(np.log10(hi))) + 1)
-                 for m in (1, 2, 3, 5) if lo <= m * 10.0 ** k <= hi]
+                 for m in mults if lo <= m * 10.0 ** k <= hi]
         if len(ticks) < 2:
             continue
         axis.set_major_locator(FixedLocator(ticks))
@@ -212,12 +216,13 @@ def plot_sweep_file(path, out) -> list[Path]:
             fig, ax = plt.subplots(figsize=(6.5, 4.2))
             xs = np.abs(x) if logx else x
             for n, mark in zip(approach, "osd"):
-                ax.plot(xs, var[n], f"{mark}-", label=n.replace("widths_to_1pct_", ""))
+                q = n.replace("widths_to_1pct_", "")
+                ax.plot(xs, var[n], f"{mark}-", label=q + (" (within 0.01)" if q == "L" else " (within 1 %)"))
             if logx:
                 ax.set_xscale("log")
             ax.set_xlabel(_axis_label(key, absolute=logx))
             ax.set_ylabel("contact widths rolled [1]")
-            ax.set_title(f"distance rolled from full load to within 1 % of steady, "
+            ax.set_title(f"distance rolled from full load to steady (D, mu_R: 1 %; L: 0.01), "
                          f"against {_axis_name(key)}", fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=8)
