@@ -92,7 +92,8 @@ STRAIN_MAX = 0.1     # small-strain layer: its penetration v3 small against h
 def limit_warnings(D: float, h_over_R: float | None = None, delta_max: float | None = None,
                    L: float = 0.0) -> list[str]:
     """Where a solution leaves the model's assumptions (A_OVER_R_MAX, H_OVER_A_MAX,
-    STRAIN_MAX above), one line each with its numbers; [] inside them. D = (a+b)/(2R),
+    STRAIN_MAX above), one line each with its numbers, its kind before the first ':'
+    (what a sweep counts them by); [] inside them. D = (a+b)/(2R),
     L its shift: the farther edge lies D (1 + |L|) R from the centre; h_over_R: the
     layer's thickness over R (None: no layer); delta_max: the largest penetration v3/R.
     `viscoroll steady` prints them, a sweep records them with each point

@@ -323,7 +323,7 @@ def run_batch(scenario, points: list, *, widths: float, ramp_widths: float,
     mb = jax.device_put(mb)
     y = jax.device_put(jax.tree_util.tree_map(  # every lane's virgin layer
         lambda a: np.broadcast_to(a, (n_lanes,) + a.shape).copy(), initial_state(models[0])))
-    G = None if G is None else jax.device_put(G)
+    G = jax.device_put(G)
     f8 = np.float64
     t_stop = np.concatenate([steps * dts, np.full(n_lanes - B, -np.inf)])
     dt_j = jax.device_put(np.asarray(dts_l, f8))

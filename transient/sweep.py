@@ -74,6 +74,7 @@ __all__ = [
     "run_sweep",
     "read_sweep",
     "point_warnings",
+    "warning_kinds",
 ]
 
 MODES = ("steady", "transient")
@@ -485,6 +486,12 @@ def point_warnings(problem, values: dict) -> str:
     h = None if lay is None else lay.thickness_m / problem.radius_m
     return " | ".join(f"warning: {w}" for w in limit_warnings(values["D"], h, values["delta_max"],
                                                               values["L"]))
+
+
+def warning_kinds(message: str) -> list[str]:
+    """The kinds of an ok point's warnings (`point_warnings`' message): each line's text
+    before its first ':', e.g. 'layer penetration beyond small strain'."""
+    return [w.removeprefix("warning: ").split(":")[0] for w in message.split(" | ") if w]
 
 
 def _steady_task(task: dict) -> list:

@@ -38,7 +38,7 @@ def register(subparsers) -> None:
 
 def _cmd_sweep(args) -> int:
     from .cli import prepare_output_file
-    from .sweep import STATUS, load_sweep, run_sweep
+    from .sweep import STATUS, load_sweep, run_sweep, warning_kinds
 
     spec = load_sweep(args.sweep)
     prepare_output_file(args.out, "sweep file", "sweep.nc")
@@ -55,8 +55,7 @@ def _cmd_sweep(args) -> int:
     # once, with its count
     kinds = {}
     for m, f in zip(res.message.ravel(), failed):
-        for w in (str(m).split(" | ") if m and not f else ()):
-            kind = w.removeprefix("warning: ").split(":")[0]
+        for kind in (warning_kinds(str(m)) if not f else ()):
             kinds[kind] = kinds.get(kind, 0) + 1
     for kind, n in sorted(kinds.items(), key=lambda kv: -kv[1]):
         print(f"  warning: {n} ok point{'s' * (n != 1)}: {kind} (the variable message gives the "

@@ -18,8 +18,7 @@ live point is skipped (`lax.cond` on an unbatched predicate: no work).
 Shared kernel: the points share G (n_win, n_win), each applying G_scale G + G_shift J
 (`transient.core.model.Model`; `transient.batch.batch_models`: cells of different widths
 and reference lengths); then every normal and tangential CG iteration's products of the
-batch are one (B, n_win) x (n_win, n_win) matrix product. (G None: each model holds its
-own, a batched matrix-vector product each.)
+batch are one (B, n_win) x (n_win, n_win) matrix product.
 """
 
 from __future__ import annotations
@@ -43,11 +42,9 @@ LANES = "lanes"
 
 def _step_batch(models: Model, G, t0, t1, y: State) -> State:
     """vmap of `step` over the batch (models, y: leaves (B, ...); t0, t1: (B,) [s]);
-    G (n_win, n_win) shared by all points, or None (each model holds its own)."""
+    G (n_win, n_win) shared by all points (each applies its G_scale, G_shift)."""
     def one(m, a, b, yi):
-        if G is not None:
-            m = dataclasses.replace(m, G=G)
-        return step(m, a, b, yi, lanes=LANES, energy=False)
+        return step(dataclasses.replace(m, G=G), a, b, yi, lanes=LANES, energy=False)
 
     return jax.vmap(one, axis_name=LANES)(models, t0, t1, y)
 
@@ -58,7 +55,7 @@ class BatchStep(diffrax.AbstractSolver):
     each (B,) [s]. The ODE term is unused: the layer is integrated inside `step`."""
 
     models: Model
-    G: jax.Array | None
+    G: jax.Array
     term_structure = diffrax.AbstractTerm
     interpolation_cls = diffrax.LocalLinearInterpolation
 
@@ -97,7 +94,7 @@ def run_batch_chunk(models: Model, G, y0: State, t0, dt, t_stop, n_steps: int):
     """Advance a batch of B points n_steps lockstep steps (module docstring).
 
     models, y0: `Model` and `State` pytrees with leaves stacked to (B, ...) (the static
-    fields equal); G: the shared (n_win, n_win) kernel or None; t0, dt, t_stop: (B,)
+    fields equal); G: the shared (n_win, n_win) kernel; t0, dt, t_stop: (B,)
     float64 [s]: each point's chunk start, step and end time; n_steps: static.
     Returns (y_end, series): series a dict of (B, n_steps) arrays (xc, and diag: a
     `Diagnostics`, typed); rows of a point after its t_stop, or after its failure (the
